@@ -1,0 +1,81 @@
+"""Options and helpers shared by the ``simulate`` and ``run`` sub-commands.
+
+``ros-fdsmc run`` and ``ros-fdsmc simulate`` take the same scenario and controller options with
+the same defaults, so a graph run and its reference are one flag apart.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+from ros_fdsmc.sim.scenario import SCENARIOS, Scenario, build_scenario
+
+
+def add_scenario_options(p: argparse.ArgumentParser) -> None:
+    """Add ``--scenario --controller --delay-placement --L --duration --params``."""
+    from ros_fdsmc.control.factory import CONTROLLERS, DELAY_PLACEMENTS
+
+    p.add_argument("--scenario", choices=SCENARIOS, default="sync-nominal",
+                   help="chaos: one robot under PD through dead time L (default 15 ms); "
+                        "sync-nominal / sync-uncertain: master (L = 5 ms) and slave "
+                        "(L = 15 ms, nominal or Eq. 26 parameters). Default: %(default)s")
+    p.add_argument("--controller", choices=CONTROLLERS, default="fdsmc" if "fdsmc" in
+                   CONTROLLERS else "pd",
+                   help="slave controller (sync scenarios). Default: %(default)s")
+    p.add_argument("--delay-placement", choices=DELAY_PLACEMENTS, default="through-relay",
+                   help="through-relay: the controller's torque reaches the slave after its "
+                        "15 ms dead time (physical); at-actuator: the paper's assumption that "
+                        "the torque at the joints is designed directly. Default: %(default)s")
+    p.add_argument("--L", type=float, default=None, metavar="S",
+                   help="dead time in s of the chaos robot (default 0.015) or of the master "
+                        "(sync scenarios; default from the parameter files, 0.005); a whole "
+                        "number of control periods")
+    p.add_argument("--duration", type=float, default=20.0, metavar="S",
+                   help="simulated time in s (default %(default)s)")
+    p.add_argument("--params", action="append", default=[], metavar="FILE",
+                   help="ROS 2 parameter file merged over msgs_config/params/default.yaml "
+                        "(repeatable; later files win)")
+
+
+def scenario_from_args(args: argparse.Namespace) -> Scenario:
+    """Build the scenario the options describe."""
+    from ros_fdsmc.control.factory import controller_config
+
+    ctrl = controller_config(args.controller, args.delay_placement, args.params)
+    return build_scenario(args.scenario, param_files=args.params, duration=args.duration,
+                          L=args.L, controller=ctrl)
+
+
+class ProgressLine:
+    """Prints ``sim time, real-time factor`` to stderr at most once per ``every`` wall seconds.
+
+    Parameters
+    ----------
+    label : str
+        Prefix of the line.
+    control_period : float
+        ``h`` (s), to turn step counts into sim time.
+    enabled : bool
+        Print nothing when false.
+    every : float
+        Wall seconds between lines.
+    """
+
+    def __init__(self, label: str, control_period: float, enabled: bool = True,
+                 every: float = 1.0) -> None:
+        self.label, self.h, self.enabled, self.every = label, control_period, enabled, every
+        self.t0 = time.perf_counter()
+        self.last = self.t0
+
+    def __call__(self, k: int, n: int) -> None:
+        """Report step ``k`` of ``n``."""
+        now = time.perf_counter()
+        if not self.enabled or now - self.last < self.every:
+            return
+        self.last = now
+        sim = k * self.h
+        rtf = sim / max(now - self.t0, 1e-9)
+        print(f"{self.label}: t = {sim:7.2f} / {n * self.h:.2f} s sim, {100 * k / n:5.1f} %, "
+              f"real-time factor {rtf:6.1f}", file=sys.stderr, flush=True)

@@ -1,0 +1,71 @@
+"""``ros-fdsmc simulate``: the in-process reference simulation (no ROS)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+
+from ros_fdsmc.cli.common import ProgressLine, add_scenario_options, scenario_from_args
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``simulate``."""
+    p = sub.add_parser(
+        "simulate", help="run the in-process reference simulation (no ROS)",
+        description="Run the reference simulation of a scenario: the same cores the node graph "
+                    "runs, in one process, as the oracle for the graph and the fast path for "
+                    "studies. Writes the trajectories (--out) and prints metrics (--json).")
+    add_scenario_options(p)
+    p.add_argument("--out", metavar="FILE.csv|FILE.npz",
+                   help="write every sample: t, per robot theta1..2, dtheta1..2, applied torque "
+                        "tau1..2 (over [t, t+h)), commanded torque tau_cmd1..2, diagnostics; CSV "
+                        "values at full double precision (they read back bit for bit)")
+    p.add_argument("--json", action="store_true", help="print a metrics object to stdout")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Run the scenario, write ``--out``, print metrics."""
+    from ros_fdsmc.sim.metrics import chaos_metrics, sync_metrics
+    from ros_fdsmc.sim.reference import simulate
+
+    sc = scenario_from_args(args)
+    progress = ProgressLine("simulate", sc.control_period, enabled=not args.quiet)
+    t0 = time.perf_counter()
+    res = simulate(sc, progress=progress)
+    wall = time.perf_counter() - t0
+    metrics: dict = {"scenario": sc.name, "duration": sc.duration,
+                     "control_period": sc.control_period, "wall_s": wall,
+                     "master_dead_time": sc.master.dead_time}
+    if sc.slave is None:
+        metrics.update(chaos_metrics(res, sc.reference.period))
+    else:
+        metrics.update({"controller": sc.controller, "slave_dead_time": sc.slave.dead_time})
+        metrics.update(sync_metrics(res))
+        metrics["events"] = res.events
+    if args.out:
+        path = res.save(args.out)
+        metrics["out"] = str(path)
+        if not args.json:
+            print(f"wrote {path}", file=sys.stderr)
+    if args.json:
+        print(json.dumps(metrics, indent=2))
+    else:
+        _print_summary(metrics)
+    return 0
+
+
+def _print_summary(m: dict) -> None:
+    print(f"scenario {m['scenario']}: {m['duration']:g} s simulated in {m['wall_s']:.2f} s")
+    if "rmse" in m:
+        for win, v in m["rmse"].items():
+            print(f"  RMSE [{win}] s: link1 {v['link1']:.4g} rad, link2 {v['link2']:.4g} rad")
+        c = m["chattering"]
+        print(f"  chattering: {c['tv_per_s']:.4g} N*m/s total variation, "
+              f"{100 * c['hf_fraction']:.3g} % of torque energy above 50 Hz")
+    else:
+        print(f"  max |dtheta| = {m['max_abs_dtheta']} rad/s; stroboscopic spread at the "
+              f"reference period {m['stroboscopic_spread_rad']:.3g} rad")

@@ -1,0 +1,110 @@
+"""The in-process reference simulation: the oracle for the node graph.
+
+One control period ``k -> k + 1`` (``t_k = k h``), in this order, exactly as the graph does it:
+
+1. each robot's sample at ``t_k``: state ``x_k`` and ``effort`` = torque applied over
+   ``[t_{k-1}, t_k)`` (zero at ``k = 0``);
+2. the master's PD computes its command ``u_m[k]`` from ``x_m[k]``; the slave controller computes
+   ``u_s[k]`` from both samples;
+3. each delay line releases the command of sample ``k - d`` (zero for ``k < d``): that torque is
+   held at the joints over ``[t_k, t_{k+1})``;
+4. RK4 advances each robot over the period with that held torque.
+
+The same functions (:mod:`ros_fdsmc.core`) run inside the graph's nodes, so graph and reference
+agree sample for sample.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ros_fdsmc.control.base import SlaveController
+from ros_fdsmc.control.factory import make_controller
+from ros_fdsmc.core.delay import DelayLine
+from ros_fdsmc.core.integrator import rk4_period
+from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.sim.result import RobotTrace, SimResult
+from ros_fdsmc.sim.scenario import Scenario
+
+Progress = Callable[[int, int], None]
+
+
+def slave_delay_steps(scenario: Scenario) -> int:
+    """Delay-line depth between the slave controller and the slave's joints.
+
+    ``through-relay`` (default): the slave's dead time. ``at-actuator``: zero — the paper's
+    assumption that the torque at the joints, ``T_s``, is what the controller designs.
+    """
+    assert scenario.slave is not None
+    if scenario.controller.get("delay_placement", "through-relay") == "at-actuator":
+        return 0
+    return scenario.slave.delay_steps
+
+
+def simulate(scenario: Scenario, controller: SlaveController | None = None,
+             progress: Progress | None = None) -> SimResult:
+    """Run ``scenario`` and return its :class:`SimResult`.
+
+    Parameters
+    ----------
+    scenario : Scenario
+        What to run.
+    controller : SlaveController, optional
+        The slave controller; by default the one ``scenario.controller`` names.
+    progress : callable, optional
+        Called as ``progress(k, n)`` every 1000 steps.
+    """
+    h = scenario.control_period
+    n = scenario.n_steps
+    ref, gains = scenario.reference, scenario.master_pd
+    m = scenario.master
+    cm = m.params.coeffs
+    line_m = DelayLine(m.delay_steps)
+    xm = (0.0, 0.0, 0.0, 0.0)
+    em = (0.0, 0.0)
+    rec_m: list[tuple[float, ...]] = []
+    rec_s: list[tuple[float, ...]] = []
+    diag: list[tuple[float, ...]] = []
+    s = scenario.slave
+    if s is not None:
+        ctrl = controller if controller is not None else make_controller(scenario)
+        cs = s.params.coeffs
+        line_s = DelayLine(slave_delay_steps(scenario))
+        xs = (0.0, 0.0, 0.0, 0.0)
+        es = (0.0, 0.0)
+    for k in range(n + 1):
+        t = k * h
+        um = pd_torque(t, xm, ref, gains)
+        am = line_m.push(um)
+        rec_m.append((*xm, *um, *am))
+        if s is not None:
+            us = ctrl.step(k, t, (*xm, *em), (*xs, *es))
+            a_s = line_s.push(us)
+            rec_s.append((*xs, *us, *a_s))
+            diag.append(ctrl.diagnostics)
+        if k == n:
+            break
+        xm = rk4_period(xm, am[0], am[1], cm, h, m.substeps, math)
+        em = am
+        if s is not None:
+            xs = rk4_period(xs, a_s[0], a_s[1], cs, h, s.substeps, math)
+            es = a_s
+        if progress is not None and k % 1000 == 0:
+            progress(k, n)
+    t_arr = np.arange(n + 1) * h
+    labels = tuple(ctrl.diagnostic_labels) if s is not None else ()
+    diag_arr = (np.asarray(diag, dtype=float).reshape(n + 1, len(labels)) if s is not None
+                else np.zeros((n + 1, 0)))
+    return SimResult(t=t_arr, master=_trace(rec_m),
+                     slave=_trace(rec_s) if s is not None else None,
+                     diagnostics=diag_arr, diagnostic_labels=labels,
+                     scenario=scenario.to_dict(),
+                     events=dict(getattr(ctrl, "events", {})) if s is not None else {})
+
+
+def _trace(rows: list[tuple[float, ...]]) -> RobotTrace:
+    a = np.asarray(rows, dtype=float)
+    return RobotTrace(theta=a[:, 0:2], dtheta=a[:, 2:4], tau_cmd=a[:, 4:6], tau_app=a[:, 6:8])

@@ -1,0 +1,164 @@
+"""Scenarios: every number a run depends on, built from the parameter files.
+
+A :class:`Scenario` is a frozen, validated description of one run (robots, dead times, timing,
+reference, slave controller). The reference simulation, the node graph and the bag's stored
+run configuration are all built from it, so a run and its reference are one flag apart.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Any
+
+from ros_fdsmc.core.params_file import ParamSet
+from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
+from ros_fdsmc.core.robot import PRESETS, RobotParams
+from ros_fdsmc.core.validate import choice, non_negative, positive, positive_int, whole_periods
+from ros_fdsmc.errors import ParameterError
+
+SCENARIOS = ("chaos", "sync-nominal", "sync-uncertain")
+#: Default dead time of the single robot of the ``chaos`` scenario (s).
+CHAOS_DEFAULT_L = 0.015
+
+
+@dataclass(frozen=True)
+class RobotSetup:
+    """One robot: its model, its dead time and its integrator settings.
+
+    Parameters
+    ----------
+    name : str
+        ``master`` or ``slave``.
+    params : RobotParams
+        Physical parameters.
+    dead_time : float
+        ``L`` (s), a whole number of control periods.
+    delay_steps : int
+        ``L / h``.
+    substeps : int
+        RK4 steps per control period.
+    """
+
+    name: str
+    params: RobotParams
+    dead_time: float
+    delay_steps: int
+    substeps: int = 1
+
+
+@dataclass(frozen=True)
+class Scenario:
+    """Everything one run depends on (see module docstring)."""
+
+    name: str
+    control_period: float
+    duration: float
+    n_steps: int
+    reference: ReferenceTrajectory
+    master_pd: PDGains
+    master: RobotSetup
+    slave: RobotSetup | None
+    controller: dict[str, Any] = field(default_factory=dict)
+    params: dict[str, dict[str, Any]] = field(default_factory=dict, compare=False)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-able record of the scenario (stored with every run)."""
+        def robot(r: RobotSetup | None):
+            if r is None:
+                return None
+            return {"params": r.params.as_dict(), "dead_time": r.dead_time,
+                    "delay_steps": r.delay_steps, "substeps": r.substeps}
+        return {
+            "scenario": self.name, "control_period": self.control_period,
+            "duration": self.duration, "n_steps": self.n_steps,
+            "reference": {"amplitude": self.reference.amplitude, "omega": self.reference.omega},
+            "master_pd": {"K_p": self.master_pd.K_p, "K_d": self.master_pd.K_d},
+            "master": robot(self.master), "slave": robot(self.slave),
+            "controller": dict(self.controller), "params": self.params,
+        }
+
+
+def robot_params_from(node: dict[str, Any], node_name: str) -> RobotParams:
+    """Build :class:`RobotParams` from a node's parameters (``preset`` then overrides)."""
+    preset = choice(f"{node_name}.preset", node.get("preset", "nominal"), PRESETS)
+    base = PRESETS[preset].as_dict()
+    for key in base:
+        if key in node:
+            base[key] = node[key]
+    try:
+        return RobotParams(**base)
+    except ParameterError as exc:
+        raise ParameterError(f"{node_name}: {exc}") from None
+
+
+def _robot(ps: ParamSet, name: str, h: float, dead_time: float | None) -> RobotSetup:
+    node = ps.for_node(name)
+    relay = ps.for_node(f"relay_{name}")
+    L = relay.get("dead_time") if dead_time is None else dead_time
+    if L is None:
+        raise ParameterError(f"`relay_{name}.dead_time` is missing from the parameter files")
+    pname = f"relay_{name}.dead_time" if dead_time is None else "L"
+    d = whole_periods(pname, L, h, minimum=0)
+    return RobotSetup(name=name, params=robot_params_from(node, name), dead_time=d * h,
+                      delay_steps=d,
+                      substeps=positive_int(f"{name}.substeps", node.get("substeps", 1)))
+
+
+def build_scenario(name: str = "sync-nominal", *,
+                   param_files: list[str | os.PathLike] | None = None,
+                   duration: float = 20.0, L: float | None = None,
+                   controller: dict[str, Any] | None = None,
+                   control_period: float | None = None) -> Scenario:
+    """Build and validate a scenario.
+
+    Parameters
+    ----------
+    name : {'chaos', 'sync-nominal', 'sync-uncertain'}
+        ``chaos``: one robot under delayed PD (the master slot), dead time ``L`` (default
+        15 ms). ``sync-*``: master (5 ms) and slave (15 ms), the slave nominal or uncertain.
+    param_files : list of path, optional
+        Parameter files merged on top of ``msgs_config/params/default.yaml`` (and of
+        ``uncertain.yaml`` for ``sync-uncertain``).
+    duration : float
+        Simulated time (s), a whole number of control periods.
+    L : float, optional
+        Dead time (s) of the ``chaos`` robot, or of the master for ``sync-*`` scenarios.
+    controller : dict, optional
+        Slave controller configuration (``{"type": "pd"}`` by default).
+    control_period : float, optional
+        Overrides ``control_period`` of the files (s).
+    """
+    name = choice("scenario", name, SCENARIOS)
+    from ros_fdsmc.core.params_file import config_dir
+
+    files: list[str | os.PathLike] = []
+    if name == "sync-uncertain":
+        files.append(config_dir() / "params" / "uncertain.yaml")
+    files.extend(param_files or [])
+    ps = ParamSet.load(files)
+    g = ps.for_node("master")
+    h = positive("control_period", g.get("control_period", 0.001) if control_period is None
+                 else control_period)
+    duration = positive("duration", duration)
+    n = whole_periods("duration", duration, h, minimum=1)
+    ref = ReferenceTrajectory(g.get("reference_amplitude", math.pi / 4),
+                              g.get("reference_omega", math.pi / 2))
+    pd = ps.for_node("master_pd")
+    gains = PDGains(pd.get("K_p", 4.0), pd.get("K_d", 4.0))
+    if name == "chaos":
+        if L is None:
+            L = CHAOS_DEFAULT_L
+        non_negative("L", L)
+        master = _robot(ps, "master", h, L)
+        slave = None
+    else:
+        if L is not None:
+            non_negative("L", L)
+        master = _robot(ps, "master", h, L)
+        slave = _robot(ps, "slave", h, None)
+    ctrl = {"type": "pd"} if controller is None else dict(controller)
+    return Scenario(name=name, control_period=h, duration=n * h, n_steps=n, reference=ref,
+                    master_pd=gains, master=master, slave=slave, controller=ctrl,
+                    params=ps.as_dict())
