@@ -1,0 +1,546 @@
+"""Write rosbag2 bags (MCAP storage) that Jazzy's ``ros2 bag`` opens.
+
+:class:`BagWriter` wraps :class:`rosbags.rosbag2.Writer`: raw CDR bytes in, no
+(de)serialisation, metadata version 8 (the version Jazzy's rosbag2 0.26 writes, with
+``ros_distro`` and the QoS profiles as a YAML string). It adds what a recorder needs on top:
+
+- refusal to overwrite an existing bag unless ``force=True`` (then the old bag is removed,
+  and only if it looks like a bag);
+- chunks closed and flushed to the operating system at least every ``chunk_size`` bytes or
+  ``chunk_span_s`` seconds of message stamps, and on :meth:`BagWriter.flush`, so a process
+  killed with SIGKILL loses at most the chunk in progress (see ``docs/bags.md``);
+- the run configuration in the metadata's ``custom_data`` and on a ``/run_config`` topic
+  (:func:`write_run_config`), so it also survives a SIGKILL.
+
+Time is passed in (``stamp_ns``), never read from a clock here.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import shutil
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Literal
+
+from rosbags.interfaces import Connection, Qos
+from rosbags.rosbag2 import Writer, WriterError
+from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
+from rosbags.rosbag2.metadata import parse_qos
+from rosbags.rosbag2.storage_mcap import McapWriter
+from rosbags.typesys import Stores, get_typestore
+from rosbags.typesys.store import Typestore
+
+from ros_fdsmc.errors import BagError, ParameterError
+
+#: rosbag2 metadata version Jazzy (rosbag2 0.26.x) writes.
+METADATA_VERSION: Literal[8] = 8
+#: Default upper bound of a chunk's uncompressed size before it is written out, bytes.
+DEFAULT_CHUNK_SIZE = 64 * 1024
+#: Default upper bound of the stamp span of a chunk before it is written out, seconds.
+DEFAULT_CHUNK_SPAN_S = 1.0
+#: Topic, type and ``custom_data`` key of the stored run configuration.
+RUN_CONFIG_TOPIC = "/run_config"
+RUN_CONFIG_TYPE = "std_msgs/msg/String"
+RUN_CONFIG_KEY = "run_config"
+
+_QOS_DEFAULTS: dict[str, Any] = {
+    "history": "keep_last",
+    "depth": 10,
+    "reliability": "reliable",
+    "durability": "volatile",
+    "deadline": {"sec": 0, "nsec": 0},
+    "lifespan": {"sec": 0, "nsec": 0},
+    "liveliness": "automatic",
+    "liveliness_lease_duration": {"sec": 0, "nsec": 0},
+    "avoid_ros_namespace_conventions": False,
+}
+#: Named QoS profiles accepted by :meth:`BagWriter.add_topic` (rclpy's presets of that name).
+QOS_PRESETS: dict[str, dict[str, Any]] = {
+    "default": {},
+    "sensor_data": {"depth": 5, "reliability": "best_effort"},
+    "transient_local": {"depth": 1, "durability": "transient_local"},
+}
+_BAG_FILE_SUFFIXES = (".mcap", ".mcap.zstd", ".db3", ".db3.zstd", ".yaml", ".yaml.tmp")
+
+
+def jazzy_typestore() -> Typestore:
+    """Return rosbags' typestore of ROS 2 Jazzy's message types (cached by rosbags)."""
+    return get_typestore(Stores.ROS2_JAZZY)
+
+
+class _FlushingMcapWriter(McapWriter):
+    """rosbags' MCAP storage writer with a bounded chunk and a flush after every chunk.
+
+    rosbags closes a chunk only past 1 MiB and leaves the file buffered; this subclass also
+    closes it past ``chunk_size`` bytes or ``chunk_span_ns`` of stamps, and flushes the file
+    after each chunk so the chunk is in the operating system's hands (it survives SIGKILL).
+    """
+
+    def __init__(
+        self, path: Path, compression: CompressionMode, *, chunk_size: int, chunk_span_ns: int
+    ) -> None:
+        super().__init__(path, compression)
+        self.chunk_size = chunk_size
+        self.chunk_span_ns = chunk_span_ns
+        self.flushed_messages = 0
+        self._chunk_messages = 0
+        self.bio.flush()
+
+    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
+        """Write one message; close the chunk when it is large or long enough."""
+        self._chunk_messages += 1
+        super().write(connection, timestamp, data)  # closes the chunk itself past 1 MiB
+        if self.chunk.msgs:
+            span = self.chunk.message_end_time - self.chunk.message_start_time
+            if self.chunk.bio.tell() >= self.chunk_size or span >= self.chunk_span_ns:
+                self.close_chunk()
+
+    def close_chunk(self) -> None:
+        """Write the pending chunk and its message index, then flush the file."""
+        super().close_chunk()
+        self.bio.flush()
+        self.flushed_messages += self._chunk_messages
+        self._chunk_messages = 0
+
+    def flush(self) -> None:
+        """Close the pending chunk if it holds messages."""
+        if self.chunk.msgs:
+            self.close_chunk()
+
+
+@dataclasses.dataclass(frozen=True)
+class TopicHandle:
+    """A topic added to a :class:`BagWriter`; pass it to :meth:`BagWriter.write`.
+
+    Attributes
+    ----------
+    topic : str
+        Topic name.
+    msgtype : str
+        Message type, e.g. ``sensor_msgs/msg/JointState``.
+    connection : rosbags.interfaces.Connection
+        The rosbags connection behind the handle.
+    """
+
+    topic: str
+    msgtype: str
+    connection: Connection
+
+
+def _qos_dict(item: Mapping[str, Any] | Qos, where: str) -> dict[str, Any]:
+    if isinstance(item, Qos):
+        return {"_qos": item}
+    if not isinstance(item, Mapping):
+        raise ParameterError(
+            f"`qos` entry {where} must be a mapping of QoS policies, got {item!r}"
+        )
+    unknown = set(item) - set(_QOS_DEFAULTS)
+    if unknown:
+        raise ParameterError(
+            f"`qos` entry {where} has unknown keys {sorted(unknown)}; allowed: "
+            f"{sorted(_QOS_DEFAULTS)}"
+        )
+    return {**_QOS_DEFAULTS, **item}
+
+
+def normalize_qos(qos: Sequence[Mapping[str, Any] | Qos] | str | None) -> list[Qos]:
+    """Return offered QoS profiles as rosbags :class:`~rosbags.interfaces.Qos` tuples.
+
+    Parameters
+    ----------
+    qos : list of dict or Qos, str or None
+        ``None``: no profile recorded (``ros2 bag`` then uses its defaults when playing).
+        A list of mappings with the keys of rosbag2's metadata (``history``, ``depth``,
+        ``reliability``, ``durability``, ``deadline``, ``lifespan``, ``liveliness``,
+        ``liveliness_lease_duration``, ``avoid_ros_namespace_conventions``); missing keys
+        take rclpy's default profile (keep_last 10, reliable, volatile, durations 0 =
+        unspecified). Policies are names (``"best_effort"``) or rmw enum integers.
+        A string: one of :data:`QOS_PRESETS`, or the YAML text of such a list (as in the
+        ``offered_qos_profiles`` field of a version-8 ``metadata.yaml``).
+
+    Raises
+    ------
+    ParameterError
+        A malformed profile.
+    """
+    if qos is None:
+        return []
+    if isinstance(qos, str):
+        if qos in QOS_PRESETS:
+            qos = [QOS_PRESETS[qos]]
+        else:
+            import yaml
+
+            try:
+                loaded = yaml.safe_load(qos)
+            except yaml.YAMLError as exc:
+                raise ParameterError(f"`qos` is neither a preset nor valid YAML: {exc}") from None
+            if loaded is None:
+                return []
+            if not isinstance(loaded, list):
+                raise ParameterError(
+                    f"`qos` = {qos!r} is neither a preset {sorted(QOS_PRESETS)} nor a YAML "
+                    "list of QoS profiles"
+                )
+            qos = loaded
+    if isinstance(qos, Mapping | Qos):
+        qos = [qos]
+    out: list[Qos] = []
+    for i, item in enumerate(qos):
+        dct = _qos_dict(item, f"#{i}")
+        if "_qos" in dct:
+            out.append(dct["_qos"])
+            continue
+        try:
+            (parsed,) = parse_qos([dct])  # type: ignore[list-item]
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ParameterError(f"`qos` entry #{i} = {dict(item)!r} is malformed: {exc}") from None
+        bad = [k for k in ("history", "reliability", "durability", "liveliness")
+               if getattr(parsed, k).name == "UNKNOWN" and str(dct[k]).lower() != "unknown"]
+        if bad:
+            raise ParameterError(
+                f"`qos` entry #{i} has unknown policy values: "
+                + ", ".join(f"{k}={dct[k]!r}" for k in bad)
+            )
+        out.append(parsed)
+    return out
+
+
+def _looks_like_bag(path: Path) -> bool:
+    """True if ``path`` is a directory holding only rosbag2 files (or nothing)."""
+    return all(
+        child.is_file() and child.name.endswith(_BAG_FILE_SUFFIXES) for child in path.iterdir()
+    )
+
+
+def _remove_bag(path: Path) -> None:
+    if path.is_dir() and not path.is_symlink():
+        if not _looks_like_bag(path):
+            raise BagError(
+                f"refusing to delete {path} with --force: it does not look like a rosbag2 bag "
+                "(it holds files other than metadata.yaml and .mcap/.db3 files)"
+            )
+        shutil.rmtree(path)
+    elif path.suffix == ".mcap" or path.is_symlink():
+        path.unlink()
+    else:
+        raise BagError(f"refusing to delete {path} with --force: it is not a bag directory")
+
+
+class BagWriter:
+    """Write a rosbag2 bag (one MCAP file plus ``metadata.yaml``) from raw CDR bytes.
+
+    Parameters
+    ----------
+    path : str or Path
+        Bag directory to create; its MCAP file is ``<path>/<name>.mcap``.
+    compression : {None, 'zstd'}
+        ``'zstd'`` compresses each MCAP chunk with zstd (MCAP's own chunk compression, what
+        ``ros2 bag record -s mcap --storage-preset-profile zstd_fast`` writes). Every MCAP
+        reader decompresses it transparently; ``metadata.yaml`` then says
+        ``compression_mode: ''`` as Jazzy does for storage-level compression.
+    force : bool
+        Remove an existing bag at ``path`` first instead of refusing.
+    custom_data : dict of str to str, optional
+        Stored in ``metadata.yaml``'s ``custom_data`` (and in the MCAP's ``rosbag2`` metadata
+        record) when the bag is closed.
+    chunk_size : int
+        A chunk is written out once its uncompressed size reaches this many bytes.
+    chunk_span_s : float
+        A chunk is written out once its messages' stamps span this many seconds.
+
+    Notes
+    -----
+    ``metadata.yaml`` and the MCAP summary/footer are written by :meth:`close` only. Until
+    then the MCAP file holds every closed chunk, flushed to the operating system; a process
+    killed at any point loses at most the messages of the chunk in progress (fewer than
+    ``chunk_size`` bytes and ``chunk_span_s`` seconds of stamps, and none written before the
+    last :meth:`flush`). :func:`ros_fdsmc.bag.reader.info` recovers the rest.
+    """
+
+    def __init__(
+        self,
+        path: str | Path,
+        *,
+        compression: Literal["zstd"] | None = None,
+        force: bool = False,
+        custom_data: Mapping[str, str] | None = None,
+        chunk_size: int = DEFAULT_CHUNK_SIZE,
+        chunk_span_s: float = DEFAULT_CHUNK_SPAN_S,
+    ) -> None:
+        self.path = Path(path)
+        if compression not in (None, "zstd"):
+            raise ParameterError(f"`compression` = {compression!r}; allowed: None or 'zstd'")
+        if not isinstance(chunk_size, int) or isinstance(chunk_size, bool) or chunk_size < 1:
+            raise ParameterError(f"`chunk_size` = {chunk_size!r} bytes; allowed: integer >= 1")
+        if not (isinstance(chunk_span_s, int | float) and chunk_span_s > 0):
+            raise ParameterError(f"`chunk_span_s` = {chunk_span_s!r} s; allowed: > 0")
+        self.compression = compression
+        self.force = bool(force)
+        self.chunk_size = chunk_size
+        self.chunk_span_s = float(chunk_span_s)
+        self.custom_data: dict[str, str] = {}
+        for key, value in (custom_data or {}).items():
+            self.set_custom_data(key, value)
+        self._writer: Writer | None = None
+        self._storage: _FlushingMcapWriter | None = None
+        self._handles: dict[str, TopicHandle] = {}
+        self._closed = False
+        if self.path.exists() and not self.force:
+            raise BagError(self._exists_message())
+
+    def _exists_message(self) -> str:
+        return f"{self.path} exists already; not overwriting it (use --force / force=True)"
+
+    # -- lifecycle --------------------------------------------------------------------------
+    def open(self) -> BagWriter:
+        """Create the bag directory and the MCAP file; returns ``self``.
+
+        Raises
+        ------
+        BagError
+            The bag is open already, or ``path`` exists and ``force`` is false, or it cannot
+            be created.
+        """
+        if self._writer is not None or self._closed:
+            raise BagError(f"bag {self.path} was opened already")
+        if self.path.exists() or self.path.is_symlink():
+            if not self.force:
+                raise BagError(self._exists_message())
+            _remove_bag(self.path)
+        writer = Writer(self.path, version=METADATA_VERSION, storage_plugin=StoragePlugin.MCAP)
+        factory = functools.partial(
+            _FlushingMcapWriter,
+            chunk_size=self.chunk_size,
+            chunk_span_ns=round(self.chunk_span_s * 1e9),
+        )
+        writer.STORAGE_PLUGINS = {StoragePlugin.MCAP: factory}  # type: ignore[misc]
+        if self.compression == "zstd":
+            writer.set_compression(CompressionMode.STORAGE, CompressionFormat.ZSTD)
+        try:
+            writer.open()
+        except (WriterError, OSError) as exc:
+            raise BagError(f"cannot create bag {self.path}: {exc}") from None
+        self._writer = writer
+        self._storage = writer.storage  # type: ignore[assignment]
+        return self
+
+    def close(self) -> None:
+        """Write the last chunk, the MCAP summary and footer, then ``metadata.yaml``."""
+        if self._writer is None:
+            return
+        writer, self._writer = self._writer, None
+        for key, value in self.custom_data.items():
+            writer.set_custom_data(key, value)
+        try:
+            writer.close()
+        except (WriterError, OSError) as exc:
+            raise BagError(f"cannot close bag {self.path}: {exc}") from None
+        finally:
+            self._closed = True
+
+    def flush(self) -> None:
+        """Write out the chunk in progress now (call it from a timer to bound SIGKILL loss)."""
+        self._require_open().flush()
+
+    def __enter__(self) -> BagWriter:
+        return self.open()
+
+    def __exit__(
+        self,
+        exc_type: type[BaseException] | None,
+        exc: BaseException | None,
+        tb: TracebackType | None,
+    ) -> None:
+        # Close properly even on an exception: a recorder that fails keeps what it recorded.
+        self.close()
+
+    @property
+    def is_open(self) -> bool:
+        """True between :meth:`open` and :meth:`close`."""
+        return self._writer is not None
+
+    @property
+    def flushed_messages(self) -> int:
+        """Number of messages in chunks already handed to the operating system."""
+        return self._storage.flushed_messages if self._storage is not None else 0
+
+    def _require_open(self) -> _FlushingMcapWriter:
+        if self._writer is None or self._storage is None:
+            raise BagError(f"bag {self.path} is not open (call open() or use `with`)")
+        return self._storage
+
+    # -- content ----------------------------------------------------------------------------
+    def set_custom_data(self, key: str, value: str) -> None:
+        """Set one ``custom_data`` entry of the metadata (written at :meth:`close`)."""
+        if not isinstance(key, str) or not isinstance(value, str):
+            raise ParameterError(
+                f"`custom_data` entries must be str -> str, got {key!r}: {value!r}"
+            )
+        self.custom_data[key] = value
+
+    def add_topic(
+        self,
+        name: str,
+        msgtype: str,
+        *,
+        qos: Sequence[Mapping[str, Any] | Qos] | str | None = None,
+        typestore: Typestore | None = None,
+        msgdef: str | None = None,
+        rihs01: str | None = None,
+    ) -> TopicHandle:
+        """Register a topic; returns the handle to write its messages with.
+
+        Parameters
+        ----------
+        name : str
+            Absolute topic name, e.g. ``/joint_states``.
+        msgtype : str
+            ROS 2 type name, e.g. ``sensor_msgs/msg/JointState``.
+        qos : list of dict, str or None
+            The publishers' offered QoS profiles, stored as ``offered_qos_profiles``; see
+            :func:`normalize_qos`.
+        typestore : rosbags Typestore, optional
+            Where the message definition and type hash come from (default: Jazzy's).
+        msgdef, rihs01 : str, optional
+            Message definition text and RIHS01 hash, for types outside the typestore.
+
+        Raises
+        ------
+        BagError
+            The bag is not open, the topic exists, or the type is unknown.
+        """
+        self._require_open()
+        assert self._writer is not None
+        if not isinstance(name, str) or not name.startswith("/"):
+            raise ParameterError(f"`name` = {name!r}; allowed: an absolute topic name '/...'")
+        if name in self._handles:
+            raise BagError(f"topic {name} was added to bag {self.path} already")
+        profiles = normalize_qos(qos)
+        if msgdef is None or rihs01 is None:
+            typestore = typestore or jazzy_typestore()
+            if msgtype not in typestore.fielddefs:
+                raise BagError(
+                    f"message type {msgtype!r} of topic {name} is not in the typestore; pass "
+                    "typestore= or msgdef= and rihs01="
+                )
+        try:
+            conn = self._writer.add_connection(
+                name,
+                msgtype,
+                typestore=typestore,
+                msgdef=msgdef,
+                rihs01=rihs01,
+                offered_qos_profiles=profiles,
+            )
+        except WriterError as exc:
+            raise BagError(f"cannot add topic {name}: {exc}") from None
+        handle = TopicHandle(name, msgtype, conn)
+        self._handles[name] = handle
+        return handle
+
+    @property
+    def topics(self) -> dict[str, TopicHandle]:
+        """Topics added so far, by name."""
+        return dict(self._handles)
+
+    def write(self, topic: TopicHandle | str, stamp_ns: int, raw: bytes | memoryview) -> None:
+        """Write one serialized message.
+
+        Parameters
+        ----------
+        topic : TopicHandle or str
+            Handle from :meth:`add_topic`, or the topic's name.
+        stamp_ns : int
+            Receive/log time of the message, nanoseconds (sim time in this project).
+        raw : bytes
+            The message serialized as CDR (what a ``raw=True`` subscription delivers).
+        """
+        self._require_open()
+        if isinstance(topic, str):
+            handle = self._handles.get(topic)
+            if handle is None:
+                raise BagError(
+                    f"topic {topic} was not added to bag {self.path}; added: "
+                    f"{sorted(self._handles) or 'none'}"
+                )
+        elif isinstance(topic, TopicHandle):
+            handle = topic
+        else:
+            raise ParameterError(
+                f"`topic` must be a TopicHandle or a topic name, got {type(topic).__name__}"
+            )
+        if isinstance(stamp_ns, bool) or not isinstance(stamp_ns, int) or not (
+            0 <= stamp_ns < 2**63
+        ):
+            raise ParameterError(f"`stamp_ns` = {stamp_ns!r}; allowed: integer in [0, 2**63)")
+        if not isinstance(raw, bytes | bytearray | memoryview):
+            raise ParameterError(f"`raw` must be bytes, got {type(raw).__name__}")
+        assert self._writer is not None
+        try:
+            self._writer.write(handle.connection, stamp_ns, raw)
+        except WriterError as exc:
+            raise BagError(f"cannot write to {handle.topic}: {exc}") from None
+
+
+def _jsonable(obj: Any) -> Any:
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return dataclasses.asdict(obj)
+    if hasattr(obj, "tolist"):  # numpy arrays and scalars
+        return obj.tolist()
+    if isinstance(obj, tuple | set | frozenset):
+        return list(obj)
+    if isinstance(obj, Path):
+        return str(obj)
+    raise TypeError(f"{type(obj).__name__} is not JSON serializable")
+
+
+def run_config_json(config: Mapping[str, Any]) -> str:
+    """Return the run configuration as the JSON text stored in bags (sorted keys)."""
+    if not isinstance(config, Mapping):
+        raise ParameterError(f"`config` must be a mapping, got {type(config).__name__}")
+    try:
+        return json.dumps(config, sort_keys=True, default=_jsonable, allow_nan=True)
+    except (TypeError, ValueError) as exc:
+        raise ParameterError(f"`config` cannot be stored as JSON: {exc}") from None
+
+
+def write_run_config(
+    writer: BagWriter,
+    config: Mapping[str, Any],
+    stamp_ns: int = 0,
+    *,
+    as_topic: bool = True,
+) -> str:
+    """Store the run configuration in the bag; returns the JSON text stored.
+
+    The configuration goes into ``custom_data['run_config']`` (written at close) and, with
+    ``as_topic``, as one ``std_msgs/msg/String`` message on ``/run_config`` (QoS
+    transient_local, depth 1) whose chunk is flushed at once, so it survives a SIGKILL.
+
+    Parameters
+    ----------
+    writer : BagWriter
+        An open writer.
+    config : mapping
+        JSON-serialisable configuration (dataclasses, tuples and numpy values are converted).
+    stamp_ns : int
+        Stamp of the ``/run_config`` message, nanoseconds.
+    as_topic : bool
+        Also write the ``/run_config`` message.
+    """
+    text = run_config_json(config)
+    writer.set_custom_data(RUN_CONFIG_KEY, text)
+    if as_topic:
+        store = jazzy_typestore()
+        handle = writer.topics.get(RUN_CONFIG_TOPIC) or writer.add_topic(
+            RUN_CONFIG_TOPIC, RUN_CONFIG_TYPE, qos="transient_local", typestore=store
+        )
+        msg = store.types[RUN_CONFIG_TYPE](data=text)
+        writer.write(handle, stamp_ns, store.serialize_cdr(msg, RUN_CONFIG_TYPE).tobytes())
+        writer.flush()
+    return text
