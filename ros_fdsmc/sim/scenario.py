@@ -159,6 +159,7 @@ def build_scenario(name: str = "sync-nominal", *,
         master = _robot(ps, "master", h, L)
         slave = _robot(ps, "slave", h, None)
     ctrl = {"type": "pd"} if controller is None else dict(controller)
+    ctrl["params"] = dict(ps.nodes.get("controller", {}))
     return Scenario(name=name, control_period=h, duration=n * h, n_steps=n, reference=ref,
                     master_pd=gains, master=master, slave=slave, controller=ctrl,
                     params=ps.as_dict())

@@ -1,0 +1,95 @@
+"""The three discrete differintegrals: parameters, validation and exact starting terms.
+
+``kind`` selects the scheme (all on samples ``f[n] = f(n dt)``, lower terminal a = 0):
+
+``'gl'``
+    Grünwald–Letnikov: ``D^q f(t_n) ≈ dt**-q * sum_k w_k f[n-k]``, ``w`` the coefficients of
+    ``(1 - z)**q``. It approximates the Riemann–Liouville differintegral with error
+    ``O(dt)`` at any fixed t > 0 (leading term ``-(q dt / 2) D^{q+1} f``).
+``'rl'``
+    Riemann–Liouville by Lubich's fractional BDF2 convolution quadrature applied to
+    ``f - p``, where ``p(t) = f[0] + s t`` with ``s = (f[1] - f[0]) / dt``, plus the exact
+    ``D^q p = f[0] t**-q / Γ(1-q) + s t**(1-q) / Γ(2-q)``. Error ``O(dt**2)`` at fixed t > 0
+    for smooth f (Lubich 1986, starting weights of the polynomials 1 and t).
+``'caputo'``
+    The same with the Caputo differintegral of ``p``: for 0 < q <= 1 only ``s t**(1-q)/Γ(2-q)``,
+    for 1 < q < 2 zero (the Caputo derivative of a line vanishes); for q <= 0 Caputo equals
+    Riemann–Liouville. Error ``O(dt**2)`` for q <= 1; ``O(dt)`` for 1 < q < 2, because f'(0) is
+    only known through the first difference ``s``.
+
+Whole orders work and are the limits of the fractional formulas: q = 0 is the identity (exactly),
+q = 1 the backward difference (GL) or the BDF2 difference (rl, caputo), q = -1 the running sum
+``dt * sum f`` (GL) or the BDF2 integrator, q = -2 their double.
+
+Sample 0: for q > 0 the Riemann–Liouville value at t = 0 of a function with f(0) ≠ 0 is
+infinite; ``'rl'`` returns the finite convolution value ``dt**-q * omega_0 * f[0]`` there,
+``'caputo'`` returns 0, ``'gl'`` returns ``dt**-q * f[0]``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from scipy import special
+
+from ros_fdsmc.core.validate import choice, in_open_interval, positive
+
+KINDS = ("gl", "rl", "caputo")
+METHODS = ("fast", "direct")
+
+
+def check_q(q: object) -> float:
+    """Return the order ``q`` as a float in (-2, 2), or raise ParameterError."""
+    return in_open_interval("q", q, -2, 2)
+
+
+def check_dt(dt: object) -> float:
+    """Return the sample period ``dt`` (s) as a finite float > 0, or raise ParameterError."""
+    return positive("dt", dt)
+
+
+def check_kind(kind: object) -> str:
+    """Return ``kind`` if it is one of :data:`KINDS`, or raise ParameterError."""
+    return choice("kind", kind, KINDS)
+
+
+def check_method(method: object) -> str:
+    """Return ``method`` if it is one of :data:`METHODS`, or raise ParameterError."""
+    return choice("method", method, METHODS)
+
+
+def order_of_accuracy(q: float, kind: str) -> int:
+    """Return the nominal order in ``dt`` of scheme ``kind`` at order ``q`` (fixed t > 0)."""
+    q = check_q(q)
+    kind = check_kind(kind)
+    if kind == "gl":
+        return 1
+    if kind == "caputo" and q > 1.0:
+        return 1
+    return 2
+
+
+def start_coefficients(q: float, kind: str) -> tuple[float, float]:
+    """Return ``(a0, a1)`` with ``D^q [f0 + s t] = a0 f0 t**-q + a1 s t**(1-q)``.
+
+    Parameters
+    ----------
+    q : float
+        Order.
+    kind : {'rl', 'caputo'}
+        Which differintegral of the starting line is added back.
+    """
+    a0 = float(special.rgamma(1.0 - q))
+    a1 = float(special.rgamma(2.0 - q))
+    if kind == "caputo" and q > 0.0:
+        a0 = 0.0
+        if q > 1.0:
+            a1 = 0.0
+    return a0, a1
+
+
+def split_order(q: float) -> tuple[int, float]:
+    """Return ``(m, r)`` with ``q = m + r``, m whole and ``0 <= r < 1``."""
+    m = math.floor(q)
+    r = q - m
+    return m, r
