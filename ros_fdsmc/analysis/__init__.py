@@ -1,1 +1,19 @@
+"""Numerical analysis of sampled series (numpy/scipy only; never rclpy or rosbags).
 
+Modules
+-------
+metrics
+    :func:`~ros_fdsmc.analysis.metrics.rmse`, :func:`~ros_fdsmc.analysis.metrics.chattering_index`.
+poincare
+    :func:`~ros_fdsmc.analysis.poincare.poincare_section`.
+embedding
+    Delay embedding, lag (autocorrelation, mutual information), dimension (false neighbours).
+rosenstein
+    :func:`~ros_fdsmc.analysis.rosenstein.rosenstein`: largest Lyapunov exponent of a series.
+benettin
+    :func:`~ros_fdsmc.analysis.benettin.benettin`: largest Lyapunov exponent of a map.
+spectrum, neighbours, reference_systems
+    Power spectrum and mean period; Theiler-window neighbours; Lorenz, Hénon, logistic.
+
+See docs/analysis.md for defaults and measured accuracy.
+"""

@@ -1,0 +1,171 @@
+"""Maximum Lyapunov exponent of a fixed-step map by two-trajectory renormalisation.
+
+G. Benettin, L. Galgani, A. Giorgilli, J.-M. Strelcyn (1980), Meccanica 15:9–20 (the
+renormalisation scheme); here with a finite perturbation d0 instead of the tangent map, so
+any step function works, including a delay system whose state holds its history buffer.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from ros_fdsmc.core.validate import positive, positive_int
+from ros_fdsmc.errors import DataError, ParameterError
+
+Step = Callable[[np.ndarray], np.ndarray]
+
+
+@dataclass(frozen=True)
+class BenettinResult:
+    """Outcome of :func:`benettin`.
+
+    Attributes
+    ----------
+    exponent : float
+        Mean over seeds of the exponent estimates, per unit of time (``dt`` per step).
+    exponents : ndarray, shape (s,)
+        Estimate of each seed.
+    time : ndarray, shape (r,)
+        Elapsed time after each renormalisation (unit of dt), transient excluded.
+    running : ndarray, shape (r,)
+        Running estimate (mean over seeds): accumulated ln growth / elapsed time.
+    running_per_seed : ndarray, shape (r, s)
+    d0 : float
+        Perturbation size (unit of the state).
+    """
+
+    exponent: float
+    exponents: np.ndarray
+    time: np.ndarray
+    running: np.ndarray
+    running_per_seed: np.ndarray
+    d0: float
+
+    def __post_init__(self) -> None:
+        if self.running.shape != self.time.shape:
+            raise DataError(f"`running` {self.running.shape} and `time` {self.time.shape} differ")
+
+    @property
+    def stderr(self) -> float:
+        """Standard error of :attr:`exponent` across seeds (NaN for one seed)."""
+        s = self.exponents.size
+        return float(np.std(self.exponents, ddof=1) / np.sqrt(s)) if s > 1 else float("nan")
+
+
+def benettin(
+    step: Step,
+    x0: object,
+    *,
+    n_steps: int,
+    renorm_every: int = 1,
+    d0: float = 1e-8,
+    transient: int = 0,
+    dt: float = 1.0,
+    batched: bool = False,
+    seed: int = 0,
+) -> BenettinResult:
+    """Largest Lyapunov exponent of ``x -> step(x)`` from the growth of a small perturbation.
+
+    A reference trajectory and a companion started ``d0`` away (in a random direction) are
+    advanced together; every ``renorm_every`` steps the ln of their distance over ``d0`` is
+    accumulated and the companion is pulled back to distance ``d0`` along the current
+    separation. The exponent is the accumulated ln growth over the elapsed time.
+
+    Parameters
+    ----------
+    step : callable
+        ``step(x) -> x_next`` on a flat state of shape (d,); with ``batched=True`` it takes and
+        returns shape (m, d) (rows independent), and all trajectories advance in one call.
+    x0 : array_like, shape (d,) or (s, d)
+        Initial state; s rows are s seeds (independent reference trajectories).
+    n_steps : int
+        Steps after the transient; the estimate uses ``n_steps // renorm_every`` cycles.
+    renorm_every : int
+        Steps between renormalisations. The separation must stay small (linear regime) over
+        a cycle: ``d0 * exp(lambda * renorm_every * dt)`` well below the attractor's size.
+    d0 : float
+        Perturbation size, Euclidean norm in state units. Small enough to be linear, large
+        enough to stay above rounding (1e-8 for states of order 1).
+    transient : int
+        Steps the reference trajectories take before the perturbation starts.
+    dt : float
+        Time per step (s; 1 for a map): the exponent is per unit of dt.
+    batched : bool
+        Whether ``step`` accepts a (m, d) batch.
+    seed : int
+        Seed of the random perturbation directions.
+
+    Returns
+    -------
+    BenettinResult
+
+    Raises
+    ------
+    DataError
+        If a state becomes non-finite or the perturbation collapses to zero.
+    """
+    X0 = np.array(x0, dtype=float)
+    if X0.ndim == 1:
+        X0 = X0[None, :]
+    if X0.ndim != 2 or X0.shape[1] < 1:
+        raise DataError(f"`x0` has shape {np.shape(x0)}; expected (d,) or (s, d)")
+    n_steps = positive_int("n_steps", n_steps)
+    renorm_every = positive_int("renorm_every", renorm_every)
+    if renorm_every > n_steps:
+        raise ParameterError(
+            f"`renorm_every` = {renorm_every} must not exceed `n_steps` = {n_steps}"
+        )
+    d0 = positive("d0", d0)
+    dt = positive("dt", dt)
+    if isinstance(transient, bool) or int(transient) != transient or transient < 0:
+        raise ParameterError(f"`transient` = {transient!r} must be a whole number >= 0")
+    s, d = X0.shape
+
+    def advance(Z: np.ndarray) -> np.ndarray:
+        if batched:
+            out = np.asarray(step(Z), dtype=float)
+        else:
+            out = np.stack([np.asarray(step(z), dtype=float).reshape(d) for z in Z])
+        if out.shape != Z.shape:
+            raise DataError(f"`step` returned shape {out.shape}; expected {Z.shape}")
+        return out
+
+    ref = X0.copy()
+    for k in range(int(transient)):
+        ref = advance(ref)
+        if not np.all(np.isfinite(ref)):
+            raise DataError(f"the reference trajectory became non-finite at transient step {k}")
+    rng = np.random.default_rng(seed)
+    u = rng.standard_normal((s, d))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    Z = np.concatenate([ref, ref + d0 * u])
+
+    n_cycles = n_steps // renorm_every
+    logs = np.empty((n_cycles, s))
+    for c in range(n_cycles):
+        for _ in range(renorm_every):
+            Z = advance(Z)
+        if not np.all(np.isfinite(Z)):
+            raise DataError(f"a trajectory became non-finite in cycle {c} of {n_cycles}")
+        sep = Z[s:] - Z[:s]
+        dist = np.linalg.norm(sep, axis=1)
+        if np.any(dist == 0.0):
+            raise DataError(
+                f"the perturbation collapsed to zero in cycle {c}; increase `d0` = {d0:g}"
+            )
+        logs[c] = np.log(dist / d0)
+        Z[s:] = Z[:s] + sep * (d0 / dist)[:, None]
+    time = np.arange(1, n_cycles + 1) * (renorm_every * dt)
+    running_per_seed = np.cumsum(logs, axis=0) / time[:, None]
+    exponents = running_per_seed[-1].copy()
+    return BenettinResult(
+        exponent=float(exponents.mean()),
+        exponents=exponents,
+        time=time,
+        running=running_per_seed.mean(axis=1),
+        running_per_seed=running_per_seed,
+        d0=d0,
+    )

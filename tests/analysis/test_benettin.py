@@ -1,0 +1,71 @@
+"""Benettin's two-trajectory method on maps with published exponents.
+
+Reference values: Sprott (2003), Chaos and Time-Series Analysis, Appendix A: Hénon 0.4192
+per iteration, Lorenz 0.9056 per unit time; logistic r = 4: ln 2 exactly.
+"""
+
+import numpy as np
+import pytest
+
+from ros_fdsmc.analysis.benettin import benettin
+from ros_fdsmc.analysis.reference_systems import (
+    HENON_EXPONENT,
+    LOGISTIC_EXPONENT,
+    LORENZ_EXPONENT,
+    henon_step,
+    logistic_step,
+    lorenz_rk4_step,
+)
+from ros_fdsmc.errors import DataError, ParameterError
+
+
+def test_henon_batched_seeds():
+    """Hénon, 4 seeds × 20 000 iterations in one batch: 0.4192 within 2 %.
+
+    Finite-time estimates fluctuate by ≈ 1/√n_steps relative (≈ 0.7 % per seed here)."""
+    x0 = np.array([[0.1, 0.1], [0.2, 0.0], [0.0, 0.1], [0.3, 0.1]])
+    r = benettin(henon_step, x0, n_steps=20_000, transient=100, batched=True)
+    assert r.exponent == pytest.approx(HENON_EXPONENT, rel=0.02)
+    assert r.exponents.shape == (4,) and r.running.shape == (20_000,)
+    assert r.running[-1] == pytest.approx(r.exponent, rel=1e-12)
+
+
+def test_logistic_unbatched():
+    """Logistic r = 4, one trajectory, step called per state: ln 2 within 1 %."""
+    r = benettin(logistic_step, [0.3], n_steps=20_000, transient=100)
+    assert r.exponent == pytest.approx(LOGISTIC_EXPONENT, rel=0.01)
+
+
+def test_lorenz_rk4():
+    """Lorenz by RK4 (h = 0.01, global error O(h⁴) ≈ 1e-8 per unit time, negligible), 4 seeds
+    × 200 time units, renormalised every 10 steps: 0.9056 within 3 % (seed spread measured
+    ±0.7 % standard error)."""
+    x0 = np.array([[1.0, 1.0, 1.0], [2.0, 1.0, 20.0], [-3.0, 2.0, 25.0], [0.5, -1.0, 10.0]])
+    h = 0.01
+    r = benettin(
+        lorenz_rk4_step(h),
+        x0,
+        n_steps=20_000,
+        renorm_every=10,
+        transient=1000,
+        dt=h,
+        batched=True,
+    )
+    assert r.exponent == pytest.approx(LORENZ_EXPONENT, rel=0.03)
+    assert r.time[-1] == pytest.approx(200.0)
+
+
+def test_contracting_map_is_negative():
+    """x → x/2: every separation halves, exponent ln(1/2) exactly (to rounding)."""
+    r = benettin(lambda x: 0.5 * x, [1.0, 2.0], n_steps=50, renorm_every=5)
+    assert r.exponent == pytest.approx(np.log(0.5), rel=1e-9)
+
+
+def test_errors():
+    """A diverging map and bad settings raise named errors."""
+    with pytest.raises(DataError, match="non-finite"):
+        benettin(lambda x: np.full_like(x, np.nan), [1.0], n_steps=10)
+    with pytest.raises(ParameterError, match="`renorm_every`"):
+        benettin(logistic_step, [0.3], n_steps=5, renorm_every=10)
+    with pytest.raises(DataError, match="shape"):
+        benettin(lambda x: np.zeros(3), [0.3], n_steps=5, batched=True)
