@@ -213,6 +213,9 @@ class FDSMCController:
         except DataError:
             self.events["rejected_samples"] += 1
             return self._out
+        except (ValueError, OverflowError, ZeroDivisionError):  # overflow inside the law
+            self.events["numerical_error"] = self.events.get("numerical_error", 0) + 1
+            return self._out
         if not (math.isfinite(out[0]) and math.isfinite(out[1])):
             self.events["non_finite_output"] = self.events.get("non_finite_output", 0) + 1
             return self._out

@@ -40,8 +40,18 @@ def rk4_period(x: State, tau1: Num, tau2: Num, coeffs: tuple, h: float, substeps
     Returns
     -------
     tuple
-        The state at the end of the period.
+        The state at the end of the period; all NaN if the state overflowed (a run that blew
+        up stays visibly blown up instead of raising).
     """
+    try:
+        return _rk4(x, tau1, tau2, coeffs, h, substeps, xp)
+    except (ValueError, OverflowError):  # math.cos(inf): the state has blown up
+        nan = float("nan")
+        return nan, nan, nan, nan
+
+
+def _rk4(x: State, tau1: Num, tau2: Num, coeffs: tuple, h: float, substeps: int,
+         xp: ModuleType) -> State:
     a, b, u, v = x
     k = h / substeps
     k2 = 0.5 * k

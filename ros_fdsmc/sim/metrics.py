@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from ros_fdsmc.analysis.metrics import chattering_index, rmse
+from ros_fdsmc.errors import DataError
 from ros_fdsmc.sim.result import SimResult
 
 #: RMSE windows (s): the whole controlled run and the steady state (end clipped to the run).
@@ -42,12 +43,14 @@ def sync_metrics(res: SimResult) -> dict[str, Any]:
         else:  # a run that blew up has no RMSE (JSON null)
             out["rmse"][window_key(t0, t1)] = {"link1": None, "link2": None}
     tau = res.slave.tau_app
-    if np.isfinite(tau).all():
-        ch = chattering_index(res.t, tau)
-        out["chattering"] = {"tv_per_s": float(ch.tv_per_s),
-                             "hf_fraction": float(ch.hf_fraction)}
-    else:
-        out["chattering"] = {"tv_per_s": None, "hf_fraction": None}
+    out["chattering"] = {"tv_per_s": None, "hf_fraction": None}
+    if np.isfinite(tau).all() and np.abs(tau).max() < 1e100:
+        try:
+            ch = chattering_index(res.t, tau)
+            out["chattering"] = {"tv_per_s": float(ch.tv_per_s),
+                                 "hf_fraction": float(ch.hf_fraction)}
+        except DataError:  # a torque that overflowed the spectrum: no index
+            pass
     with np.errstate(invalid="ignore"):
         out["max_abs_error"] = {f"link{j + 1}": float(np.nanmax(np.abs(err[:, j])))
                                 for j in (0, 1)}
