@@ -39,7 +39,10 @@ def _one(job: tuple[str, str, dict, str, str, float]) -> dict[str, Any]:
     sc = build_scenario(scen, duration=duration, controller=ctrl)
     sc.controller["params"] = {**sc.controller.get("params", {}), **overrides}
     cfg = resolved_config(sc)
-    res = simulate(sc)
+    import numpy as np
+
+    with np.errstate(all="ignore"):  # diverging rows overflow by design; they are reported
+        res = simulate(sc)
     m = sync_metrics(res)
     surface = getattr(cfg, "surface", "-") if cfg is not None else "-"
     return {"label": label, "controller": kind, "surface": surface, "placement": placement,
@@ -48,11 +51,11 @@ def _one(job: tuple[str, str, dict, str, str, float]) -> dict[str, Any]:
 
 
 def controller_table(duration: float = 20.0, workers: int | None = None,
-                     progress: Callable[[int, int, dict], None] | None = None
-                     ) -> list[dict[str, Any]]:
+                     progress: Callable[[int, int, dict], None] | None = None,
+                     variants=None, placements=None) -> list[dict[str, Any]]:
     """Run every variant x scenario x placement; return one metrics row per run."""
-    jobs = [(lab, kind, ov, scen, pl, duration) for scen in SCENARIOS for pl in PLACEMENTS
-            for lab, kind, ov in VARIANTS]
+    jobs = [(lab, kind, ov, scen, pl, duration) for scen in SCENARIOS
+            for pl in (placements or PLACEMENTS) for lab, kind, ov in (variants or VARIANTS)]
     rows: list[dict[str, Any]] = []
     with ProcessPoolExecutor(max_workers=workers or os.cpu_count() or 1) as ex:
         for i, row in enumerate(ex.map(_one, jobs)):

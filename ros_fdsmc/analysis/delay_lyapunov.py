@@ -1,0 +1,276 @@
+"""Largest Lyapunov exponent of the delayed robot (the paper's 0.041, Figs. 2-4).
+
+Model-based: :func:`max_lyapunov_delay` runs Benettin's two-trajectory method
+(:func:`ros_fdsmc.analysis.benettin.benettin`) on the delay system of docs/semantics.md. Its
+state is the robot state *and* the whole delay line: the d = L / h commanded torques still in
+flight, so a perturbation of the history is perturbed, grown and renormalised together with the
+robot's (the delay system is infinite-dimensional in continuous time; with a zero-order hold of
+period h its state is exactly these 4 + 2d numbers). The reference θ_d(t) makes the map
+non-autonomous, so the step function closes over the step counter.
+
+Data-based: :func:`lyapunov_from_series` runs Rosenstein's method on a θ2 series. The notes
+(docs/analysis.md, paper-reading) measured it fragile on this system; prefer the model-based
+estimate.
+
+Units: exponents are in 1/s. The paper's 0.041 has no unit; λ·Δt, the ln growth per sample at
+a sampling interval Δt (0.05 s by default), is reported next to it for comparison.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ros_fdsmc.analysis.benettin import BenettinResult, benettin
+from ros_fdsmc.analysis.rosenstein import RosensteinResult, rosenstein
+from ros_fdsmc.core.integrator import rk4_period
+from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
+from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.core.validate import non_negative, positive, positive_int, whole_periods
+from ros_fdsmc.errors import ParameterError
+
+#: Sampling interval (s) at which the per-sample value λ·Δt is reported (matches the paper's
+#: 0.041 for λ ≈ 0.8 /s).
+SAMPLE_INTERVAL = 0.05
+#: Default control periods between renormalisations (0.1 s at h = 1 ms).
+RENORM_EVERY = 100
+#: Size (rad, rad/s) of the random offsets of seeds 1.. from the paper's zero initial state.
+INIT_SPREAD = 1e-3
+
+
+@dataclass(frozen=True)
+class DelayLyapunovResult:
+    """Outcome of :func:`max_lyapunov_delay`.
+
+    Attributes
+    ----------
+    L : float
+        Dead time (s).
+    exponent : float
+        Mean over seeds of the largest Lyapunov exponent (1/s).
+    stderr : float
+        Standard error of :attr:`exponent` across seeds (1/s; NaN for one seed).
+    exponents : ndarray, shape (s,)
+        Estimate of each seed (1/s).
+    sample_interval : float
+        Δt (s) of :attr:`per_sample`.
+    benettin : BenettinResult
+        The raw run: running estimate (1/s) against time after the transient (s).
+    settings : dict
+        duration, transient, control_period, renorm_every, d0, seeds, state_dim.
+    """
+
+    L: float
+    exponent: float
+    stderr: float
+    exponents: np.ndarray
+    sample_interval: float
+    benettin: BenettinResult
+    settings: dict[str, Any]
+
+    @property
+    def per_sample(self) -> float:
+        """λ·Δt: the ln growth per sample at :attr:`sample_interval` (unit-less)."""
+        return self.exponent * self.sample_interval
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready summary (no running curve)."""
+        return {
+            "L": self.L, "exponent_per_s": self.exponent, "stderr_per_s": self.stderr,
+            "exponents_per_s": [float(v) for v in self.exponents],
+            "sample_interval": self.sample_interval, "per_sample": self.per_sample,
+            **self.settings,
+        }
+
+
+def delay_step(L: float, *, control_period: float = 1e-3, params: RobotParams = NOMINAL,
+               reference: ReferenceTrajectory | None = None, gains: PDGains | None = None,
+               substeps: int = 1, progress: Callable[[int, int], None] | None = None,
+               total: int = 0) -> tuple[Callable[[np.ndarray], np.ndarray], int]:
+    """Batched one-period map of the delayed PD robot, for :func:`benettin`.
+
+    Parameters
+    ----------
+    L : float
+        Dead time (s), a whole number of ``control_period``.
+    control_period, params, reference, gains, substeps
+        As :func:`ros_fdsmc.sim.batch.simulate_pd_batch`.
+    progress : callable, optional
+        ``progress(k, total)`` every 1000 calls.
+    total : int
+        The ``total`` passed to ``progress``.
+
+    Returns
+    -------
+    step : callable
+        ``step(Z) -> Z_next`` on shape (m, 4 + 2 d): columns ``θ1, θ2, θ̇1, θ̇2`` (rad, rad/s)
+        then the d pending torque pairs (N·m) as a ring buffer; the n-th call advances from
+        ``t = n h`` to ``(n + 1) h`` (all rows share the time). A fresh step starts at t = 0.
+    dim : int
+        ``4 + 2 d``.
+
+    Notes
+    -----
+    Call n computes the PD command u[n] from the row's state and θ_d(n h), applies u[n − d]
+    (ring slot n mod d, initially zero: the paper's zero history) and stores u[n] there, then
+    advances by :func:`~ros_fdsmc.core.integrator.rk4_period` (numpy path). Starting from zeros
+    this is robot-for-robot the arithmetic of ``simulate_pd_batch`` (tested bit for bit).
+    """
+    h = positive("control_period", control_period)
+    d = whole_periods("L", L, h, minimum=0)
+    ref = reference or ReferenceTrajectory()
+    g = gains or PDGains()
+    kp, kd = g.K_p, g.K_d
+    coeffs = params.coeffs
+    substeps = positive_int("substeps", substeps)
+    counter = [0]
+
+    def step(Z: np.ndarray) -> np.ndarray:
+        k = counter[0]
+        Z = np.array(Z, dtype=float)
+        x = (Z[:, 0], Z[:, 1], Z[:, 2], Z[:, 3])
+        qd, dqd, _ = ref.at(k * h)
+        u1 = kp * (qd - x[0]) + kd * (dqd - x[2])
+        u2 = kp * (qd - x[1]) + kd * (dqd - x[3])
+        if d == 0:
+            a1, a2 = u1, u2
+        else:
+            j = 4 + 2 * (k % d)
+            a1, a2 = Z[:, j].copy(), Z[:, j + 1].copy()
+            Z[:, j], Z[:, j + 1] = u1, u2
+        y = rk4_period(x, a1, a2, coeffs, h, substeps, np)
+        for i in range(4):
+            Z[:, i] = y[i]
+        counter[0] = k + 1
+        if progress is not None and k % 1000 == 0:
+            progress(k, total)
+        return Z
+
+    return step, 4 + 2 * d
+
+
+def max_lyapunov_delay(
+    L: float,
+    *,
+    duration: float = 200.0,
+    transient: float = 20.0,
+    renorm_every: int = RENORM_EVERY,
+    d0: float = 1e-8,
+    seeds: int = 4,
+    control_period: float = 1e-3,
+    params: RobotParams = NOMINAL,
+    sample_interval: float = SAMPLE_INTERVAL,
+    seed: int = 0,
+    progress: Callable[[int, int], None] | None = None,
+) -> DelayLyapunovResult:
+    """Largest Lyapunov exponent (1/s) of the robot under delayed PD, by Benettin's method.
+
+    Parameters
+    ----------
+    L : float
+        Dead time (s), a whole number of ``control_period``.
+    duration : float
+        Time over which the exponent is averaged, after the transient (s).
+    transient : float
+        Time the reference trajectories run before the perturbation starts (s); covers the
+        start-up from the zero history.
+    renorm_every : int
+        Control periods between renormalisations (default 100 = 0.1 s at 1 ms). With d0 = 1e-8
+        a separation stays below ~1e-5 over a cycle even in a burst (local growth e^7), well
+        inside the linear regime.
+    d0 : float
+        Perturbation size: Euclidean norm over (rad, rad/s, N·m) of the whole state, history
+        included. The limit exponent does not depend on the norm.
+    seeds : int
+        Reference trajectories in one batch: seed 0 starts from the paper's zero state, seed
+        i >= 1 from it plus random offsets of size :data:`INIT_SPREAD` (rad, rad/s) on θ, θ̇;
+        each has its own random perturbation direction. Their spread gives :attr:`stderr`.
+    control_period : float
+        ``h`` (s).
+    params : RobotParams
+        Robot model (nominal).
+    sample_interval : float
+        Δt (s) for the per-sample value λ·Δt.
+    seed : int
+        Random seed of the offsets and directions.
+    progress : callable, optional
+        ``progress(k, n)`` in control periods, every 1000.
+
+    Returns
+    -------
+    DelayLyapunovResult
+    """
+    h = positive("control_period", control_period)
+    n_steps = whole_periods("duration", positive("duration", duration), h, minimum=1)
+    n_tr = whole_periods("transient", non_negative("transient", transient), h, minimum=0)
+    seeds = positive_int("seeds", seeds)
+    renorm_every = positive_int("renorm_every", renorm_every)
+    if renorm_every > n_steps:
+        raise ParameterError(
+            f"`renorm_every` = {renorm_every} periods exceeds `duration` = {duration!r} s"
+        )
+    sample_interval = positive("sample_interval", sample_interval)
+    step, dim = delay_step(L, control_period=h, params=params, progress=progress,
+                           total=n_tr + n_steps)
+    rng = np.random.default_rng(seed)
+    x0 = np.zeros((seeds, dim))
+    x0[1:, :4] = INIT_SPREAD * rng.standard_normal((seeds - 1, 4))
+    res = benettin(step, x0, n_steps=n_steps, renorm_every=renorm_every, d0=d0,
+                   transient=n_tr, dt=h, batched=True, seed=seed)
+    return DelayLyapunovResult(
+        L=whole_periods("L", L, h) * h, exponent=res.exponent, stderr=res.stderr,
+        exponents=res.exponents, sample_interval=sample_interval, benettin=res,
+        settings={"duration": n_steps * h, "transient": n_tr * h, "control_period": h,
+                  "renorm_every": renorm_every, "d0": d0, "seeds": seeds, "state_dim": dim},
+    )
+
+
+@dataclass(frozen=True)
+class SeriesLyapunov:
+    """Outcome of :func:`lyapunov_from_series`.
+
+    Attributes
+    ----------
+    exponent : float
+        Rosenstein's estimate (1/s).
+    per_sample : float
+        ``exponent * sample_interval`` (unit-less).
+    sample_interval : float
+        Δt (s).
+    rosenstein : RosensteinResult
+        The full result (divergence curve, fit, verdict).
+    """
+
+    exponent: float
+    per_sample: float
+    sample_interval: float
+    rosenstein: RosensteinResult
+
+
+def lyapunov_from_series(theta2: object, dt: float, *,
+                         sample_interval: float = SAMPLE_INTERVAL,
+                         **kwargs: Any) -> SeriesLyapunov:
+    """Rosenstein's exponent of a sampled θ2 series, in 1/s and per sample at Δt.
+
+    Parameters
+    ----------
+    theta2 : array_like, shape (n,)
+        Uniformly sampled angle (rad); typically after the transient, decimated to a few ms.
+    dt : float
+        Its sampling step (s).
+    sample_interval : float
+        Δt (s) of the per-sample value.
+    **kwargs
+        Passed to :func:`~ros_fdsmc.analysis.rosenstein.rosenstein` (emb_dim, lag, ...).
+
+    Returns
+    -------
+    SeriesLyapunov
+    """
+    sample_interval = positive("sample_interval", sample_interval)
+    r = rosenstein(theta2, dt, **kwargs)
+    return SeriesLyapunov(exponent=r.exponent, per_sample=r.exponent * sample_interval,
+                          sample_interval=sample_interval, rosenstein=r)

@@ -1,0 +1,79 @@
+"""The reproduction report: every number of the paper next to ours, with the reason for each
+difference, and the figures embedded (Markdown)."""
+
+from __future__ import annotations
+
+from typing import Any
+
+#: The paper's numbers, quoted as printed (Sec. 4.1 and 5).
+PAPER = {
+    "lyapunov_chaotic": ("0.041", "maximum Lyapunov exponent, one robot, L = 15 ms (no unit)"),
+    "lyapunov_controlled": ("0.0032", "maximum Lyapunov exponent, controlled master-slave"),
+    "rmse_nominal": ("7.089e-5", "RMSE of link 2, nominal slave (window not stated)"),
+    "rmse_uncertain": ("1.675e-2", "RMSE of link 2, 60 % uncertain slave (window not stated)"),
+}
+
+WHY = {
+    "lyapunov_chaotic": (
+        "The paper gives no unit or method. Ours is Benettin on the delay system (robot state "
+        "plus the whole torque history perturbed and renormalised) in 1/s; the paper's 0.041 "
+        "matches a per-sample value at ≈ 0.05 s sampling, so we also print λ·0.05 s."),
+    "lyapunov_controlled": (
+        "Rosenstein on the slave's θ2 (100 Hz). A synchronised slave follows the periodic master, "
+        "so the honest value is ≤ 0 (neighbours converge onto a stable "
+        "periodic orbit) and the verdict 'not chaotic'; the paper's small positive "
+        "0.0032 has no unit and is within the method's noise of zero."),
+    "rmse_nominal": (
+        "Our window is stated (steady state 5–20 s and whole controlled run 0.1–20 s). The "
+        "paper's surface and gains read literally do not synchronise (see controller table); "
+        "ours is the project's FDSMC (position surface, λ = 0.1, boundary layer, dead-time "
+        "predictor), with the torque passing the slave's 15 ms dead time."),
+    "rmse_uncertain": (
+        "Same controller, nominal model inside, real slave with Eq. 26 parameters. The "
+        "uncertain robot is unstable under the delayed PD alone, so the FDSMC is active from "
+        "t = 0 (not 0.1 s) in this scenario."),
+}
+
+
+def fmt(v: Any, unit: str = "") -> str:
+    """A number for the report (``–`` when missing, ``diverged`` for None in RMSE)."""
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.4g}{(' ' + unit) if unit else ''}"
+    return str(v)
+
+
+def comparison_table(ours: dict[str, str]) -> str:
+    """Markdown table: quantity, paper (as printed), ours, why they differ."""
+    lines = ["| quantity | paper (as printed) | ours | why the numbers differ |",
+             "|---|---|---|---|"]
+    for key, (paper, what) in PAPER.items():
+        lines.append(f"| {what} | {paper} | {ours.get(key, 'not in this run')} | {WHY[key]} |")
+    return "\n".join(lines) + "\n"
+
+
+def render(title: str, intro: str, ours: dict[str, str], sections: list[tuple[str, str]],
+           figures: list[tuple[str, str]]) -> str:
+    """The whole report.
+
+    Parameters
+    ----------
+    title, intro : str
+        Heading and first paragraph.
+    ours : dict
+        Our value per key of :data:`PAPER`, already formatted with units and windows.
+    sections : list of (heading, markdown)
+        Further sections (metrics tables, notes).
+    figures : list of (caption, relative path)
+        PNGs to embed.
+    """
+    out = [f"# {title}\n", intro.strip() + "\n", "## The paper's numbers and ours\n",
+           comparison_table(ours)]
+    for head, body in sections:
+        out += [f"## {head}\n", body.strip() + "\n"]
+    if figures:
+        out.append("## Figures\n")
+        for caption, path in figures:
+            out.append(f"**{caption}**\n\n![{caption}]({path})\n")
+    return "\n".join(out)

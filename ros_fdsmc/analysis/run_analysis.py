@@ -1,0 +1,100 @@
+"""Analyse one run (from a bag or the reference simulation): metrics, figures, report."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ros_fdsmc.analysis.report import fmt, render
+from ros_fdsmc.analysis.rosenstein import rosenstein
+from ros_fdsmc.errors import DataError
+from ros_fdsmc.sim.metrics import sync_metrics
+from ros_fdsmc.sim.result import SimResult
+
+#: Sampling of the series given to Rosenstein's method (s): 100 Hz resolves the 0.25 Hz motion
+#: and its bursts while keeping the embedding small.
+LYAP_DT = 0.01
+#: Transient skipped before the data-based exponent (s).
+LYAP_SKIP = 5.0
+
+
+def data_lyapunov(t: np.ndarray, x: np.ndarray) -> dict[str, Any]:
+    """Rosenstein's exponent (1/s) of one coordinate, decimated to :data:`LYAP_DT`."""
+    h = float(t[1] - t[0])
+    step = max(1, int(round(LYAP_DT / h)))
+    sel = x[int(LYAP_SKIP / h)::step]
+    if len(sel) < 500 or not np.isfinite(sel).all():
+        return {"exponent_per_s": None, "is_chaotic": None,
+                "reason": f"series too short or not finite ({len(sel)} samples)"}
+    try:
+        r = rosenstein(sel, h * step)
+    except DataError as exc:
+        return {"exponent_per_s": None, "is_chaotic": None, "reason": str(exc)}
+    return {"exponent_per_s": float(r.exponent), "is_chaotic": bool(r.is_chaotic),
+            "reason": r.reason, "emb_dim": int(r.emb_dim), "lag": int(r.lag),
+            "sample_dt": h * step, "result": r}
+
+
+def analyze_result(res: SimResult, out: str | Path, *, source: str = "",
+                   figures: bool = True) -> dict[str, Any]:
+    """Write ``metrics.json``, figures and ``report.md`` for one run under ``out``.
+
+    Returns
+    -------
+    dict
+        The metrics written to ``metrics.json``.
+    """
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    sc = res.scenario or {}
+    name = sc.get("scenario", "unknown")
+    metrics: dict[str, Any] = {"source": source, "scenario": name,
+                               "controller": sc.get("controller", {}),
+                               "duration_s": float(res.t[-1]), "samples": int(len(res.t))}
+    ours: dict[str, str] = {}
+    sections: list[tuple[str, str]] = []
+    lyap_m = data_lyapunov(res.t, res.master.theta[:, 1])
+    metrics["lyapunov_data_master_theta2"] = {k: v for k, v in lyap_m.items() if k != "result"}
+    if res.slave is not None:
+        m = sync_metrics(res)
+        metrics.update(m)
+        lyap_s = data_lyapunov(res.t, res.slave.theta[:, 1])
+        metrics["lyapunov_data_slave_theta2"] = {k: v for k, v in lyap_s.items()
+                                                 if k != "result"}
+        key = "rmse_uncertain" if name == "sync-uncertain" else "rmse_nominal"
+        ours[key] = "; ".join(
+            f"{fmt(v['link2'])} rad over {w} s" if v["link2"] is not None else f"diverged ({w} s)"
+            for w, v in m["rmse"].items())
+        ours["lyapunov_controlled"] = (
+            f"{fmt(lyap_s['exponent_per_s'])} 1/s (Rosenstein, slave θ2 at 100 Hz; verdict: "
+            f"{'chaotic' if lyap_s['is_chaotic'] else 'not chaotic'})"
+            if lyap_s["exponent_per_s"] is not None else f"n/a: {lyap_s['reason']}")
+        rows = ["| window (s) | link 1 RMSE (rad) | link 2 RMSE (rad) |", "|---|---|---|"]
+        rows += [f"| {w} | {fmt(v['link1'])} | {fmt(v['link2'])} |" for w, v in m["rmse"].items()]
+        c = m["chattering"]
+        rows += ["", f"Chattering of the slave's applied torque: total variation "
+                     f"{fmt(c['tv_per_s'])} N·m/s, {fmt(c['hf_fraction'])} of its energy above "
+                     f"50 Hz."]
+        sections.append(("Tracking and chattering", "\n".join(rows)))
+    else:
+        ours["lyapunov_chaotic"] = (
+            f"{fmt(lyap_m['exponent_per_s'])} 1/s (Rosenstein on θ2, data-based; "
+            f"{lyap_m['reason']})" if lyap_m["exponent_per_s"] is not None else "n/a")
+    sections.append(("Run", f"Scenario `{name}`, {metrics['duration_s']:g} s, "
+                            f"{metrics['samples']} samples; source `{source}`.\n\n"
+                            f"Controller: `{json.dumps(sc.get('controller', {}))}`"))
+    figs: list[tuple[str, str]] = []
+    if figures:
+        from ros_fdsmc.analysis.run_figures import run_figures
+
+        figs = run_figures(res, out, lyap=lyap_s.get("result") if res.slave is not None
+                           else lyap_m.get("result"))
+    metrics["figures"] = [p for _, p in figs]
+    (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=str))
+    (out / "report.md").write_text(render(
+        f"Analysis of {name}", "Numbers and figures regenerated from one recorded run. "
+        "Units: rad, rad/s, N·m, s; exponents in 1/s unless stated.", ours, sections, figs))
+    return metrics

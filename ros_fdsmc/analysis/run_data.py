@@ -1,0 +1,105 @@
+"""Load a recorded graph run (a rosbag2 bag) into the arrays of a :class:`SimResult`.
+
+The bag's topics (``docs/graph.md``): ``/<robot>/joint_states`` (stamp = ``k h``, position,
+velocity), ``/<robot>/tau_cmd`` and ``/<robot>/tau_applied`` (``data = [k, tau1, tau2]``),
+``/controller/diagnostics`` (``data = [k, ...]``, labels in ``layout.dim[0].label``) and the run
+configuration (``/run_config`` or the metadata's custom data). Samples are placed by their
+index ``k``, so a bag and a reference run compare sample for sample.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ros_fdsmc.errors import DataError
+from ros_fdsmc.sim.result import RobotTrace, SimResult
+
+ROBOTS = ("master", "slave")
+
+
+def _robot_topics(robot: str) -> dict[str, str]:
+    return {"js": f"/{robot}/joint_states", "cmd": f"/{robot}/tau_cmd",
+            "app": f"/{robot}/tau_applied"}
+
+
+def load_run(bag: str | Path) -> SimResult:
+    """Read a graph bag into a :class:`SimResult` (``slave`` is None when not recorded).
+
+    Raises
+    ------
+    BagError
+        Not a bag, or unreadable.
+    DataError
+        The bag lacks the master's joint states.
+    """
+    from ros_fdsmc.bag import info, read_messages
+
+    meta = info(bag)
+    present = {t.name for t in meta.topics}
+    need = _robot_topics("master")["js"]
+    if need not in present:
+        raise DataError(f"bag {str(bag)!r} has no {need} topic (has: {sorted(present)}); "
+                        "it is not a recording of the master-slave graph")
+    robots = [r for r in ROBOTS if _robot_topics(r)["js"] in present]
+    wanted = [t for r in robots for t in _robot_topics(r).values() if t in present]
+    diag_topic = "/controller/diagnostics"
+    if diag_topic in present:
+        wanted.append(diag_topic)
+    rows: dict[str, list] = {t: [] for t in wanted}
+    labels: tuple[str, ...] = ()
+
+    for topic, _typ, _stamp, msg in read_messages(bag, wanted):
+        if topic.endswith("joint_states"):
+            s = msg.header.stamp
+            rows[topic].append((s.sec * 1_000_000_000 + s.nanosec, *msg.position,
+                                *msg.velocity))
+        else:
+            rows[topic].append(tuple(msg.data))
+            if topic == diag_topic and not labels and msg.layout.dim:
+                labels = tuple(msg.layout.dim[0].label.split(",")[1:])
+    js = np.asarray(rows[_robot_topics("master")["js"]], dtype=float)
+    if len(js) < 2:
+        raise DataError(f"bag {str(bag)!r} holds fewer than 2 master samples")
+    h_ns = int(round(np.median(np.diff(js[:, 0]))))
+    n1 = int(round(js[:, 0].max() / h_ns)) + 1
+    traces = {}
+    for r in robots:
+        tp = _robot_topics(r)
+        traces[r] = RobotTrace(theta=_place(rows[tp["js"]], n1, (1, 2), h_ns, stamp=True),
+                               dtheta=_place(rows[tp["js"]], n1, (3, 4), h_ns, stamp=True),
+                               tau_cmd=_place(rows.get(tp["cmd"], []), n1, (1, 2)),
+                               tau_app=_place(rows.get(tp["app"], []), n1, (1, 2)))
+    diag = (_place(rows[diag_topic], n1, tuple(range(1, 1 + len(labels))))
+            if labels else np.zeros((n1, 0)))
+    scenario = _run_config(meta)
+    return SimResult(t=np.arange(n1) * (h_ns * 1e-9), master=traces["master"],
+                     slave=traces.get("slave"), diagnostics=diag, diagnostic_labels=labels,
+                     scenario=scenario)
+
+
+def _place(rows: list, n1: int, cols: tuple[int, ...], h_ns: int | None = None,
+           stamp: bool = False) -> np.ndarray:
+    """Put each row at its sample index (column 0: ``k``, or a stamp in ns); NaN where absent."""
+    out = np.full((n1, len(cols)), np.nan)
+    if not rows:
+        return out
+    a = np.asarray(rows, dtype=float)
+    k = np.rint(a[:, 0] / h_ns).astype(np.int64) if stamp else np.rint(a[:, 0]).astype(np.int64)
+    ok = (k >= 0) & (k < n1)
+    out[k[ok]] = a[ok][:, list(cols)]
+    return out
+
+
+def _run_config(meta: Any) -> dict[str, Any]:
+    cfg = getattr(meta, "run_config", None)
+    if isinstance(cfg, dict):
+        return cfg
+    custom = getattr(meta, "custom_data", {}) or {}
+    try:
+        return json.loads(custom.get("run_config", "{}"))
+    except (TypeError, ValueError):
+        return {}

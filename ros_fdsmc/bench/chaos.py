@@ -1,0 +1,32 @@
+"""Speed figures of the chaos study.
+
+``bifurcation_200x100s_s``: wall seconds of
+:func:`~ros_fdsmc.analysis.bifurcation.bifurcation_diagram` over 200 dead times
+L = 0.25, 0.5, ..., 50 ms (control period 0.25 ms, the grid that gives 200 distinct values of L),
+100 s each with a 50 s transient, chunks spread over all cores; target <= 120 s on 2 cores.
+The dead times above ≈ 25 ms diverge (flagged, still simulated to the end). It is long, so it
+is measured at most once whatever ``repeats`` says.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+
+import numpy as np
+
+from ros_fdsmc.analysis.bifurcation import bifurcation_diagram
+
+CONTROL_PERIOD = 0.25e-3
+L_VALUES = CONTROL_PERIOD * np.arange(1, 201)
+
+
+def bifurcation_200x100s_s(repeats: int) -> float:
+    """Wall time (s) of one 200-value, 100 s sweep (``repeats`` is capped at 1: it is long)."""
+    del repeats  # min(repeats, 1) == 1 measurement
+    t0 = time.perf_counter()
+    bifurcation_diagram(L_VALUES, duration=100.0, transient=50.0, control_period=CONTROL_PERIOD)
+    return float(time.perf_counter() - t0)
+
+
+FIGURES: dict[str, Callable[[int], float]] = {"bifurcation_200x100s_s": bifurcation_200x100s_s}
