@@ -1,0 +1,104 @@
+"""``ros-fdsmc play BAG``: republish a recorded bag into the ROS 2 graph.
+
+Raw CDR bytes on the recorded QoS, ``/clock`` driven by the bag's stamps, paced by the
+recorded sim time times ``--rate`` (0 = as fast as possible, still without loss: the player
+waits for subscribers and for their acknowledgements). Bad input (not a bag, corrupt or
+truncated beyond recovery, an unknown topic) exits with status 2 and one line.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+from typing import Any
+
+from ros_fdsmc.errors import ParameterError
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register ``play``."""
+    p = subparsers.add_parser(
+        "play",
+        help="republish a recorded bag (raw messages, /clock from the stamps)",
+        description=(
+            "Republish the messages of a rosbag2 (MCAP) bag as recorded: serialized bytes on "
+            "the recorded QoS, in stamp order, with /clock driven from the stamps (unless the "
+            "bag's own /clock is played), paced by the recorded sim time times --rate."
+        ),
+    )
+    p.add_argument("bag", metavar="BAG", help="bag directory (or one .mcap file)")
+    p.add_argument("--rate", type=float, default=1.0, metavar="R",
+                   help="playback speed relative to the recorded sim time; 0 = as fast as "
+                        "possible (default %(default)s)")
+    p.add_argument("--topics", nargs="+", default=None, metavar="TOPIC",
+                   help="play only these topics (default: all but /run_config)")
+    p.add_argument("--start-offset", type=float, default=0.0, metavar="S",
+                   help="skip the first S seconds of the bag (default %(default)s)")
+    p.add_argument("--domain-id", type=int, default=None, metavar="N",
+                   help="ROS_DOMAIN_ID to publish on, 0..101 (default: the environment's)")
+    p.add_argument("--wait-subscribers", type=int, default=1, metavar="N",
+                   help="wait until every topic has N matched subscribers before starting; "
+                        "0 = do not wait (default %(default)s)")
+    p.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
+                   help="give up (exit 2) if the subscribers are not there after S wall "
+                        "seconds (default %(default)s)")
+    p.add_argument("--window", type=int, default=100, metavar="N",
+                   help="messages published between two waits for the subscribers' "
+                        "acknowledgements (default %(default)s)")
+    p.add_argument("--quiet", action="store_true",
+                   help="no progress lines (the final summary line is still printed)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Play the bag; returns the exit status."""
+    if args.domain_id is not None:
+        if not 0 <= args.domain_id <= 101:
+            raise ParameterError(f"`--domain-id` = {args.domain_id}; allowed: 0..101")
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    if args.wait_subscribers < 0 or not args.wait_timeout > 0:
+        raise ParameterError(
+            f"`--wait-subscribers` = {args.wait_subscribers}, `--wait-timeout` = "
+            f"{args.wait_timeout}; allowed: >= 0 and > 0"
+        )
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+    from ros_fdsmc.bag.reader import open_bag
+
+    open_bag(args.bag)  # a BagError before rclpy starts, for the plainest failures
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from ros_fdsmc.nodes.player import Player, print_progress
+    from ros_fdsmc.nodes.recorder import StopFlag
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    player = None
+    try:
+        player = Player(
+            args.bag,
+            rate=args.rate,
+            topics=args.topics,
+            start_offset=args.start_offset,
+            window=args.window,
+        )
+        stop.install()
+        for note in player.warnings:
+            print(f"ros-fdsmc play: warning: {note}", file=sys.stderr)
+        if args.wait_subscribers:
+            player.wait_for_subscribers(args.wait_subscribers, args.wait_timeout)
+        n = player.play(stop=lambda: bool(stop), progress=None if args.quiet else print_progress)
+        print(f"play: {n}/{len(player.messages)} messages published in {player.elapsed:.6f} s",
+              file=sys.stderr)
+    finally:
+        if player is not None:
+            player.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+    return 130 if stop else 0

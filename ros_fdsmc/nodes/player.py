@@ -1,0 +1,212 @@
+"""Replay a bag into the graph: raw CDR bytes republished, ``/clock`` driven by the stamps.
+
+:class:`Player` loads the selected messages of a bag (:func:`ros_fdsmc.bag.reader.read_raw`),
+creates one publisher per topic on the QoS the bag recorded, and :meth:`Player.play` publishes
+the serialized bytes as they are (``Publisher.publish(bytes)``), in stamp order:
+
+- pacing: message ``k`` leaves at wall time ``t0 + (stamp_k - stamp_first) / rate``; wall
+  time is used for pacing only. ``rate=0`` publishes as fast as possible;
+- ``/clock``: unless the bag's own ``/clock`` is played, a ``rosgraph_msgs/Clock`` holding the
+  stamp is published before the first message of every new stamp;
+- no loss: :meth:`Player.wait_for_subscribers` waits for matched subscriptions first;
+  publishers are KEEP_ALL and RELIABLE (unless the bag recorded best effort), and
+  :meth:`Player.play` ends by waiting until every subscriber has acknowledged everything
+  (``wait_for_all_acked``). Per-batch acknowledgement waits (``ack_every``, off by default)
+  cost about 0.3 s each with Fast DDS's heartbeat timing. A subscriber whose own KEEP_LAST
+  queue is shorter than its backlog can still drop messages; the recorder subscribes KEEP_ALL.
+
+QoS: reliability and durability are those of the first offered profile the bag recorded for
+the topic (reliable and volatile if none); the history is KEEP_ALL.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rosgraph_msgs.msg import Clock
+
+from ros_fdsmc.bag.reader import BagRecoveryWarning, info, read_raw
+from ros_fdsmc.errors import GraphError, ParameterError
+from ros_fdsmc.nodes.recorder import import_message
+
+CLOCK_TOPIC = "/clock"
+
+
+def _qos_for(profiles: list[dict[str, Any]], window: int) -> QoSProfile:
+    first = profiles[0] if profiles and "unparsed" not in profiles[0] else {}
+    qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=max(int(first.get("depth", 0)), window))
+    qos.reliability = (
+        ReliabilityPolicy.BEST_EFFORT
+        if first.get("reliability") == "best_effort"
+        else ReliabilityPolicy.RELIABLE
+    )
+    qos.durability = (
+        DurabilityPolicy.TRANSIENT_LOCAL
+        if first.get("durability") == "transient_local"
+        else DurabilityPolicy.VOLATILE
+    )
+    return qos
+
+
+class Player(Node):
+    """Republish the messages of a bag.
+
+    Parameters
+    ----------
+    bag : str or Path
+        The bag to play.
+    rate : float
+        Playback speed relative to the recorded sim time; 0 = as fast as possible.
+    topics : sequence of str, optional
+        Only these topics (default: every topic except ``/run_config``).
+    start_offset : float
+        Skip the first ``start_offset`` seconds of the bag (from its first stamp), s.
+    window : int
+        Messages published between two waits for acknowledgement (>= 1).
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context=`` ...).
+
+    Raises
+    ------
+    BagError
+        Not a bag, corrupt or truncated beyond recovery, or a topic in ``topics`` it lacks.
+    ParameterError
+        ``rate < 0``, ``start_offset < 0`` or ``window < 1``.
+    """
+
+    def __init__(
+        self,
+        bag: str | Path,
+        *,
+        rate: float = 1.0,
+        topics: Sequence[str] | None = None,
+        start_offset: float = 0.0,
+        window: int = 100,
+        node_name: str = "player",
+        **kwargs: Any,
+    ) -> None:
+        if not rate >= 0:
+            raise ParameterError(f"`rate` = {rate!r}; allowed: >= 0 (0 = as fast as possible)")
+        if not start_offset >= 0:
+            raise ParameterError(f"`start_offset` = {start_offset!r} s; allowed: >= 0")
+        if not (isinstance(window, int) and window >= 1):
+            raise ParameterError(f"`window` = {window!r}; allowed: integer >= 1")
+        summary = info(bag)
+        self.warnings = list(summary.warnings)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BagRecoveryWarning)
+            rows = list(read_raw(bag, topics))
+        if topics is None:
+            rows = [r for r in rows if r[0] != "/run_config"]
+        if rows and start_offset > 0:
+            first = rows[0][2]
+            rows = [r for r in rows if r[2] >= first + round(start_offset * 1e9)]
+        super().__init__(node_name, **kwargs)
+        self.rate = float(rate)
+        self.window = window
+        #: Messages between two waits for acknowledgement (0: only at the end).
+        self.ack_every = 0
+        #: ``(topic, stamp_ns, raw)`` in stamp order.
+        self.messages: list[tuple[str, int, bytes]] = [(t, s, raw) for t, _m, s, raw in rows]
+        types = {t: m for t, m, _s, _r in rows}
+        qos = {t.name: t.qos for t in summary.topics}
+        self.publishers_by_topic: dict[str, Any] = {}
+        for topic, msgtype in sorted(types.items()):
+            self.publishers_by_topic[topic] = self.create_publisher(
+                import_message(msgtype), topic, _qos_for(qos.get(topic, []), window)
+            )
+        self._clock_pub = None
+        if CLOCK_TOPIC not in types:
+            self._clock_pub = self.create_publisher(
+                Clock, CLOCK_TOPIC, QoSProfile(depth=max(window, 10))
+            )
+        self.published = 0
+        #: Wall seconds :meth:`play` took, first publish to last acknowledgement.
+        self.elapsed = 0.0
+
+    def wait_for_subscribers(self, count: int, timeout: float) -> None:
+        """Wait until every topic has ``count`` matched subscriptions (wall ``timeout`` s).
+
+        Raises
+        ------
+        GraphError
+            Some topic has fewer subscribers when the timeout expires.
+        """
+        deadline = time.monotonic() + timeout
+        while True:
+            short = [t for t, p in self.publishers_by_topic.items()
+                     if p.get_subscription_count() < count]
+            if not short:
+                return
+            if time.monotonic() > deadline:
+                raise GraphError(
+                    f"no {count} subscriber(s) within {timeout:g} s on {', '.join(short)}"
+                )
+            time.sleep(0.01)
+
+    def _wait_acked(self) -> None:
+        for pub in self.publishers_by_topic.values():
+            if not pub.wait_for_all_acked(Duration(seconds=30)):
+                raise GraphError(f"subscribers of {pub.topic_name} did not acknowledge in 30 s")
+
+    def play(
+        self,
+        stop: Callable[[], bool] = lambda: False,
+        progress: Callable[[int, int, float], None] | None = None,
+    ) -> int:
+        """Publish every loaded message; returns how many were published.
+
+        Parameters
+        ----------
+        stop : callable
+            Polled between messages; playing ends when it returns true.
+        progress : callable, optional
+            Called about once per wall second with (published, total, bag time in s).
+        """
+        if not self.messages:
+            return 0
+        pubs = self.publishers_by_topic
+        clock_msg = Clock()
+        stamp0 = self.messages[0][1]
+        wall0 = time.monotonic()
+        next_report = wall0 + 1.0
+        last_clock = -1
+        since_ack = 0
+        n = 0
+        for topic, stamp, raw in self.messages:
+            if stop():
+                break
+            if self.rate > 0:
+                due = wall0 + (stamp - stamp0) * 1e-9 / self.rate
+                while (lag := due - time.monotonic()) > 0 and not stop():
+                    time.sleep(min(lag, 0.05))
+            if self._clock_pub is not None and stamp != last_clock:
+                clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(stamp, 1_000_000_000)
+                self._clock_pub.publish(clock_msg)
+                last_clock = stamp
+            pubs[topic].publish(raw)
+            n += 1
+            since_ack += 1
+            if self.ack_every and since_ack >= self.ack_every:
+                self._wait_acked()
+                since_ack = 0
+            if progress is not None and time.monotonic() >= next_report:
+                progress(n, len(self.messages), (stamp - stamp0) * 1e-9)
+                next_report = time.monotonic() + 1.0
+        self._wait_acked()
+        self.published = n
+        self.elapsed = time.monotonic() - wall0
+        return n
+
+
+def print_progress(published: int, total: int, bag_time: float) -> None:
+    """The progress line of ``ros-fdsmc play`` (stderr)."""
+    print(f"play: {published}/{total} messages, bag time {bag_time:.3f} s", file=sys.stderr)
