@@ -4,4 +4,5 @@ Each module here defines ``FIGURES``: a mapping from a figure's JSON key to a fu
 ``(repeats: int) -> float`` that measures it in this run (median of ``repeats`` repetitions).
 """
 
-BENCH_MODULES = ("reference", "fractional", "control", "graph", "recording", "bag", "analysis", "chaos")
+BENCH_MODULES = ("reference", "fractional", "control", "graph", "recording", "bag", "analysis",
+                 "chaos")
