@@ -10,6 +10,7 @@ from __future__ import annotations
 import os
 import signal
 import time
+import warnings
 from collections import defaultdict
 
 import pytest
@@ -108,7 +109,8 @@ def _stream_into_subprocess(bag, n_samples, end_signal):
         if end_signal == signal.SIGKILL:  # wait until the last chunk is flushed (0.2 s timer)
             deadline = time.monotonic() + 10
             while True:
-                with pytest.warns(BagRecoveryWarning):
+                with warnings.catch_warnings():  # polling a bag still open: recovery expected
+                    warnings.simplefilter("ignore", BagRecoveryWarning)
                     got = sum(1 for r in read_raw(bag) if r[0] != "/run_config")
                 if got == len(stream):
                     break

@@ -1,0 +1,42 @@
+"""Speed of the multi-process node graph (``ros-fdsmc run``): real-time factor and message rate.
+
+Each measurement is a 10 s ``sync-nominal`` run through the launcher (seven processes, the
+project's default slave controller), timed by the clock node from ``/clock = t_0`` to
+``/clock = t_n``: process start-up and discovery are excluded.
+"""
+
+from __future__ import annotations
+
+from functools import lru_cache
+from statistics import median
+
+#: Simulated seconds per measurement.
+DURATION_S = 10.0
+
+
+@lru_cache(maxsize=4)
+def _runs(repeats: int) -> tuple[tuple[float, float], ...]:
+    """``(rtf, messages per wall second)`` of ``repeats`` runs (shared by both figures)."""
+    from ros_fdsmc.control.factory import CONTROLLERS
+    from ros_fdsmc.nodes.launch import GraphOptions, run_graph
+
+    controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
+    out = []
+    for _ in range(max(1, repeats)):
+        run = run_graph(GraphOptions(scenario="sync-nominal", controller=controller,
+                                     duration=DURATION_S))
+        out.append((run.rtf, run.messages / run.step_wall_s))
+    return tuple(out)
+
+
+def graph_rtf(repeats: int) -> float:
+    """Median sim seconds per wall second of the stepping phase (target >= 2)."""
+    return median(r for r, _ in _runs(repeats))
+
+
+def graph_msgs_per_s(repeats: int) -> float:
+    """Median messages published per wall second by all nodes in those runs."""
+    return median(m for _, m in _runs(repeats))
+
+
+FIGURES = {"graph_rtf": graph_rtf, "graph_msgs_per_s": graph_msgs_per_s}

@@ -1,0 +1,128 @@
+"""Sim-clock node: publishes ``/clock`` = the newest ``t_k`` every robot has published.
+
+It subscribes to every robot's ``joint_states`` (and to any extra acknowledgement topics, e.g. a
+recorder's, parameter ``ack_topics``, type ``rosgraph_msgs/Clock``) and publishes ``/clock`` =
+``t_k`` for the largest ``k`` that all of them have reached. ``/clock`` is therefore both the
+graph's sim time and its progress acknowledgement: the simulators never run more than
+``window`` samples ahead of it (see ``docs/graph.md``).
+"""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from typing import Any
+
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+
+from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.messages import RejectedMessage, check_joint_state, clock_msg, clock_ns
+from ros_fdsmc.nodes.qos import latest_qos, stream_qos
+from ros_fdsmc.nodes.spin import run_node
+
+#: Wall seconds between two writes of the progress file.
+PROGRESS_EVERY = 0.25
+
+
+class ClockNode(GraphNode):
+    """``/clock`` source and progress acknowledgement of the lockstep graph."""
+
+    def __init__(self, name: str = "clock", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.declare_parameter("ack_topics", Parameter.Type.STRING_ARRAY, ParameterDescriptor(
+            description="extra rosgraph_msgs/Clock topics whose stamp /clock may not pass "
+                        "(e.g. a recorder's acknowledgement)"))
+        self.declare_parameter("progress_path", "", ParameterDescriptor(
+            description="file to which the newest sample index is written a few times per "
+                        "wall second ('' = off)"))
+        self.declare_parameter("stride", 1, ParameterDescriptor(
+            description="publish /clock every stride samples (and at the last); whole number "
+                        ">= 1. Larger strides mean fewer /clock deliveries (every node "
+                        "subscribes to /clock for sim time) and a coarser acknowledgement"))
+        self.stride = self._int_param("stride", 1)
+        if self.stride > self.window:
+            from ros_fdsmc.errors import ParameterError
+            raise ParameterError(f"`stride` = {self.stride} must be <= `window` = "
+                                 f"{self.window}, or the simulators would wait forever")
+        self.mirror_parameters({})
+        robots = ["master"] + (["slave"] if self.scenario.slave is not None else [])
+        self.last: dict[str, int] = {}
+        q = stream_qos(self.depth)
+        for r in robots:
+            self.last[r] = -1
+            self.create_subscription(JointState, f"{r}/joint_states",
+                                     lambda msg, r=r: self.on_state(r, msg), q)
+        for topic in self._param("ack_topics") or []:
+            self.last[topic] = -1
+            self.create_subscription(Clock, topic, lambda msg, t=topic: self.on_ack(t, msg),
+                                     latest_qos())
+        self.pub = self.publisher(Clock, "/clock", latest_qos())
+        self.published = -1
+        self.wall_first = self.wall_last = float("nan")
+        self._progress_path = self._param("progress_path")
+        self._progress_t = 0.0
+
+    def on_state(self, robot: str, msg: JointState) -> None:
+        """A robot's sample: it must be the next one of that robot."""
+        try:
+            k, _ = check_joint_state(msg, self.h_ns)
+            if k != self.last[robot] + 1:
+                raise RejectedMessage(f"sample {k}, expected {self.last[robot] + 1}")
+        except RejectedMessage as exc:
+            self.reject(f"{robot}/joint_states", exc)
+            return
+        self.last[robot] = k
+        self._publish()
+
+    def on_ack(self, topic: str, msg: Clock) -> None:
+        """An extra consumer's acknowledgement (monotone)."""
+        k = clock_ns(msg) // self.h_ns
+        if k > self.last[topic]:
+            self.last[topic] = k
+            self._publish()
+
+    def _publish(self) -> None:
+        k = min(self.last.values())
+        if k <= self.published or self.done:
+            return
+        if k < self.n:
+            k -= k % self.stride
+            if k <= self.published:
+                return
+        self.published = k
+        self.pub.publish(clock_msg(k * self.h_ns))
+        self.n_published += 1
+        now = time.perf_counter()
+        if k == 0:
+            self.wall_first = now
+        if self._progress_path and (now - self._progress_t > PROGRESS_EVERY or k >= self.n):
+            self._progress_t = now
+            self._write_progress(k)
+        if k >= self.n:
+            self.wall_last = now
+            self.mark_done()
+
+    def _write_progress(self, k: int) -> None:
+        tmp = f"{self._progress_path}.tmp"
+        with open(tmp, "w") as fh:
+            fh.write(f"{k}\n")
+        os.replace(tmp, self._progress_path)
+
+    def record(self) -> dict[str, np.ndarray]:
+        """Wall time (s, ``perf_counter``) at which ``/clock`` reached ``t_0`` and ``t_n``."""
+        return {"wall_first": np.asarray(self.wall_first),
+                "wall_last": np.asarray(self.wall_last)}
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (``python -m ros_fdsmc.nodes.clock``)."""
+    sys.exit(run_node(ClockNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,114 @@
+"""Slave controller node: ``make_controller(scenario).step(k, t_k, master, slave)`` per sample.
+
+Subscribes ``master/joint_states`` and ``slave/joint_states``; when both samples ``k`` are there
+it publishes the command ``u_s[k]`` on ``slave/tau_cmd`` (through ``relay_slave``, depth 0 for
+``at-actuator``) and, if the controller has diagnostics (e.g. the sliding surface per joint),
+``[k, *diagnostics]`` on ``~/diagnostics``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections import deque
+from typing import Any
+
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ros_fdsmc.control.factory import make_controller
+from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.messages import (
+    TORQUE_COLUMNS,
+    ArrayWriter,
+    RejectedMessage,
+    check_joint_state,
+)
+from ros_fdsmc.nodes.qos import stream_qos
+from ros_fdsmc.nodes.spin import run_node
+
+
+class SlaveControllerNode(GraphNode):
+    """The slave controller the scenario names (PD, FDSMC, ...)."""
+
+    def __init__(self, name: str = "controller", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        if self.scenario.slave is None:
+            raise ParameterError(f"`scenario` = {self.scenario.name!r} has no slave: the "
+                                 "controller node runs only in sync scenarios")
+        self.mirror_parameters({})
+        self.ctrl = make_controller(self.scenario)
+        self.labels = tuple(self.ctrl.diagnostic_labels)
+        self.inbox = {"master": deque(), "slave": deque()}
+        self.expect = {"master": 0, "slave": 0}
+        self.k = 0
+        self.cmds: list[tuple[float, float]] = []
+        self.diag: list[tuple[float, ...]] = []
+        self.writer = ArrayWriter(TORQUE_COLUMNS)
+        self.diag_writer = ArrayWriter(("k", *self.labels))
+        q = stream_qos(self.depth)
+        self.pub = self.publisher(Float64MultiArray, "slave/tau_cmd", q)
+        self.diag_pub = (self.publisher(Float64MultiArray, "~/diagnostics", q)
+                         if self.labels else None)
+        self.create_subscription(JointState, "master/joint_states", self.on_master, q)
+        self.create_subscription(JointState, "slave/joint_states", self.on_slave, q)
+
+    def on_master(self, msg: JointState) -> None:
+        """A master sample."""
+        self._receive("master", msg)
+
+    def on_slave(self, msg: JointState) -> None:
+        """A slave sample."""
+        self._receive("slave", msg)
+
+    def _receive(self, robot: str, msg: JointState) -> None:
+        try:
+            k, sample = check_joint_state(msg, self.h_ns)
+            if k != self.expect[robot]:
+                raise RejectedMessage(f"sample {k}, expected {self.expect[robot]}")
+        except RejectedMessage as exc:
+            self.reject(f"{robot}/joint_states", exc)
+            return
+        self.expect[robot] += 1
+        self.inbox[robot].append(sample)
+        m, s = self.inbox["master"], self.inbox["slave"]
+        while m and s and not self.done:
+            k = self.k
+            u = self.ctrl.step(k, k * self.h, m.popleft(), s.popleft())
+            self.cmds.append(u)
+            self.pub.publish(self.writer.fill(k, u))
+            self.n_published += 1
+            if self.diag_pub is not None:
+                d = tuple(self.ctrl.diagnostics)
+                self.diag.append(d)
+                self.diag_pub.publish(self.diag_writer.fill(k, d))
+                self.n_published += 1
+            self.k += 1
+            if k == self.n:
+                self.mark_done()
+
+    def report(self) -> None:
+        """Rejected messages and the controller's own event counters."""
+        super().report()
+        events = dict(getattr(self.ctrl, "events", {}))
+        if events:
+            self.get_logger().info(f"controller events: {events}")
+
+    def record(self) -> dict[str, np.ndarray]:
+        """``tau_cmd``, ``diagnostics``, ``diagnostic_labels``, ``events`` (JSON)."""
+        import json
+        return {"tau_cmd": np.asarray(self.cmds, dtype=float).reshape(-1, 2),
+                "diagnostics": (np.asarray(self.diag, dtype=float) if self.labels
+                                else np.zeros((len(self.cmds), 0))),
+                "diagnostic_labels": np.asarray(self.labels, dtype=str),
+                "events": np.asarray(json.dumps(dict(getattr(self.ctrl, "events", {}))))}
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (``python -m ros_fdsmc.nodes.controller``)."""
+    sys.exit(run_node(SlaveControllerNode, args))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,187 @@
+"""What every node of the graph shares: the scenario parameters, rejection counting, finishing.
+
+Each node declares the same scenario parameters (``scenario``, ``controller``,
+``delay_placement``, ``duration``, ``L``, ``param_files``, ...) and builds the very same
+validated :class:`~ros_fdsmc.sim.scenario.Scenario` with
+:func:`~ros_fdsmc.sim.scenario.build_scenario`, then takes its own part of it. Its physical
+parameters are declared too (so ``ros2 param`` shows them), initialised from the scenario, and an
+override that disagrees with the parameter files (``-p name:=value``) is refused at start-up.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.duration import Duration
+from rclpy.exceptions import ParameterException, ParameterUninitializedException
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.task import Future
+from std_msgs.msg import UInt64
+
+from ros_fdsmc.control.factory import controller_config
+from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
+from ros_fdsmc.nodes.qos import history_depth, latest_qos
+from ros_fdsmc.sim.reference import slave_delay_steps
+from ros_fdsmc.sim.scenario import Scenario, build_scenario
+
+EXECUTORS = ("events", "single")
+
+#: (name, default, description) of the scenario parameters every node declares.
+SCENARIO_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
+    ("scenario", "sync-nominal", "chaos | sync-nominal | sync-uncertain"),
+    ("controller", "pd", "slave controller type (make_controller)"),
+    ("delay_placement", "through-relay", "through-relay | at-actuator"),
+    ("duration", 20.0, "simulated time (s), a whole number of control periods"),
+    ("L", -1.0, "dead time (s) of the chaos robot or of the master; < 0: from the files"),
+    ("param_files", Parameter.Type.STRING_ARRAY,
+     "user parameter files merged over msgs_config/params/default.yaml, in order"),
+    ("window", 64, "back-pressure window: a simulator publishes sample k only once "
+                   "/clock >= t_(k - window); whole number >= 1"),
+    ("executor", "events", "events (rclpy.experimental.EventsExecutor) | single"),
+    ("record_path", "", "write this node's trajectory (.npz) here when done; '' = off"),
+)
+
+
+class GraphNode(Node):
+    """Base of the graph's nodes (do not run it on its own).
+
+    Parameters
+    ----------
+    name : str
+        Default node name (``-r __node:=...`` renames it).
+    **kwargs
+        Passed to :class:`rclpy.node.Node` (``context=``, ``parameter_overrides=``, ...).
+    """
+
+    def __init__(self, name: str, **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        self.rejected: dict[str, int] = {}
+        self.n_published = 0
+        self.done_future = Future()
+        self._own_pubs: list = []
+        for pname, default, text in SCENARIO_PARAMETERS:
+            self.declare_parameter(pname, default, ParameterDescriptor(description=text))
+        self.scenario = self._build_scenario()
+        sc = self.scenario
+        self.h = sc.control_period
+        self.h_ns = period_ns(self.h)
+        self.n = sc.n_steps
+        self.window = self._int_param("window", 1)
+        d_max = max(sc.master.delay_steps, sc.slave.delay_steps if sc.slave else 0)
+        self.depth = history_depth(self.window, d_max)
+        self.executor_kind = self._param("executor")
+        if self.executor_kind not in EXECUTORS:
+            raise ParameterError(f"`executor` = {self.executor_kind!r} must be one of "
+                                 f"{', '.join(EXECUTORS)}")
+        self.mirror_parameters({"control_period": sc.control_period,
+                                "reference_amplitude": sc.reference.amplitude,
+                                "reference_omega": sc.reference.omega}, files=False)
+        self._rejected_pub = self.create_publisher(UInt64, "~/rejected", latest_qos())
+
+    # -- parameters -------------------------------------------------------------------------
+    def _param(self, name: str) -> Any:
+        try:
+            return self.get_parameter(name).value
+        except ParameterUninitializedException:
+            return None
+
+    def _int_param(self, name: str, minimum: int) -> int:
+        v = self._param(name)
+        if isinstance(v, bool) or not isinstance(v, int) or v < minimum:
+            raise ParameterError(f"`{name}` = {v!r} must be a whole number >= {minimum}")
+        return v
+
+    def _build_scenario(self) -> Scenario:
+        L = self._param("L")
+        ctrl = controller_config(self._param("controller"), self._param("delay_placement"))
+        return build_scenario(self._param("scenario"),
+                              param_files=list(self._param("param_files") or []),
+                              duration=self._param("duration"),
+                              L=None if L is None or L < 0 else L, controller=ctrl)
+
+    def mirror_parameters(self, derived: dict[str, Any], files: bool = True) -> None:
+        """Declare this node's parameters from the scenario and refuse disagreeing overrides.
+
+        ``derived`` maps names to the values the scenario computed; the node's block of the
+        parameter files (``scenario.params[node_name]``) is declared as well.
+        """
+        own = dict(self.scenario.params.get(self.get_name(), {})) if files else {}
+        own.update(derived)
+        for pname, value in own.items():
+            if self.has_parameter(pname):
+                continue
+            if isinstance(value, float) and not math.isfinite(value):
+                continue
+            self.declare_parameter(pname, value, ParameterDescriptor(
+                description="from the scenario (parameter files); read-only in effect"))
+            got = self._param(pname)
+            if not _same(got, value):
+                raise ParameterError(
+                    f"`{self.get_name()}.{pname}` = {got!r} disagrees with the parameter files "
+                    f"({value!r}); set it in a --params file so every node sees it")
+
+    # -- helpers for subclasses ---------------------------------------------------------------
+    def slave_depth(self) -> int:
+        """Delay-line depth of the slave relay (0 for ``at-actuator``)."""
+        return slave_delay_steps(self.scenario)
+
+    def publisher(self, msg_type, topic: str, qos):
+        """Create a publisher that :meth:`finalize` waits on."""
+        pub = self.create_publisher(msg_type, topic, qos)
+        self._own_pubs.append(pub)
+        return pub
+
+    def reject(self, topic: str, exc: RejectedMessage) -> None:
+        """Count and log (rate-limited) a rejected message; publish the running total."""
+        self.rejected[topic] = self.rejected.get(topic, 0) + 1
+        total = sum(self.rejected.values())
+        self.get_logger().warning(f"rejected a message on {topic}: {exc} ({total} rejected so "
+                                  "far; waiting for a valid one)", throttle_duration_sec=1.0)
+        self._rejected_pub.publish(UInt64(data=total))
+
+    def mark_done(self) -> None:
+        """The node has produced and consumed everything its part of the run needs."""
+        if not self.done_future.done():
+            self.done_future.set_result(True)
+
+    @property
+    def done(self) -> bool:
+        """Whether :meth:`mark_done` was called."""
+        return self.done_future.done()
+
+    def record(self) -> dict[str, np.ndarray]:
+        """This node's part of the trajectory (overridden)."""
+        return {}
+
+    def finalize(self, timeout_s: float = 5.0) -> None:
+        """Wait until every published message is acknowledged, then write ``record_path``."""
+        for pub in self._own_pubs:
+            pub.wait_for_all_acked(Duration(seconds=timeout_s))
+        path = self._param("record_path")
+        if path:
+            rec = self.record()
+            rec["n_published"] = np.asarray(self.n_published)
+            rec["rejected"] = np.asarray(sum(self.rejected.values()))
+            with open(path, "wb") as fh:
+                np.savez(fh, **rec)
+
+    def report(self) -> None:
+        """Log the rejection counters (called at shutdown)."""
+        if self.rejected:
+            self.get_logger().warning(f"rejected messages: {self.rejected}")
+        else:
+            self.get_logger().info("no rejected messages")
+
+
+def _same(a: Any, b: Any) -> bool:
+    if isinstance(a, float) and isinstance(b, float | int) and not isinstance(b, bool):
+        return math.isclose(a, b, rel_tol=1e-12, abs_tol=1e-15)
+    return a == b
+
+
+PARAMETER_EXCEPTIONS = (ParameterError, ParameterException)

@@ -1,0 +1,73 @@
+"""Master PD node: the master's own PD on the reference (Fig. 1b), one command per sample.
+
+Subscribes ``master/joint_states``; for sample ``k`` publishes
+``u_m[k] = pd_torque(t_k, x_m[k])`` on ``master/tau_cmd`` (through the master's relay).
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+import numpy as np
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.messages import (
+    TORQUE_COLUMNS,
+    ArrayWriter,
+    RejectedMessage,
+    check_joint_state,
+)
+from ros_fdsmc.nodes.qos import stream_qos
+from ros_fdsmc.nodes.spin import run_node
+
+
+class MasterPDNode(GraphNode):
+    """``u_m = K_p (theta_d - theta_m) + K_d (dtheta_d - dtheta_m)`` per sample (N*m)."""
+
+    def __init__(self, name: str = "master_pd", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        sc = self.scenario
+        self.ref, self.gains = sc.reference, sc.master_pd
+        self.mirror_parameters({"K_p": self.gains.K_p, "K_d": self.gains.K_d})
+        self.next_k = 0
+        self.cmds: list[tuple[float, float]] = []
+        self.writer = ArrayWriter(TORQUE_COLUMNS)
+        self.pub = self.publisher(Float64MultiArray, "master/tau_cmd", stream_qos(self.depth))
+        self.create_subscription(JointState, "master/joint_states", self.on_state,
+                                 stream_qos(self.depth))
+
+    def on_state(self, msg: JointState) -> None:
+        """Command of the sample the state belongs to."""
+        try:
+            k, x = check_joint_state(msg, self.h_ns)
+            if k != self.next_k:
+                raise RejectedMessage(f"sample {k}, expected {self.next_k}")
+        except RejectedMessage as exc:
+            self.reject("master/joint_states", exc)
+            return
+        if self.done:
+            return
+        self.next_k += 1
+        u = pd_torque(k * self.h, x, self.ref, self.gains)
+        self.cmds.append(u)
+        self.pub.publish(self.writer.fill(k, u))
+        self.n_published += 1
+        if k == self.n:
+            self.mark_done()
+
+    def record(self) -> dict[str, np.ndarray]:
+        """``tau_cmd``: the master's command per sample (N*m)."""
+        return {"tau_cmd": np.asarray(self.cmds, dtype=float).reshape(-1, 2)}
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (``python -m ros_fdsmc.nodes.master_pd``)."""
+    sys.exit(run_node(MasterPDNode, args))
+
+
+if __name__ == "__main__":
+    main()

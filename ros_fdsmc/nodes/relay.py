@@ -1,0 +1,79 @@
+"""Delay relay node: the dead time ``L = d h`` of one robot as a re-stamping FIFO.
+
+``relay_master`` / ``relay_slave`` (parameter ``robot`` defaults to the name without
+``relay_``). The command of sample ``k`` (``<robot>/tau_cmd``) is published as the applied torque
+of sample ``k + d`` (``<robot>/tau_applied``); at start-up the relay pre-publishes ``d`` zero
+samples ``0 .. d - 1`` (the history ``tau = 0`` for ``t < 0``). This is exactly
+:class:`ros_fdsmc.core.delay.DelayLine` (``push(u[k])`` returns ``u[k - d]``, zero before) with
+the output shifted ``d`` samples ahead, and those ``d`` samples are the simulator's lookahead.
+``d = 0`` (``at-actuator`` placement of the slave) passes each command straight through.
+"""
+
+from __future__ import annotations
+
+import sys
+from typing import Any
+
+from rcl_interfaces.msg import ParameterDescriptor
+from std_msgs.msg import Float64MultiArray
+
+from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.messages import TORQUE_COLUMNS, ArrayWriter, RejectedMessage, check_array
+from ros_fdsmc.nodes.qos import stream_qos
+from ros_fdsmc.nodes.spin import run_node
+
+
+class DelayRelayNode(GraphNode):
+    """Dead time of the robot named by the ``robot`` parameter."""
+
+    def __init__(self, name: str = "relay_master", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        default = self.get_name().removeprefix("relay_")
+        self.declare_parameter("robot", default, ParameterDescriptor(
+            description="master | slave: relays <robot>/tau_cmd to <robot>/tau_applied"))
+        robot = self._param("robot")
+        sc = self.scenario
+        if robot == "master":
+            setup, d = sc.master, sc.master.delay_steps
+        elif robot == "slave" and sc.slave is not None:
+            setup, d = sc.slave, self.slave_depth()
+        else:
+            from ros_fdsmc.errors import ParameterError
+            raise ParameterError(f"`robot` = {robot!r} must be master or slave (slave only in "
+                                 f"sync scenarios; `scenario` = {sc.name!r})")
+        self.d = d
+        self.mirror_parameters({"dead_time": setup.dead_time, "delay_steps": d})
+        self.next_cmd = 0
+        self.writer = ArrayWriter(TORQUE_COLUMNS)
+        self.pub = self.publisher(Float64MultiArray, f"{robot}/tau_applied",
+                                  stream_qos(self.depth))
+        self.create_subscription(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd,
+                                 stream_qos(self.depth))
+        for k in range(min(d, self.n + 1)):  # the zero history: the simulator's lookahead
+            self.pub.publish(self.writer.fill(k, (0.0, 0.0)))
+            self.n_published += 1
+
+    def on_cmd(self, msg: Float64MultiArray) -> None:
+        """Re-stamp the command of sample ``k`` as the applied torque of sample ``k + d``."""
+        try:
+            k, tau = check_array(msg, 2)
+            if k != self.next_cmd:
+                raise RejectedMessage(f"command of sample {k}, expected {self.next_cmd}")
+        except RejectedMessage as exc:
+            self.reject(f"{self._param('robot')}/tau_cmd", exc)
+            return
+        self.next_cmd += 1
+        if k + self.d <= self.n:
+            self.pub.publish(self.writer.fill(k + self.d, tau))
+            self.n_published += 1
+        if k == self.n:
+            self.mark_done()
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (``python -m ros_fdsmc.nodes.relay --ros-args -r __node:=relay_slave``)."""
+    sys.exit(run_node(DelayRelayNode, args))
+
+
+if __name__ == "__main__":
+    main()

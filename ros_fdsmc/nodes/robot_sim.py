@@ -1,0 +1,112 @@
+"""Robot simulator node: one two-link robot (Eq. 17-22), advanced by RK4 one period at a time.
+
+Run as ``/master`` and as ``/slave`` (``-r __node:=master``). Lockstep: it publishes sample
+``k`` on ``~/joint_states`` and advances ``k -> k + 1`` only when the applied torque of sample
+``k`` (``~/tau_applied``, from its delay relay) is there and the graph's progress
+acknowledgement ``/clock`` has reached ``t_(k + 1 - window)``. ``effort`` of sample ``k + 1`` is
+the torque it was advanced with.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections import deque
+from typing import Any
+
+import numpy as np
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from ros_fdsmc.core.integrator import rk4_period
+from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.messages import (
+    JointStateWriter,
+    RejectedMessage,
+    check_array,
+    clock_ns,
+)
+from ros_fdsmc.nodes.qos import latest_qos, stream_qos
+from ros_fdsmc.nodes.spin import run_node
+
+
+class RobotSimNode(GraphNode):
+    """Simulator of the robot named like the node (``master`` or ``slave``)."""
+
+    def __init__(self, name: str = "master", **kwargs: Any) -> None:
+        super().__init__(name, **kwargs)
+        sc = self.scenario
+        robot = self.get_name()
+        setup = {"master": sc.master, "slave": sc.slave}.get(robot)
+        if setup is None:
+            from ros_fdsmc.errors import ParameterError
+            raise ParameterError(f"node name {robot!r} must be master or slave (slave only in "
+                                 f"sync scenarios; `scenario` = {sc.name!r})")
+        self.setup = setup
+        self.mirror_parameters({"preset": sc.params.get(robot, {}).get("preset", "nominal"),
+                                "substeps": setup.substeps, **setup.params.as_dict()})
+        self.coeffs = setup.params.coeffs
+        self.x: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
+        self.k = 0
+        self.ack_k = -1
+        self.applied: deque[tuple[float, float]] = deque()
+        self.next_applied = 0
+        self.rows: list[tuple[float, ...]] = []
+        self.writer = JointStateWriter(self.h_ns)
+        self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))
+        self.create_subscription(Float64MultiArray, "~/tau_applied", self.on_applied,
+                                 stream_qos(self.depth))
+        self.create_subscription(Clock, "/clock", self.on_clock, latest_qos())
+        self.pub.publish(self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
+        self.n_published += 1
+
+    def on_applied(self, msg: Float64MultiArray) -> None:
+        """Buffer the applied torque of the next sample; advance as far as possible."""
+        try:
+            k, tau = check_array(msg, 2)
+            if k != self.next_applied:
+                raise RejectedMessage(f"applied torque of sample {k}, expected "
+                                      f"{self.next_applied}")
+        except RejectedMessage as exc:
+            self.reject("~/tau_applied", exc)
+            return
+        self.next_applied += 1
+        self.applied.append(tau)
+        self._advance()
+
+    def on_clock(self, msg: Clock) -> None:
+        """The graph's progress acknowledgement (monotone: only the newest matters)."""
+        k = clock_ns(msg) // self.h_ns
+        if k > self.ack_k:
+            self.ack_k = k
+            self._advance()
+
+    def _advance(self) -> None:
+        n, h, coeffs, subs = self.n, self.h, self.coeffs, self.setup.substeps
+        while self.applied and not self.done:
+            if self.k == n:  # the applied torque of the last sample, for the record
+                self.rows.append((*self.x, *self.applied.popleft()))
+                self.mark_done()
+                return
+            if self.ack_k < self.k + 1 - self.window:
+                return  # back-pressure: a consumer is behind
+            tau = self.applied.popleft()
+            self.rows.append((*self.x, *tau))
+            self.x = rk4_period(self.x, tau[0], tau[1], coeffs, h, subs, math)
+            self.k += 1
+            self.pub.publish(self.writer.fill(self.k, self.x, tau))
+            self.n_published += 1
+
+    def record(self) -> dict[str, np.ndarray]:
+        """``rows``: (theta1, theta2, dtheta1, dtheta2, tau_app1, tau_app2) per sample."""
+        return {"rows": np.asarray(self.rows, dtype=float).reshape(-1, 6)}
+
+
+def main(args: list[str] | None = None) -> None:
+    """Run the node (``python -m ros_fdsmc.nodes.robot_sim --ros-args -r __node:=slave``)."""
+    sys.exit(run_node(RobotSimNode, args))
+
+
+if __name__ == "__main__":
+    main()

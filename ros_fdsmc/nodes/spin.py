@@ -1,0 +1,70 @@
+"""Executors and the ``main()`` every node module shares.
+
+The hot path is subscription callbacks only; ``rclpy.experimental.EventsExecutor`` runs a
+callback in ≈ 12 µs against ≈ 70 µs for the ``SingleThreadedExecutor`` on this machine, so it is
+the default, with ``-p executor:=single`` as the fallback.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+
+import rclpy
+from rclpy.context import Context
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+
+from ros_fdsmc.nodes.graph_node import PARAMETER_EXCEPTIONS, GraphNode
+
+#: Exit status of a node refused at start-up (invalid parameter).
+EXIT_PARAMETER = 2
+#: Exit status of a node stopped before its part of the run was complete.
+EXIT_INTERRUPTED = 130
+
+
+def make_executor(kind: str, context: Context | None = None):
+    """``events`` -> ``EventsExecutor``; ``single`` -> ``SingleThreadedExecutor``."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
+    return SingleThreadedExecutor(context=context)
+
+
+def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
+    """Create ``cls``, spin it until its part of the run is done, finish it; return the status.
+
+    An invalid parameter is logged as one line naming it and gives :data:`EXIT_PARAMETER`.
+    """
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = cls()
+    except PARAMETER_EXCEPTIONS as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        rclpy.logging.get_logger(cls.__name__).fatal(f"invalid parameter: {msg}")
+        print(f"invalid parameter: {msg}", file=sys.stderr, flush=True)
+        rclpy.try_shutdown()
+        return EXIT_PARAMETER
+    t0 = time.perf_counter()
+    executor = make_executor(node.executor_kind)
+    executor.add_node(node)
+    status = EXIT_INTERRUPTED
+    try:
+        # EventsExecutor (rclpy 7.1.6) busy-loops and ignores shutdown when this is called
+        # without a timeout: spin in bounded slices instead.
+        while not node.done and node.context.ok():
+            executor.spin_until_future_complete(node.done_future, timeout_sec=1.0)
+        if node.done:
+            node.finalize()
+            status = 0
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        node.report()
+        wall = time.perf_counter() - t0
+        node.get_logger().info(f"cpu {time.process_time():.2f} s (process), wall {wall:.2f} s "
+                               f"(spinning), {node.n_published} messages published")
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return status
