@@ -16,7 +16,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import subprocess
 import sys
 import time
 from pathlib import Path
@@ -167,26 +166,33 @@ def run(args: argparse.Namespace) -> int:
     (out / "report.md").write_text(render("Reproduction of Gholipour et al. (FDSMC)", intro,
                                           ours, sections, figs))
     print(f"results in {out.resolve()}/: report.md (open it first), metrics.json, "
-          f"figures, bags/")
+          f"figures")
     return 0
 
 
 def _master_slave(scen: str, duration: float, out: Path, use_graph: bool):
-    """Run one master-slave scenario through the graph (recorded), else the reference."""
+    """Run one master-slave scenario through the node graph, else the reference simulation.
+
+    (Recording the graph into a bag from the launcher is not wired yet: the graph's own
+    trajectories, bit-identical to the reference, are analysed.)
+    """
+    from ros_fdsmc.cli.common import ProgressLine
     from ros_fdsmc.control.factory import controller_config
+    from ros_fdsmc.errors import FdsmcError
     from ros_fdsmc.sim import build_scenario, simulate
 
-    if use_graph:
-        from ros_fdsmc.analysis.run_data import load_run
-
-        bag = out / "bags" / f"{scen}-fdsmc"
-        cmd = [sys.executable, "-m", "ros_fdsmc", "run", "--scenario", scen, "--controller",
-               "fdsmc", "--duration", str(duration), "--bag", str(bag), "--force"]
-        log(f"{scen}: {' '.join(cmd[2:])}")
-        proc = subprocess.run(cmd, text=True)
-        if proc.returncode == 0 and (bag / "metadata.yaml").exists():
-            return load_run(bag), f"node graph, bag {bag}"
-        log(f"{scen}: the graph run did not produce a bag (exit {proc.returncode}); "
-            "falling back to the reference simulation")
     sc = build_scenario(scen, duration=duration, controller=controller_config("fdsmc"))
+    if use_graph:
+        from ros_fdsmc.nodes.launch import GraphOptions, run_graph
+
+        log(f"{scen}: starting the node graph for {duration:g} s (7 processes)")
+        try:
+            g = run_graph(GraphOptions(scenario=scen, controller="fdsmc", duration=duration),
+                          progress=ProgressLine(f"reproduce {scen}", sc.control_period))
+            (out / scen).mkdir(parents=True, exist_ok=True)
+            g.result.save(out / scen / "graph.npz")
+            return g.result, (f"node graph, real-time factor {g.rtf:.2f}, "
+                              f"{g.messages} messages")
+        except FdsmcError as exc:
+            log(f"{scen}: the graph run failed ({exc}); using the reference simulation")
     return simulate(sc), "reference simulation"
