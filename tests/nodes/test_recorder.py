@@ -28,6 +28,7 @@ from ros_fdsmc.bench.recording import (  # noqa: E402
     sample_stream,
     start_recorder,
 )
+from ros_fdsmc.errors import BagError  # noqa: E402
 from ros_fdsmc.nodes.recorder import Recorder, make_executor, stamp_from_data0  # noqa: E402
 
 pytestmark = pytest.mark.graph
@@ -111,7 +112,10 @@ def _stream_into_subprocess(bag, n_samples, end_signal):
             while True:
                 with warnings.catch_warnings():  # polling a bag still open: recovery expected
                     warnings.simplefilter("ignore", BagRecoveryWarning)
-                    got = sum(1 for r in read_raw(bag) if r[0] != "/run_config")
+                    try:
+                        got = sum(1 for r in read_raw(bag) if r[0] != "/run_config")
+                    except BagError:  # no chunk complete yet
+                        got = 0
                 if got == len(stream):
                     break
                 assert time.monotonic() < deadline, f"only {got} messages flushed"
