@@ -43,7 +43,7 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """Build the scenario the options describe."""
     from ros_fdsmc.control.factory import controller_config
 
-    ctrl = controller_config(args.controller, args.delay_placement, args.params)
+    ctrl = controller_config(args.controller, args.delay_placement)
     return build_scenario(args.scenario, param_files=args.params, duration=args.duration,
                           L=args.L, controller=ctrl)
 

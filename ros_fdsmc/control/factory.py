@@ -43,8 +43,7 @@ def preset(kind: str, delay_placement: str) -> FDSMCConfig | SMCConfig | None:
     return None
 
 
-def controller_config(kind: str, delay_placement: str = "through-relay",
-                      param_files: list | None = None) -> dict:
+def controller_config(kind: str, delay_placement: str = "through-relay") -> dict:
     """The slave controller's record for a scenario: type, placement (overrides come from
     the ``controller`` block of the parameter files when the scenario is built)."""
     return {"type": choice("controller", kind, CONTROLLERS),

@@ -294,12 +294,13 @@ class FDSMCController:
             o1 = o2 = 0.0
         h = self.h
         q1, q2, v1, v2 = x
-        for u in self._flight.pending():  # semi-implicit Euler, one model call per period
+        flight = self._flight.pending()
+        for u in flight:  # semi-implicit Euler, one model call per period
             b1, b2 = acceleration(q2, v1, v2, u[0] + o1, u[1] + o2, self.c_hat)
             v1, v2 = v1 + h * b1, v2 + h * b2
             q1, q2 = q1 + h * v1, q2 + h * v2
         x = (q1, q2, v1, v2)
-        last = self._flight.pending()[-1] if self.delay_steps else self._out
+        last = flight[-1] if flight else self._out
         a = acceleration(x[1], x[2], x[3], last[0], last[1], self.c_hat)
         return x, a
 

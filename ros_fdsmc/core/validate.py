@@ -47,14 +47,6 @@ def in_open_interval(name: str, value: object, lo: float, hi: float) -> float:
     return out
 
 
-def in_closed_interval(name: str, value: object, lo: float, hi: float) -> float:
-    """Return ``value`` as a float in the closed interval [lo, hi]."""
-    out = as_float(name, value)
-    if not lo <= out <= hi:
-        raise ParameterError(f"`{name}` = {value!r} must lie in [{lo}, {hi}]")
-    return out
-
-
 def positive_int(name: str, value: object) -> int:
     """Return ``value`` as an int >= 1."""
     if isinstance(value, bool) or not isinstance(value, int | float):
