@@ -19,6 +19,7 @@ from ros_fdsmc.errors import DataError
 from ros_fdsmc.sim.result import RobotTrace, SimResult
 
 ROBOTS = ("master", "slave")
+DIAG_TOPIC = "/controller/diagnostics"
 
 
 def _robot_topics(robot: str) -> dict[str, str]:
@@ -26,8 +27,11 @@ def _robot_topics(robot: str) -> dict[str, str]:
             "app": f"/{robot}/tau_applied"}
 
 
-def load_run(bag: str | Path) -> SimResult:
+def load_run(bag: str | Path, workers: int | None = None) -> SimResult:
     """Read a graph bag into a :class:`SimResult` (``slave`` is None when not recorded).
+
+    Topics are decoded in parallel over ``workers`` processes (default: the machine's cores;
+    deserialisation dominates the cost).
 
     Raises
     ------
@@ -36,31 +40,26 @@ def load_run(bag: str | Path) -> SimResult:
     DataError
         The bag lacks the master's joint states.
     """
-    from ros_fdsmc.bag import info, read_messages
+    from ros_fdsmc.bag import info, open_bag
 
-    meta = info(bag)
-    present = {t.name for t in meta.topics}
+    opened = open_bag(bag)
+    if opened.metadata is not None:  # closed properly: the metadata lists the topics
+        present = {t["topic_metadata"]["name"]
+                   for t in opened.metadata.get("topics_with_message_count", [])}
+        meta = opened.metadata
+    else:  # not closed: scan (and warn) once
+        scanned = info(opened)
+        present = {t.name for t in scanned.topics}
+        meta = scanned
     need = _robot_topics("master")["js"]
     if need not in present:
         raise DataError(f"bag {str(bag)!r} has no {need} topic (has: {sorted(present)}); "
                         "it is not a recording of the master-slave graph")
     robots = [r for r in ROBOTS if _robot_topics(r)["js"] in present]
     wanted = [t for r in robots for t in _robot_topics(r).values() if t in present]
-    diag_topic = "/controller/diagnostics"
-    if diag_topic in present:
-        wanted.append(diag_topic)
-    rows: dict[str, list] = {t: [] for t in wanted}
-    labels: tuple[str, ...] = ()
-
-    for topic, _typ, _stamp, msg in read_messages(bag, wanted):
-        if topic.endswith("joint_states"):
-            s = msg.header.stamp
-            rows[topic].append((s.sec * 1_000_000_000 + s.nanosec, *msg.position,
-                                *msg.velocity))
-        else:
-            rows[topic].append(tuple(msg.data))
-            if topic == diag_topic and not labels and msg.layout.dim:
-                labels = tuple(msg.layout.dim[0].label.split(",")[1:])
+    if DIAG_TOPIC in present:
+        wanted.append(DIAG_TOPIC)
+    rows, labels = _read_topics(str(bag), wanted, workers)
     js = np.asarray(rows[_robot_topics("master")["js"]], dtype=float)
     if len(js) < 2:
         raise DataError(f"bag {str(bag)!r} holds fewer than 2 master samples")
@@ -71,9 +70,9 @@ def load_run(bag: str | Path) -> SimResult:
         tp = _robot_topics(r)
         traces[r] = RobotTrace(theta=_place(rows[tp["js"]], n1, (1, 2), h_ns, stamp=True),
                                dtheta=_place(rows[tp["js"]], n1, (3, 4), h_ns, stamp=True),
-                               tau_cmd=_place(rows.get(tp["cmd"], []), n1, (1, 2)),
-                               tau_app=_place(rows.get(tp["app"], []), n1, (1, 2)))
-    diag = (_place(rows[diag_topic], n1, tuple(range(1, 1 + len(labels))))
+                               tau_cmd=_place(rows.get(tp["cmd"], np.empty((0, 3))), n1, (1, 2)),
+                               tau_app=_place(rows.get(tp["app"], np.empty((0, 3))), n1, (1, 2)))
+    diag = (_place(rows[DIAG_TOPIC], n1, tuple(range(1, 1 + len(labels))))
             if labels else np.zeros((n1, 0)))
     scenario = _run_config(meta)
     return SimResult(t=np.arange(n1) * (h_ns * 1e-9), master=traces["master"],
@@ -81,13 +80,51 @@ def load_run(bag: str | Path) -> SimResult:
                      scenario=scenario)
 
 
-def _place(rows: list, n1: int, cols: tuple[int, ...], h_ns: int | None = None,
+def _decode(bag: str, topics: list[str]) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
+    """Decode ``topics`` of ``bag`` into one float array per topic (column 0: stamp or k)."""
+    from ros_fdsmc.bag import read_messages
+
+    rows: dict[str, list] = {t: [] for t in topics}
+    labels: tuple[str, ...] = ()
+    for topic, _typ, _stamp, msg in read_messages(bag, topics):
+        if topic.endswith("joint_states"):
+            s = msg.header.stamp
+            rows[topic].append((s.sec * 1_000_000_000 + s.nanosec, *msg.position,
+                                *msg.velocity))
+        else:
+            rows[topic].append(tuple(msg.data))
+            if topic == DIAG_TOPIC and not labels and msg.layout.dim:
+                labels = tuple(msg.layout.dim[0].label.split(",")[1:])
+    return {t: np.asarray(v, dtype=float) for t, v in rows.items()}, labels
+
+
+def _read_topics(bag: str, topics: list[str], workers: int | None):
+    """:func:`_decode` split over processes, one share of the topics each."""
+    import os
+    import warnings
+
+    n = min(len(topics), workers or os.cpu_count() or 1)
+    if n <= 1:
+        return _decode(bag, topics)
+    from concurrent.futures import ProcessPoolExecutor
+
+    shares = [topics[i::n] for i in range(n)]
+    rows: dict[str, np.ndarray] = {}
+    labels: tuple[str, ...] = ()
+    with warnings.catch_warnings(), ProcessPoolExecutor(max_workers=n) as ex:
+        for part, lab in ex.map(_decode, [bag] * n, shares):
+            rows.update(part)
+            labels = labels or lab
+    return rows, labels
+
+
+def _place(rows: np.ndarray, n1: int, cols: tuple[int, ...], h_ns: int | None = None,
            stamp: bool = False) -> np.ndarray:
     """Put each row at its sample index (column 0: ``k``, or a stamp in ns); NaN where absent."""
     out = np.full((n1, len(cols)), np.nan)
-    if not rows:
-        return out
     a = np.asarray(rows, dtype=float)
+    if a.size == 0:
+        return out
     k = np.rint(a[:, 0] / h_ns).astype(np.int64) if stamp else np.rint(a[:, 0]).astype(np.int64)
     ok = (k >= 0) & (k < n1)
     out[k[ok]] = a[ok][:, list(cols)]
@@ -95,10 +132,12 @@ def _place(rows: list, n1: int, cols: tuple[int, ...], h_ns: int | None = None,
 
 
 def _run_config(meta: Any) -> dict[str, Any]:
+    """The stored run configuration, from a BagInfo or the raw metadata mapping."""
     cfg = getattr(meta, "run_config", None)
     if isinstance(cfg, dict):
         return cfg
-    custom = getattr(meta, "custom_data", {}) or {}
+    custom = (meta.get("custom_data") if isinstance(meta, dict)
+              else getattr(meta, "custom_data", None)) or {}
     try:
         return json.loads(custom.get("run_config", "{}"))
     except (TypeError, ValueError):

@@ -527,12 +527,16 @@ def info(path: str | Path | Bag) -> BagInfo:
 
 # -- reading ---------------------------------------------------------------------------------
 def _check_topics(scans: list[_Scan], topics: Iterable[str] | None) -> set[str] | None:
+    return _wanted({ch.topic for s in scans for ch in s.channels.values()}, topics)
+
+
+def _wanted(available: set[str], topics: Iterable[str] | None) -> set[str] | None:
+    """``topics`` as a set (None = all), or BagError naming the unknown ones."""
     if topics is None:
         return None
     if isinstance(topics, str):
         topics = [topics]
     wanted = set(topics)
-    available = {ch.topic for s in scans for ch in s.channels.values()}
     missing = sorted(wanted - available)
     if missing:
         raise BagError(
@@ -561,6 +565,35 @@ def _read(
     return scans, rows
 
 
+def _indexed_rows(bag: Bag, topics: Iterable[str] | None, known_types=None):
+    """Messages of a properly closed bag through its MCAP index (rosbags' reader): no full
+    record scan. ``None`` when the bag was not closed properly or the index is unusable; then
+    the callers fall back to the streaming scan (which also recovers truncated files)."""
+    if bag.metadata is None:
+        return None
+    from rosbags.rosbag2 import Reader
+
+    try:
+        reader = Reader(bag.path)
+        reader.open()
+    except Exception:  # noqa: BLE001 - any failure: let the scanning path decide
+        return None
+    wanted = _wanted({c.topic for c in reader.connections}, topics)
+    conns = [c for c in reader.connections if wanted is None or c.topic in wanted]
+    if known_types is not None and any(c.msgtype not in known_types for c in conns):
+        reader.close()  # a type only the bag defines: the scanning path registers it
+        return None
+
+    def rows():
+        try:
+            for conn, stamp, raw in reader.messages(connections=conns):
+                yield conn.topic, conn.msgtype, stamp, raw
+        finally:
+            reader.close()
+
+    return rows()
+
+
 def read_raw(
     path: str | Path | Bag, topics: Iterable[str] | None = None
 ) -> Iterator[tuple[str, str, int, bytes]]:
@@ -584,7 +617,12 @@ def read_raw(
     BagRecoveryWarning
         The bag was not closed properly; the recovered messages are yielded.
     """
-    scans, rows = _read(open_bag(path), topics)
+    bag = open_bag(path)
+    fast = _indexed_rows(bag, topics)
+    if fast is not None:
+        yield from fast
+        return
+    scans, rows = _read(bag, topics)
     for _t, i, j, cid in rows:
         scan = scans[i]
         _cid, t, data = scan.messages[j]
@@ -615,7 +653,14 @@ def read_messages(
     Messages are deserialised with rosbags' Jazzy typestore; types it lacks are registered
     from the definitions stored in the bag. Same errors and warning as :func:`read_raw`.
     """
-    scans, rows = _read(open_bag(path), topics)
+    bag = open_bag(path)
+    store = jazzy_typestore()
+    fast = _indexed_rows(bag, topics, known_types=store.fielddefs)
+    if fast is not None:
+        for topic, msgtype, stamp, raw in fast:
+            yield topic, msgtype, stamp, _deserialize(store, raw, msgtype, topic, stamp)
+        return
+    scans, rows = _read(bag, topics)
     bag_types = {
         s.schemas[ch.schema_id].name: s.schemas[ch.schema_id].data
         for s in scans
@@ -627,10 +672,13 @@ def read_messages(
         scan = scans[i]
         _cid, stamp, raw = scan.messages[j]
         topic, msgtype = scan.topic(cid), scan.msgtype(cid)
-        try:
-            msg = store.deserialize_cdr(raw, msgtype)
-        except Exception as exc:  # noqa: BLE001 - any decoding failure becomes one BagError
-            raise BagError(
-                f"cannot deserialize a {msgtype} message of {topic} at {stamp} ns: {exc}"
-            ) from None
-        yield topic, msgtype, stamp, msg
+        yield topic, msgtype, stamp, _deserialize(store, raw, msgtype, topic, stamp)
+
+
+def _deserialize(store: Typestore, raw: bytes, msgtype: str, topic: str, stamp: int) -> Any:
+    try:
+        return store.deserialize_cdr(raw, msgtype)
+    except Exception as exc:  # noqa: BLE001 - any decoding failure becomes one BagError
+        raise BagError(
+            f"cannot deserialize a {msgtype} message of {topic} at {stamp} ns: {exc}"
+        ) from None
