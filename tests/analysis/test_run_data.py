@@ -74,3 +74,33 @@ def test_bag_without_master_states_is_a_clear_error(tmp_path):
         w.write(w.add_topic("/other", FMA, qos="default"), 0, _fma("k", [0.0]))
     with pytest.raises(DataError, match="has no /master/joint_states topic"):
         load_run(tmp_path / "bag")
+
+
+def test_analyze_command_writes_report(tmp_path):
+    """`ros-fdsmc analyze BAG`: metrics.json, report.md with the paper's numbers, figures;
+    a directory that is not a bag exits 2 with one line."""
+    import json
+    import subprocess
+    import sys
+
+    res = simulate(build_scenario("sync-nominal", duration=6.0,
+                                  controller=controller_config("fdsmc")))
+    write_run_bag(tmp_path / "bag", res)
+    r = subprocess.run([sys.executable, "-m", "ros_fdsmc", "analyze", str(tmp_path / "bag")],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = tmp_path / "bag" / "analysis"
+    m = json.loads((out / "metrics.json").read_text())
+    ref = simulate(build_scenario("sync-nominal", duration=6.0,
+                                  controller=controller_config("fdsmc")))
+    from ros_fdsmc.sim.metrics import sync_metrics
+
+    assert m["rmse"] == sync_metrics(ref)["rmse"]
+    report = (out / "report.md").read_text()
+    for printed in ("0.041", "0.0032", "7.089e-5", "1.675e-2"):
+        assert printed in report
+    assert (out / "tracking_error.png").stat().st_size > 10_000
+    (tmp_path / "empty").mkdir()
+    r = subprocess.run([sys.executable, "-m", "ros_fdsmc", "analyze", str(tmp_path / "empty")],
+                       capture_output=True, text=True, timeout=60)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1, r.stderr
