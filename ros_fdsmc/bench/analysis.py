@@ -38,4 +38,47 @@ def rosenstein_1e5_s(repeats: int) -> float:
     return float(statistics.median(times))
 
 
-FIGURES: dict[str, Callable[[int], float]] = {"rosenstein_1e5_s": rosenstein_1e5_s}
+
+
+#: Where the 100 s graph bag of ``analyze_100s_bag_s`` is kept between bench runs (it is the
+#: setup, not the measurement: a run is deterministic, so the cached bag is the same bag).
+BENCH_BAG = "bags/bench/sync-nominal-fdsmc-100s"
+
+
+def _graph_bag_100s() -> str:
+    """Record (once) a 100 s sync-nominal FDSMC graph run with ``ros-fdsmc run --bag``."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    bag = Path(BENCH_BAG)
+    if not (bag / "metadata.yaml").exists():
+        print(f"bench: recording a 100 s graph run into {bag} (once)", file=sys.stderr)
+        subprocess.run([sys.executable, "-m", "ros_fdsmc", "run", "--scenario", "sync-nominal",
+                        "--controller", "fdsmc", "--duration", "100", "--bag", str(bag),
+                        "--force", "--quiet"], check=True)
+    return str(bag)
+
+
+def analyze_100s_bag_s(repeats: int) -> float:
+    """Median wall seconds of the full ``analyze`` (load, metrics, Lyapunov, figures, report)
+    of a 100 s graph bag; target <= 15 s."""
+    import tempfile
+
+    from ros_fdsmc.analysis.run_analysis import analyze_result
+    from ros_fdsmc.analysis.run_data import load_run
+
+    bag = _graph_bag_100s()
+    times = []
+    for _ in range(max(1, min(int(repeats), 3))):
+        with tempfile.TemporaryDirectory() as out:
+            t0 = time.perf_counter()
+            analyze_result(load_run(bag), out, source=bag)
+            times.append(time.perf_counter() - t0)
+    return float(statistics.median(times))
+
+
+FIGURES: dict[str, Callable[[int], float]] = {
+    "rosenstein_1e5_s": rosenstein_1e5_s,
+    "analyze_100s_bag_s": analyze_100s_bag_s,
+}
