@@ -2,7 +2,8 @@
 
 Each measurement is a 10 s ``sync-nominal`` run through the launcher (seven processes, the
 project's default slave controller), timed by the clock node from ``/clock = t_0`` to
-``/clock = t_n``: process start-up and discovery are excluded.
+``/clock = t_n``: process start-up and discovery are excluded. ``/clock`` is published every
+:data:`CLOCK_STRIDE` samples, the clock node's default (``docs/graph.md``).
 """
 
 from __future__ import annotations
@@ -12,6 +13,8 @@ from statistics import median
 
 #: Simulated seconds per measurement.
 DURATION_S = 10.0
+#: ``--clock-stride`` of the measured runs (the clock node's default ``stride``).
+CLOCK_STRIDE = 10
 
 
 @lru_cache(maxsize=4)
@@ -24,7 +27,7 @@ def _runs(repeats: int) -> tuple[tuple[float, float], ...]:
     out = []
     for _ in range(max(1, repeats)):
         run = run_graph(GraphOptions(scenario="sync-nominal", controller=controller,
-                                     duration=DURATION_S))
+                                     duration=DURATION_S, clock_stride=CLOCK_STRIDE))
         out.append((run.rtf, run.messages / run.step_wall_s))
     return tuple(out)
 

@@ -12,7 +12,6 @@ from ros_fdsmc.fractional.streaming import StreamingDifferintegral
 from ros_fdsmc.fractional.weights import bdf2_weights, gl_weights
 
 
-
 def __getattr__(name: str) -> Any:
     """Import :func:`differintegral` on first use: ``batch`` pulls in ``scipy.signal``
     (≈ 1.25 s), which the graph's nodes never need."""

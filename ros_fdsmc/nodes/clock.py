@@ -21,12 +21,20 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.messages import RejectedMessage, check_joint_state, clock_msg, clock_ns
+from ros_fdsmc.nodes.messages import (
+    RawJointStateReader,
+    RejectedMessage,
+    clock_ns,
+    raw_clock,
+)
 from ros_fdsmc.nodes.qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.spin import run_node
 
 #: Wall seconds between two writes of the progress file.
 PROGRESS_EVERY = 0.25
+#: Default ``stride``: /clock every 10 samples cuts the deliveries per step from ≈ 18 to ≈ 9
+#: (every node subscribes to /clock for sim time); it must stay <= ``window`` (64).
+DEFAULT_STRIDE = 10
 
 
 class ClockNode(GraphNode):
@@ -40,7 +48,7 @@ class ClockNode(GraphNode):
         self.declare_parameter("progress_path", "", ParameterDescriptor(
             description="file to which the newest sample index is written a few times per "
                         "wall second ('' = off)"))
-        self.declare_parameter("stride", 1, ParameterDescriptor(
+        self.declare_parameter("stride", DEFAULT_STRIDE, ParameterDescriptor(
             description="publish /clock every stride samples (and at the last); whole number "
                         ">= 1. Larger strides mean fewer /clock deliveries (every node "
                         "subscribes to /clock for sim time) and a coarser acknowledgement"))
@@ -56,21 +64,22 @@ class ClockNode(GraphNode):
         for r in robots:
             self.last[r] = -1
             self.create_subscription(JointState, f"{r}/joint_states",
-                                     lambda msg, r=r: self.on_state(r, msg), q)
+                                     lambda msg, r=r: self.on_state(r, msg), q, raw=True)
         for topic in self._param("ack_topics") or []:
             self.last[topic] = -1
             self.create_subscription(Clock, topic, lambda msg, t=topic: self.on_ack(t, msg),
                                      latest_qos())
         self.pub = self.publisher(Clock, "/clock", latest_qos())
         self.published = -1
+        self.read_state = RawJointStateReader(self.h_ns)
         self.wall_first = self.wall_last = float("nan")
         self._progress_path = self._param("progress_path")
         self._progress_t = 0.0
 
-    def on_state(self, robot: str, msg: JointState) -> None:
-        """A robot's sample: it must be the next one of that robot."""
+    def on_state(self, robot: str, msg: bytes) -> None:
+        """A robot's (serialised) sample: it must be the next one of that robot."""
         try:
-            k, _ = check_joint_state(msg, self.h_ns)
+            k, _ = self.read_state(msg)
             if k != self.last[robot] + 1:
                 raise RejectedMessage(f"sample {k}, expected {self.last[robot] + 1}")
         except RejectedMessage as exc:
@@ -95,7 +104,7 @@ class ClockNode(GraphNode):
             if k <= self.published:
                 return
         self.published = k
-        self.pub.publish(clock_msg(k * self.h_ns))
+        self.pub.publish(raw_clock(k * self.h_ns))
         self.n_published += 1
         now = time.perf_counter()
         if k == 0:

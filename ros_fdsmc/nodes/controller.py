@@ -21,9 +21,9 @@ from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
-    ArrayWriter,
+    RawArrayWriter,
+    RawJointStateReader,
     RejectedMessage,
-    check_joint_state,
 )
 from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.spin import run_node
@@ -45,26 +45,27 @@ class SlaveControllerNode(GraphNode):
         self.k = 0
         self.cmds: list[tuple[float, float]] = []
         self.diag: list[tuple[float, ...]] = []
-        self.writer = ArrayWriter(TORQUE_COLUMNS)
-        self.diag_writer = ArrayWriter(("k", *self.labels))
+        self.writer = RawArrayWriter(TORQUE_COLUMNS)
+        self.diag_writer = RawArrayWriter(("k", *self.labels)) if self.labels else None
+        self.read_state = RawJointStateReader(self.h_ns)
         q = stream_qos(self.depth)
         self.pub = self.publisher(Float64MultiArray, "slave/tau_cmd", q)
         self.diag_pub = (self.publisher(Float64MultiArray, "~/diagnostics", q)
                          if self.labels else None)
-        self.create_subscription(JointState, "master/joint_states", self.on_master, q)
-        self.create_subscription(JointState, "slave/joint_states", self.on_slave, q)
+        self.create_subscription(JointState, "master/joint_states", self.on_master, q, raw=True)
+        self.create_subscription(JointState, "slave/joint_states", self.on_slave, q, raw=True)
 
-    def on_master(self, msg: JointState) -> None:
-        """A master sample."""
+    def on_master(self, msg: bytes) -> None:
+        """A master sample (serialised)."""
         self._receive("master", msg)
 
-    def on_slave(self, msg: JointState) -> None:
-        """A slave sample."""
+    def on_slave(self, msg: bytes) -> None:
+        """A slave sample (serialised)."""
         self._receive("slave", msg)
 
-    def _receive(self, robot: str, msg: JointState) -> None:
+    def _receive(self, robot: str, msg: bytes) -> None:
         try:
-            k, sample = check_joint_state(msg, self.h_ns)
+            k, sample = self.read_state(msg)
             if k != self.expect[robot]:
                 raise RejectedMessage(f"sample {k}, expected {self.expect[robot]}")
         except RejectedMessage as exc:

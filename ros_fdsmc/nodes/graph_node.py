@@ -62,6 +62,8 @@ class GraphNode(Node):
         super().__init__(name, **kwargs)
         self.rejected: dict[str, int] = {}
         self.n_published = 0
+        #: CPU seconds (all threads of the process) spent spinning; set by ``spin.run_node``.
+        self.cpu_spin_s = float("nan")
         self.done_future = Future()
         self._own_pubs: list = []
         for pname, default, text in SCENARIO_PARAMETERS:
@@ -167,6 +169,7 @@ class GraphNode(Node):
             rec = self.record()
             rec["n_published"] = np.asarray(self.n_published)
             rec["rejected"] = np.asarray(sum(self.rejected.values()))
+            rec["cpu_spin_s"] = np.asarray(self.cpu_spin_s)
             with open(path, "wb") as fh:
                 np.savez(fh, **rec)
 

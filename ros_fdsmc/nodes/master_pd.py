@@ -17,9 +17,9 @@ from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
-    ArrayWriter,
+    RawArrayWriter,
+    RawJointStateReader,
     RejectedMessage,
-    check_joint_state,
 )
 from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.spin import run_node
@@ -35,15 +35,16 @@ class MasterPDNode(GraphNode):
         self.mirror_parameters({"K_p": self.gains.K_p, "K_d": self.gains.K_d})
         self.next_k = 0
         self.cmds: list[tuple[float, float]] = []
-        self.writer = ArrayWriter(TORQUE_COLUMNS)
+        self.writer = RawArrayWriter(TORQUE_COLUMNS)
+        self.read_state = RawJointStateReader(self.h_ns)
         self.pub = self.publisher(Float64MultiArray, "master/tau_cmd", stream_qos(self.depth))
         self.create_subscription(JointState, "master/joint_states", self.on_state,
-                                 stream_qos(self.depth))
+                                 stream_qos(self.depth), raw=True)
 
-    def on_state(self, msg: JointState) -> None:
-        """Command of the sample the state belongs to."""
+    def on_state(self, msg: bytes) -> None:
+        """Command of the sample the (serialised) state belongs to."""
         try:
-            k, x = check_joint_state(msg, self.h_ns)
+            k, x = self.read_state(msg)
             if k != self.next_k:
                 raise RejectedMessage(f"sample {k}, expected {self.next_k}")
         except RejectedMessage as exc:

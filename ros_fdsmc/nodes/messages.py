@@ -13,14 +13,27 @@ check that the lockstep stream is complete and in order:
 
 The ``check_*`` functions return the decoded values or raise :class:`RejectedMessage` with a
 short reason; nodes count and log rejections and never pass a rejected value on.
+
+The hot path works on serialised messages (``raw=True`` subscriptions, ``publish(bytes)``): the
+rosidl conversion between CDR and Python message objects is most of a message's cost in rclpy.
+:class:`FixedLayout` serialises a template once with rosbags' CDR serializer, finds where the
+values sit by serialising sentinels, and then writes and reads only those values
+(``struct``). Anything that does not match the template byte for byte outside the value slots
+(another length, other names, other padding) goes through ``rclpy.serialization`` and the
+ordinary checks, so a message is accepted or rejected exactly as before.
 """
 
 from __future__ import annotations
 
 import array
 import math
+import struct
+from collections.abc import Callable
+from functools import cache
+from typing import Any
 
 from builtin_interfaces.msg import Time
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -138,3 +151,221 @@ def clock_msg(ns: int) -> Clock:
 def clock_ns(msg: Clock) -> int:
     """Nanoseconds of a ``Clock`` message."""
     return msg.clock.sec * _NS + msg.clock.nanosec
+
+
+# -- serialised messages ------------------------------------------------------------------------
+
+#: Sentinels that locate the value slots in a serialised template (distinct bit patterns).
+_INT_SENTINELS = (0x3A5B7C1D, 0x2B4C6D0E)
+_FLOAT_SENTINEL = 1.2345678901234567e-77
+
+
+class FixedLayout:
+    """A message of fixed serialised layout whose only variable parts are a few value slots.
+
+    Parameters
+    ----------
+    typename : str
+        ROS 2 type name, e.g. ``"sensor_msgs/msg/JointState"``.
+    build : callable
+        ``build(typestore, values) -> message`` (a rosbags message) for the slot values.
+    formats : str
+        ``struct`` format character of each slot, in the order ``build`` takes them and the
+        order they appear in the serialised message (``i``, ``I``, ``d``).
+
+    Notes
+    -----
+    The template is serialised by rosbags (``serialize_cdr``, little-endian, zero padding);
+    each slot's offset is found by serialising distinct sentinels, and the result is checked
+    against rosbags for a second set of values. :meth:`encode` copies the template and packs
+    the values into it; :meth:`decode` returns the values of a message that equals the
+    template outside the slots, else ``None`` (the caller then deserialises it with rclpy).
+    """
+
+    def __init__(self, typename: str, build: Callable[[Any, tuple], Any], formats: str) -> None:
+        from rosbags.typesys import Stores, get_typestore
+
+        ts = get_typestore(Stores.ROS2_JAZZY)
+
+        def ser(values: tuple) -> bytes:
+            return bytes(ts.serialize_cdr(build(ts, values), typename))
+
+        sentinels = []
+        for i, f in enumerate(formats):
+            sentinels.append(_INT_SENTINELS[i % 2] + i if f in "iI" else _FLOAT_SENTINEL * (i + 1))
+        tmpl = ser(tuple(sentinels))
+        offsets = []
+        for f, v in zip(formats, sentinels, strict=True):
+            pat = struct.pack("<" + f, v)
+            off = tmpl.find(pat)
+            if off < 0 or tmpl.find(pat, off + 1) >= 0:
+                raise RuntimeError(f"{typename}: cannot locate a value slot in the template")
+            offsets.append(off)
+        if offsets != sorted(offsets):
+            raise RuntimeError(f"{typename}: value slots out of order")
+        fmt, mask, pos = "<", bytearray(b"\xff" * len(tmpl)), 0
+        for f, off in zip(formats, offsets, strict=True):
+            fmt += (f"{off - pos}x" if off > pos else "") + f
+            size = struct.calcsize("<" + f)
+            mask[off:off + size] = bytes(size)
+            pos = off + size
+        fmt += f"{len(tmpl) - pos}x" if len(tmpl) > pos else ""
+        self.typename, self.size, self.template = typename, len(tmpl), tmpl
+        self._unpack = struct.Struct(fmt).unpack
+        self._mask = int.from_bytes(mask, "little")
+        self._fixed = int.from_bytes(tmpl, "little") & self._mask
+        # pack_into per run of adjacent slots
+        groups: list[tuple[Callable[..., None], int, slice]] = []
+        start = 0
+        for i in range(1, len(formats) + 1):
+            end_prev = offsets[i - 1] + struct.calcsize("<" + formats[i - 1])
+            if i == len(formats) or offsets[i] != end_prev:
+                st = struct.Struct("<" + formats[start:i])
+                groups.append((st.pack_into, offsets[start], slice(start, i)))
+                start = i
+        self._groups = tuple(groups)
+        check = tuple(int(v) // 3 if f in "iI" else v * -3.0 for f, v in zip(formats, sentinels,
+                                                                          strict=True))
+        if self.encode(check) != ser(check) or self.decode(ser(check)) != check:
+            raise RuntimeError(f"{typename}: template encoding differs from rosbags' CDR")
+
+    def encode(self, values: tuple) -> bytes:
+        """The serialised message with ``values`` in its slots."""
+        buf = bytearray(self.template)
+        for pack_into, off, sl in self._groups:
+            pack_into(buf, off, *values[sl])
+        return bytes(buf)
+
+    def decode(self, raw: bytes) -> tuple | None:
+        """The slot values of ``raw``, or ``None`` if it does not have the template's layout."""
+        if len(raw) != self.size or int.from_bytes(raw, "little") & self._mask != self._fixed:
+            return None
+        return self._unpack(raw)
+
+
+def _build_joint_state(ts: Any, v: tuple) -> Any:
+    import numpy as np
+
+    t = ts.types
+    return t["sensor_msgs/msg/JointState"](
+        header=t["std_msgs/msg/Header"](stamp=t["builtin_interfaces/msg/Time"](sec=v[0],
+                                                                              nanosec=v[1]),
+                                        frame_id=""),
+        name=list(JOINT_NAMES), position=np.array(v[2:4]), velocity=np.array(v[4:6]),
+        effort=np.array(v[6:8]))
+
+
+def _build_clock(ts: Any, v: tuple) -> Any:
+    t = ts.types
+    return t["rosgraph_msgs/msg/Clock"](clock=t["builtin_interfaces/msg/Time"](sec=v[0],
+                                                                              nanosec=v[1]))
+
+
+@cache
+def joint_state_layout() -> FixedLayout:
+    """Layout of our ``JointState``: slots ``(sec, nanosec, p1, p2, v1, v2, e1, e2)``."""
+    return FixedLayout("sensor_msgs/msg/JointState", _build_joint_state, "iIdddddd")
+
+
+@cache
+def array_layout(columns: tuple[str, ...]) -> FixedLayout:
+    """Layout of our ``Float64MultiArray`` of ``columns``: one ``d`` slot per column."""
+    import numpy as np
+
+    n = len(columns)
+
+    def build(ts: Any, v: tuple) -> Any:
+        t = ts.types
+        dim = t["std_msgs/msg/MultiArrayDimension"](label=",".join(columns), size=n, stride=n)
+        return t["std_msgs/msg/Float64MultiArray"](
+            layout=t["std_msgs/msg/MultiArrayLayout"](dim=[dim], data_offset=0),
+            data=np.array(v, dtype=float))
+
+    return FixedLayout("std_msgs/msg/Float64MultiArray", build, "d" * n)
+
+
+@cache
+def clock_layout() -> FixedLayout:
+    """Layout of ``rosgraph_msgs/Clock``: slots ``(sec, nanosec)``."""
+    return FixedLayout("rosgraph_msgs/msg/Clock", _build_clock, "iI")
+
+
+class RawJointStateWriter:
+    """Serialised ``JointState`` of sample ``k`` (as :class:`JointStateWriter`)."""
+
+    def __init__(self, h_ns: int) -> None:
+        self.h_ns = h_ns
+        self._encode = joint_state_layout().encode
+
+    def fill(self, k: int, x: tuple[float, ...], effort: tuple[float, ...]) -> bytes:
+        """Serialised message of sample ``k``: state ``x`` (4 floats), ``effort`` (2)."""
+        sec, nsec = divmod(k * self.h_ns, _NS)
+        return self._encode((sec, nsec, x[0], x[1], x[2], x[3], effort[0], effort[1]))
+
+
+class RawArrayWriter:
+    """Serialised ``Float64MultiArray`` ``[k, values]`` of ``columns`` (as :class:`ArrayWriter`)."""
+
+    def __init__(self, columns: tuple[str, ...]) -> None:
+        self._encode = array_layout(tuple(columns)).encode
+
+    def fill(self, k: int, values: tuple[float, ...]) -> bytes:
+        """Serialised message of sample ``k``."""
+        return self._encode((float(k), *values))
+
+
+class RawJointStateReader:
+    """``check_joint_state`` on a serialised ``JointState`` (``raw=True`` subscriptions)."""
+
+    def __init__(self, h_ns: int) -> None:
+        self.h_ns = h_ns
+        self._decode = joint_state_layout().decode
+
+    def __call__(self, raw: bytes) -> tuple[int, tuple[float, ...]]:
+        """``(k, (theta1, theta2, dtheta1, dtheta2, e1, e2))``; raises :class:`RejectedMessage`."""
+        v = self._decode(raw)
+        if v is None:
+            return check_joint_state(deserialize_message(raw, JointState), self.h_ns)
+        sample = v[2:]
+        for value in sample:
+            if not _isfinite(value):
+                raise RejectedMessage("JointState has a non-finite value")
+        k, r = divmod(v[0] * _NS + v[1], self.h_ns)
+        if r or k < 0:
+            raise RejectedMessage(f"stamp {v[0]}.{v[1]:09d} is not on the {self.h_ns} ns grid")
+        return k, sample
+
+
+class RawArrayReader:
+    """``check_array`` on a serialised ``Float64MultiArray`` of ``columns``."""
+
+    def __init__(self, columns: tuple[str, ...]) -> None:
+        self.width = len(columns) - 1
+        self._decode = array_layout(tuple(columns)).decode
+
+    def __call__(self, raw: bytes) -> tuple[int, tuple[float, ...]]:
+        """``(k, values)``; raises :class:`RejectedMessage`."""
+        d = self._decode(raw)
+        if d is None:
+            return check_array(deserialize_message(raw, Float64MultiArray), self.width)
+        values = d[1:]
+        for value in values:
+            if not _isfinite(value):
+                raise RejectedMessage("Float64MultiArray has a non-finite value")
+        kf = d[0]
+        if not _isfinite(kf) or kf < 0 or kf != int(kf):
+            raise RejectedMessage(f"sample index {kf!r} is not a whole number >= 0")
+        return int(kf), values
+
+
+def raw_clock(ns: int) -> bytes:
+    """Serialised ``rosgraph_msgs/Clock`` at ``ns`` nanoseconds."""
+    return clock_layout().encode(divmod(ns, _NS))
+
+
+def raw_clock_ns(raw: bytes) -> int:
+    """Nanoseconds of a serialised ``Clock``."""
+    v = clock_layout().decode(raw)
+    if v is None:
+        return clock_ns(deserialize_message(raw, Clock))
+    return v[0] * _NS + v[1]

@@ -18,7 +18,12 @@ from rcl_interfaces.msg import ParameterDescriptor
 from std_msgs.msg import Float64MultiArray
 
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.messages import TORQUE_COLUMNS, ArrayWriter, RejectedMessage, check_array
+from ros_fdsmc.nodes.messages import (
+    TORQUE_COLUMNS,
+    RawArrayReader,
+    RawArrayWriter,
+    RejectedMessage,
+)
 from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.spin import run_node
 
@@ -44,19 +49,20 @@ class DelayRelayNode(GraphNode):
         self.d = d
         self.mirror_parameters({"dead_time": setup.dead_time, "delay_steps": d})
         self.next_cmd = 0
-        self.writer = ArrayWriter(TORQUE_COLUMNS)
+        self.writer = RawArrayWriter(TORQUE_COLUMNS)
+        self.read_cmd = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(Float64MultiArray, f"{robot}/tau_applied",
                                   stream_qos(self.depth))
         self.create_subscription(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd,
-                                 stream_qos(self.depth))
+                                 stream_qos(self.depth), raw=True)
         for k in range(min(d, self.n + 1)):  # the zero history: the simulator's lookahead
             self.pub.publish(self.writer.fill(k, (0.0, 0.0)))
             self.n_published += 1
 
-    def on_cmd(self, msg: Float64MultiArray) -> None:
+    def on_cmd(self, msg: bytes) -> None:
         """Re-stamp the command of sample ``k`` as the applied torque of sample ``k + d``."""
         try:
-            k, tau = check_array(msg, 2)
+            k, tau = self.read_cmd(msg)
             if k != self.next_cmd:
                 raise RejectedMessage(f"command of sample {k}, expected {self.next_cmd}")
         except RejectedMessage as exc:

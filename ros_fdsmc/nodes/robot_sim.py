@@ -22,10 +22,11 @@ from std_msgs.msg import Float64MultiArray
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.messages import (
-    JointStateWriter,
+    TORQUE_COLUMNS,
+    RawArrayReader,
+    RawJointStateWriter,
     RejectedMessage,
-    check_array,
-    clock_ns,
+    raw_clock_ns,
 )
 from ros_fdsmc.nodes.qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.spin import run_node
@@ -53,18 +54,19 @@ class RobotSimNode(GraphNode):
         self.applied: deque[tuple[float, float]] = deque()
         self.next_applied = 0
         self.rows: list[tuple[float, ...]] = []
-        self.writer = JointStateWriter(self.h_ns)
+        self.writer = RawJointStateWriter(self.h_ns)
+        self.read_applied = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))
         self.create_subscription(Float64MultiArray, "~/tau_applied", self.on_applied,
-                                 stream_qos(self.depth))
-        self.create_subscription(Clock, "/clock", self.on_clock, latest_qos())
+                                 stream_qos(self.depth), raw=True)
+        self.create_subscription(Clock, "/clock", self.on_clock, latest_qos(), raw=True)
         self.pub.publish(self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
         self.n_published += 1
 
-    def on_applied(self, msg: Float64MultiArray) -> None:
-        """Buffer the applied torque of the next sample; advance as far as possible."""
+    def on_applied(self, msg: bytes) -> None:
+        """Buffer the applied torque of the next sample (serialised); advance as far as possible."""
         try:
-            k, tau = check_array(msg, 2)
+            k, tau = self.read_applied(msg)
             if k != self.next_applied:
                 raise RejectedMessage(f"applied torque of sample {k}, expected "
                                       f"{self.next_applied}")
@@ -75,9 +77,9 @@ class RobotSimNode(GraphNode):
         self.applied.append(tau)
         self._advance()
 
-    def on_clock(self, msg: Clock) -> None:
+    def on_clock(self, msg: bytes) -> None:
         """The graph's progress acknowledgement (monotone: only the newest matters)."""
-        k = clock_ns(msg) // self.h_ns
+        k = raw_clock_ns(msg) // self.h_ns
         if k > self.ack_k:
             self.ack_k = k
             self._advance()

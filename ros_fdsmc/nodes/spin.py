@@ -45,7 +45,7 @@ def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
         print(f"invalid parameter: {msg}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return EXIT_PARAMETER
-    t0 = time.perf_counter()
+    t0, cpu0 = time.perf_counter(), time.process_time()
     executor = make_executor(node.executor_kind)
     executor.add_node(node)
     status = EXIT_INTERRUPTED
@@ -54,6 +54,7 @@ def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
         # without a timeout: spin in bounded slices instead.
         while not node.done and node.context.ok():
             executor.spin_until_future_complete(node.done_future, timeout_sec=1.0)
+        node.cpu_spin_s = time.process_time() - cpu0
         if node.done:
             node.finalize()
             status = 0
@@ -62,7 +63,8 @@ def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
     finally:
         node.report()
         wall = time.perf_counter() - t0
-        node.get_logger().info(f"cpu {time.process_time():.2f} s (process), wall {wall:.2f} s "
+        node.get_logger().info(f"cpu {time.process_time():.2f} s (process), "
+                               f"{node.cpu_spin_s:.2f} s spinning, wall {wall:.2f} s "
                                f"(spinning), {node.n_published} messages published")
         executor.shutdown()
         node.destroy_node()

@@ -101,3 +101,68 @@ def test_master_pd_rejects_bad_joint_states(context):
         ex.shutdown()
         pd.destroy_node()
         probe.destroy_node()
+
+
+def test_serialised_messages_round_trip_through_rclpy():
+    """Reference: rclpy.serialization. The bytes the nodes publish (a rosbags-serialised
+    template with the values packed in) deserialise with rclpy to exactly the values written,
+    and the raw readers decode rclpy-serialised messages (other padding bytes: the fallback
+    path) to exactly the same values. Exact: doubles are copied, never converted."""
+    from rclpy.serialization import deserialize_message, serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from ros_fdsmc.nodes import messages as m
+
+    h_ns = 1_000_000
+    x, eff = (0.1, -0.2, math.pi, 1e300), (5e-324, -6.5)
+    raw = m.RawJointStateWriter(h_ns).fill(123_456_789, x, eff)
+    js = deserialize_message(raw, JointState)
+    assert (js.header.stamp.sec, js.header.stamp.nanosec) == (123_456, 789_000_000)
+    assert list(js.name) == ["joint1", "joint2"] and js.header.frame_id == ""
+    assert (*js.position, *js.velocity, *js.effort) == (*x, *eff)
+    read = m.RawJointStateReader(h_ns)
+    assert read(raw) == (123_456_789, (*x, *eff))
+    assert read(serialize_message(m.JointStateWriter(h_ns).fill(123_456_789, x, eff))) \
+        == (123_456_789, (*x, *eff))
+
+    cols = ("k", "s1", "s2", "s3")
+    araw = m.RawArrayWriter(cols).fill(42, (1.5, -2.5, 7.0))
+    arr = deserialize_message(araw, Float64MultiArray)
+    assert tuple(arr.data) == (42.0, 1.5, -2.5, 7.0)
+    assert arr.layout.dim[0].label == "k,s1,s2,s3" and arr.layout.dim[0].size == 4
+    assert m.RawArrayReader(cols)(araw) == (42, (1.5, -2.5, 7.0))
+    assert m.RawArrayReader(cols)(serialize_message(Float64MultiArray(data=[3.0, 1.0, 2.0, 4.0]))) \
+        == (3, (1.0, 2.0, 4.0))
+    assert m.raw_clock_ns(m.raw_clock(12_345_000_000_123)) == 12_345_000_000_123
+    assert m.raw_clock_ns(serialize_message(m.clock_msg(7_000_000_001))) == 7_000_000_001
+
+
+def test_raw_readers_reject_malformed_bytes():
+    """The raw readers reject exactly what check_joint_state / check_array reject, on the
+    template path (a NaN, an off-grid stamp, k = 0.5) and on the fallback path (3 joints, other
+    names, a short array)."""
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import Float64MultiArray
+
+    from ros_fdsmc.nodes import messages as m
+
+    h_ns = 1_000_000
+    read = m.RawJointStateReader(h_ns)
+    layout = m.joint_state_layout()
+    bad = [m.RawJointStateWriter(h_ns).fill(3, (0.0, math.nan, 0.0, 0.0), (0.0, 0.0)),
+           layout.encode((0, 123, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)),
+           serialize_message(JointState(name=["joint1", "joint2", "joint3"], position=[0.0] * 3,
+                                        velocity=[0.0] * 3, effort=[0.0] * 3)),
+           serialize_message(JointState(name=["jointA", "jointB"], position=[0.0] * 2,
+                                        velocity=[0.0] * 2, effort=[0.0] * 2))]
+    for raw in bad:
+        with pytest.raises(m.RejectedMessage):
+            read(raw)
+    aread = m.RawArrayReader(m.TORQUE_COLUMNS)
+    awrite = m.RawArrayWriter(m.TORQUE_COLUMNS)
+    for raw in (awrite.fill(0.5, (1.0, 2.0)), awrite.fill(1, (math.inf, 2.0)),
+                serialize_message(Float64MultiArray(data=[0.0, 1.0]))):
+        with pytest.raises(m.RejectedMessage):
+            aread(raw)
