@@ -11,6 +11,11 @@ figure: messages / wall seconds between the first and the last message the recor
 on ``/recorder/progress`` (end to end: player, DDS and recorder; start-up excluded). A run that
 loses messages times out instead of giving a figure.
 
+``graph_rtf_recording``: the run of ``graph_rtf`` (``ros_fdsmc.bench.graph``: 10 s
+sync-nominal, same controller, timed by the clock node) with the recorder taking part
+(``GraphOptions.bag``): the launcher fails the run unless the bag holds every published
+message. Target: at least 0.7 x ``graph_rtf``.
+
 The helpers :func:`sample_stream`, :class:`StreamPublisher` and :func:`start_recorder` are
 also what ``tests/nodes`` use.
 """
@@ -254,7 +259,24 @@ def play_msgs_per_s(repeats: int) -> float:
         return median(_play_once(tmp, k, source, len(stream)) for k in range(repeats))
 
 
+def graph_rtf_recording(repeats: int) -> float:
+    """Median real-time factor of the ``graph_rtf`` run, recorded into a bag."""
+    from ros_fdsmc.bench.graph import DURATION_S
+    from ros_fdsmc.control.factory import CONTROLLERS
+    from ros_fdsmc.nodes.launch import GraphOptions, run_graph
+
+    controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k in range(max(1, repeats)):
+            run = run_graph(GraphOptions(scenario="sync-nominal", controller=controller,
+                                         duration=DURATION_S, bag=str(Path(tmp) / f"run{k}")))
+            out.append(run.rtf)
+    return median(out)
+
+
 FIGURES = {
     "record_msgs_per_s": record_msgs_per_s,
     "play_msgs_per_s": play_msgs_per_s,
+    "graph_rtf_recording": graph_rtf_recording,
 }

@@ -166,16 +166,13 @@ def run(args: argparse.Namespace) -> int:
     (out / "report.md").write_text(render("Reproduction of Gholipour et al. (FDSMC)", intro,
                                           ours, sections, figs))
     print(f"results in {out.resolve()}/: report.md (open it first), metrics.json, "
-          f"figures")
+          f"figures, bags/")
     return 0
 
 
 def _master_slave(scen: str, duration: float, out: Path, use_graph: bool):
-    """Run one master-slave scenario through the node graph, else the reference simulation.
-
-    (Recording the graph into a bag from the launcher is not wired yet: the graph's own
-    trajectories, bit-identical to the reference, are analysed.)
-    """
+    """Run one master-slave scenario through the node graph, recorded as a bag, and load the
+    bag back (the analysis then reads exactly what was recorded); else the reference."""
     from ros_fdsmc.cli.common import ProgressLine
     from ros_fdsmc.control.factory import controller_config
     from ros_fdsmc.errors import FdsmcError
@@ -183,16 +180,17 @@ def _master_slave(scen: str, duration: float, out: Path, use_graph: bool):
 
     sc = build_scenario(scen, duration=duration, controller=controller_config("fdsmc"))
     if use_graph:
+        from ros_fdsmc.analysis.run_data import load_run
         from ros_fdsmc.nodes.launch import GraphOptions, run_graph
 
-        log(f"{scen}: starting the node graph for {duration:g} s (7 processes)")
+        bag = out / "bags" / f"{scen}-fdsmc"
+        log(f"{scen}: the node graph for {duration:g} s (8 processes), recording {bag}")
         try:
-            g = run_graph(GraphOptions(scenario=scen, controller="fdsmc", duration=duration),
+            g = run_graph(GraphOptions(scenario=scen, controller="fdsmc", duration=duration,
+                                       bag=str(bag), force=True),
                           progress=ProgressLine(f"reproduce {scen}", sc.control_period))
-            (out / scen).mkdir(parents=True, exist_ok=True)
-            g.result.save(out / scen / "graph.npz")
-            return g.result, (f"node graph, real-time factor {g.rtf:.2f}, "
-                              f"{g.messages} messages")
+            return load_run(bag), (f"node graph bag {bag.relative_to(out)}, real-time factor "
+                                   f"{g.rtf:.2f}, {sum(g.bag_counts.values())} messages")
         except FdsmcError as exc:
             log(f"{scen}: the graph run failed ({exc}); using the reference simulation")
     return simulate(sc), "reference simulation"

@@ -9,6 +9,7 @@ id under the temp directory keeps two runs on one machine apart).
 from __future__ import annotations
 
 import ctypes
+import dataclasses
 import fcntl
 import json
 import os
@@ -27,7 +28,7 @@ import numpy as np
 
 from ros_fdsmc.core.params_file import config_dir
 from ros_fdsmc.core.validate import choice
-from ros_fdsmc.errors import GraphError, ParameterError
+from ros_fdsmc.errors import BagError, GraphError, ParameterError
 from ros_fdsmc.nodes.assemble import NodeSpec, assemble, nodes_for
 from ros_fdsmc.sim.result import SimResult
 from ros_fdsmc.sim.scenario import Scenario, build_scenario
@@ -38,6 +39,12 @@ MAX_DOMAIN_ID = 101
 STOP_GRACE_S = 3.0
 #: Log lines shown of a node that died.
 TAIL_LINES = 15
+#: Name of the recorder process (``ros_fdsmc.nodes.recorder``) when the run is recorded.
+RECORDER = "recorder"
+#: The recorder's acknowledgement topic, one of the clock node's ``ack_topics``.
+RECORDER_ACK = "/recorder/ack"
+#: Wall seconds the recorder gets to close the bag after SIGINT at the end of a run.
+RECORDER_CLOSE_S = 30.0
 
 
 @dataclass(frozen=True)
@@ -67,6 +74,12 @@ class GraphOptions:
     log_dir : str, optional
         Keep node logs, records and ``pids.json`` here (default: a temp dir, removed after a
         successful run).
+    bag : str, optional
+        Record every data topic into this bag directory (``None``: no recording).
+    force : bool
+        Overwrite an existing bag.
+    compression : {'', 'zstd'}
+        MCAP chunk compression of the bag.
     """
 
     scenario: str = "sync-nominal"
@@ -81,8 +94,12 @@ class GraphOptions:
     clock_stride: int = 1
     stall_timeout: float = 30.0
     log_dir: str | None = None
+    bag: str | None = None
+    force: bool = False
+    compression: str = ""
 
     def __post_init__(self) -> None:
+        choice("compression", self.compression, ("", "zstd"))
         if self.domain_id is not None and not (0 <= self.domain_id <= MAX_DOMAIN_ID):
             raise ParameterError(f"`--domain-id` = {self.domain_id!r} must lie in "
                                  f"[0, {MAX_DOMAIN_ID}] (Fast DDS on Linux)")
@@ -123,6 +140,10 @@ class GraphRun:
         The domain the run used.
     rejected : dict
         Rejected messages per node.
+    bag : Path or None
+        The bag the run was recorded into.
+    bag_counts : dict
+        Messages recorded per topic (each equals what its node published).
     """
 
     result: SimResult
@@ -130,6 +151,8 @@ class GraphRun:
     messages: int
     domain_id: int
     rejected: dict[str, int] = field(default_factory=dict)
+    bag: Path | None = None
+    bag_counts: dict[str, int] = field(default_factory=dict)
 
     @property
     def rtf(self) -> float:
@@ -194,9 +217,84 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
     if spec.name == "clock":
         p["progress_path"] = str(workdir / "progress")
         p["stride"] = str(opts.clock_stride)
+        if opts.bag:
+            p["ack_topics"] = f"['{RECORDER_ACK}']"
     for k, v in p.items():
         cmd += ["-p", f"{k}:={v}"]
     return cmd
+
+
+def published_topics(sc: Scenario) -> dict[str, list[tuple[str, str]]]:
+    """Per node of ``sc``'s graph, the data topics it publishes as ``(name, type)``.
+
+    Every one of them carries a deterministic stamp (``docs/bags.md``): the JointState
+    header, ``data[0] = k`` of the Float64MultiArrays, the Clock's own time.
+    ``/<node>/rejected`` counters are not data and are not recorded.
+    """
+    from ros_fdsmc.control.factory import make_controller
+
+    js, arr = "sensor_msgs/msg/JointState", "std_msgs/msg/Float64MultiArray"
+    out = {"clock": [("/clock", "rosgraph_msgs/msg/Clock")]}
+    robots = ["master"] + (["slave"] if sc.slave is not None else [])
+    for r in robots:
+        out[r] = [(f"/{r}/joint_states", js)]
+        out[f"relay_{r}"] = [(f"/{r}/tau_applied", arr)]
+    out["master_pd"] = [("/master/tau_cmd", arr)]
+    if sc.slave is not None:
+        out["controller"] = [("/slave/tau_cmd", arr)]
+        if tuple(make_controller(sc).diagnostic_labels):
+            out["controller"].append(("/controller/diagnostics", arr))
+    return out
+
+
+def run_config(opts: GraphOptions, sc: Scenario) -> dict:
+    """The run's full parameter set, as stored in the bag.
+
+    :meth:`Scenario.to_dict` (what ``simulate --out`` and the analysis read) plus the key
+    ``graph``: the :class:`GraphOptions`.
+    """
+    return {**sc.to_dict(), "graph": dataclasses.asdict(opts)}
+
+
+def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
+                        status_path: str = "") -> dict:
+    """ROS parameters of the recorder of ``sc``'s graph (bag ``bag``).
+
+    Every data topic, TRANSIENT_LOCAL (a late-matched recorder still gets the history) and
+    KEEP_ALL; ``index:h_ns`` stamps for the arrays; the acknowledgement on
+    :data:`RECORDER_ACK` covers every topic but ``/clock`` (``/clock`` waits for it) every
+    ``window // 8`` samples' worth of messages (so ≥ 8 acknowledgements per window).
+    """
+    from ros_fdsmc.nodes.messages import period_ns
+
+    topics = [t for ts in published_topics(sc).values() for t in ts]
+    h_ns = period_ns(sc.control_period)
+    arrays = [n for n, t in topics if t.endswith("Float64MultiArray")]
+    return {
+        "bag": str(bag), "force": bool(opts.force), "compression": opts.compression,
+        "topics": [f"{n}:{t}" for n, t in topics],
+        "stamp_policy": [f"{n}=index:{h_ns}" for n in arrays],
+        "durability": "transient_local", "queue_depth": 0,
+        "ack_topic": RECORDER_ACK,
+        "ack_topics": [n for n, _ in topics if n != "/clock"],
+        "progress_every": max(1, opts.window // 8) * len(topics),
+        "run_config": json.dumps(run_config(opts, sc), sort_keys=True, default=str),
+        "status_path": status_path,
+    }
+
+
+def recorder_command(params: dict, workdir: Path) -> list[str]:
+    """Command line of the recorder; ``params`` go through a parameter file (JSON is YAML)."""
+    path = workdir / "recorder_params.yaml"
+    path.write_text(json.dumps({RECORDER: {"ros__parameters": params}}, indent=1))
+    return [sys.executable, "-m", "ros_fdsmc.nodes.recorder", "--ros-args",
+            "-r", f"__node:={RECORDER}", "--params-file", str(path)]
+
+
+def _check_bag_path(opts: GraphOptions) -> None:
+    if opts.bag and not opts.force and Path(opts.bag).exists():
+        raise BagError(f"bag {opts.bag} exists already; choose another --bag or pass --force "
+                       "to overwrite it")
 
 
 def _tail(path: Path, n: int = TAIL_LINES) -> str:
@@ -227,6 +325,7 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
         The graph made no progress for ``opts.stall_timeout`` s.
     """
     sc = opts.build_scenario()
+    _check_bag_path(opts)
     lock = DomainLock(opts.domain_id)
     workdir = Path(opts.log_dir) if opts.log_dir else Path(tempfile.mkdtemp(prefix="ros_fdsmc_"))
     workdir.mkdir(parents=True, exist_ok=True)
@@ -237,18 +336,27 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
     # faster here; the protocol bounds what is in flight, so nothing needs the async queue.
     env.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
     procs: dict[str, subprocess.Popen] = {}
+    commands = [(spec.name, node_command(spec, opts, sc, workdir)) for spec in nodes_for(sc)]
+    if opts.bag:  # first, so that it imports while the nodes do; the ack gates the graph
+        params = recorder_parameters(sc, opts, Path(opts.bag).absolute(),
+                                     status_path=str(workdir / "recorder_status.json"))
+        commands.insert(0, (RECORDER, recorder_command(params, workdir)))
     ok = False
     try:
-        for spec in nodes_for(sc):
-            log = open(workdir / f"{spec.name}.log", "wb")
-            procs[spec.name] = subprocess.Popen(
-                node_command(spec, opts, sc, workdir), env=env, stdin=subprocess.DEVNULL,
+        for name, cmd in commands:
+            log = open(workdir / f"{name}.log", "wb")
+            procs[name] = subprocess.Popen(
+                cmd, env=env, stdin=subprocess.DEVNULL,
                 stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
                 preexec_fn=_die_with_parent)
             log.close()
         (workdir / "pids.json").write_text(json.dumps({n: p.pid for n, p in procs.items()}))
         _supervise(procs, sc.n_steps, workdir, opts.stall_timeout, progress)
-        run = _collect(sc, workdir, list(procs), lock.domain_id)
+        names = [n for n in procs if n != RECORDER]
+        run = _collect(sc, workdir, names, lock.domain_id)
+        if opts.bag:
+            run.bag = Path(opts.bag)
+            run.bag_counts = _finish_recording(procs, sc, workdir, opts.stall_timeout)
         ok = True
         return run
     finally:
@@ -266,8 +374,8 @@ def _supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, stall_
         for name, p in procs.items():
             rc = p.poll()
             if rc is None:
-                running += 1
-            elif rc != 0:
+                running += name != RECORDER
+            elif rc != 0 or name == RECORDER:
                 _stop(procs)
                 why = f"signal {-rc}" if rc < 0 else f"status {rc}"
                 tail = _tail(workdir / f"{name}.log")
@@ -287,6 +395,65 @@ def _supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, stall_
             raise GraphError(f"the graph made no progress for {stall_timeout:g} s (at sample "
                              f"{max(last_k, 0)} of {n}); still running: {', '.join(late)}")
         time.sleep(0.05)  # poll period of the supervisor, not a synchronisation
+
+
+def _finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: Path,
+                      stall_timeout: float) -> dict[str, int]:
+    """Every node has finished: wait until the recorder has written all they published,
+    then SIGINT it (it closes the bag); returns the recorded counts per topic.
+
+    Raises
+    ------
+    GraphError
+        The recorder stopped making progress short of the published counts, or did not
+        close the bag cleanly.
+    """
+    expected = {}
+    for node, topics in published_topics(sc).items():
+        with np.load(workdir / f"{node}.npz") as z:
+            expected[node] = (int(z["n_published"]), [t for t, _ in topics])
+    rec, status_path = procs[RECORDER], workdir / "recorder_status.json"
+    last, last_change, counts = -1, time.monotonic(), {}
+    while True:
+        counts = _read_status(status_path)
+        if all(sum(counts.get(t, 0) for t in ts) >= n for n, ts in expected.values()):
+            break
+        total, now = sum(counts.values()), time.monotonic()
+        if rec.poll() is not None:
+            raise NodeDiedError(f"node {RECORDER!r} died (status {rec.returncode}) before "
+                                "recording the end of the run", RECORDER,
+                                _tail(workdir / f"{RECORDER}.log"))
+        if total > last:
+            last, last_change = total, now
+        elif now - last_change > stall_timeout:
+            short = {n: (sum(counts.get(t, 0) for t in ts), want)
+                     for n, (want, ts) in expected.items()
+                     if sum(counts.get(t, 0) for t in ts) < want}
+            raise GraphError(f"the recorder lost messages: recorded/published per node {short}")
+        time.sleep(0.02)  # poll period of the supervisor, not a synchronisation
+    rec.send_signal(signal.SIGINT)
+    try:
+        rc = rec.wait(timeout=RECORDER_CLOSE_S)
+    except subprocess.TimeoutExpired:
+        rec.kill()
+        rec.wait()
+        raise GraphError(f"the recorder did not close the bag within {RECORDER_CLOSE_S:g} s; "
+                         "it was killed (the bag is recoverable: ros-fdsmc bag info)") from None
+    if rc != 0:
+        raise NodeDiedError(f"node {RECORDER!r} exited with status {rc} closing the bag",
+                            RECORDER, _tail(workdir / f"{RECORDER}.log"))
+    for n, (want, ts) in expected.items():
+        got = sum(counts.get(t, 0) for t in ts)
+        if got != want:
+            raise GraphError(f"node {n!r} published {want} messages, the bag has {got}")
+    return counts
+
+
+def _read_status(path: Path) -> dict[str, int]:
+    try:
+        return {k: int(v) for k, v in json.loads(path.read_text())["counts"].items()}
+    except (OSError, ValueError, KeyError, TypeError):
+        return {}
 
 
 def _read_progress(path: Path) -> int:

@@ -26,14 +26,19 @@ only the fallback. Per topic, a *stamp function* maps the raw CDR bytes to nanos
 ``auto`` (default)
     ``header`` for types that start with a Header or a Time, ``receive`` otherwise.
 
-Back-pressure: after every ``progress_every`` messages (and on the flush timer) the node
-publishes ``/recorder/progress`` (``std_msgs/Float64MultiArray``): ``layout.dim[i].label`` is
-the i-th topic, ``data[2 i]`` the newest stamp written on it (seconds, NaN before the first)
-and ``data[2 i + 1]`` the number of messages written on it. A publisher can bound how far it
-runs ahead of the recorder by waiting on it. In the same cadence it publishes an
-acknowledgement on ``ack_topic`` (default ``/recorder/ack``, ``rosgraph_msgs/Clock``): the
+Back-pressure: after every ``progress_every`` messages (default 64), on a
+``progress_period`` wall timer (20 ms, when something was written since) and on the flush
+timer — never per message — the node publishes ``/recorder/progress``
+(``std_msgs/Float64MultiArray``): ``layout.dim[i].label`` is the i-th topic, ``data[2 i]``
+the newest stamp written on it (seconds, NaN before the first) and ``data[2 i + 1]`` the
+number of messages written on it. A publisher can bound how far it runs ahead of the
+recorder by waiting on it. In the same cadence it publishes an acknowledgement on
+``ack_topic`` (default ``/recorder/ack``, ``rosgraph_msgs/Clock``, transient local): the
 smallest, over the ``ack_topics`` (default: every recorded topic), of the newest stamp written,
-once each of them has a message — what the graph's clock node takes as ``ack_topics``.
+once each of them has a message and every subscription and the acknowledgement's subscriber
+are matched (start-up handshake; the first acknowledgement is the first stamp) — what the
+graph's clock node takes as ``ack_topics``. ``status_path`` gets the same counts as JSON (the
+launcher waits on it at the end of a run).
 
 Run it as ``python -m ros_fdsmc.nodes.recorder --ros-args -p bag:=DIR -p topics:="[...]"``.
 """
@@ -43,6 +48,7 @@ from __future__ import annotations
 import importlib
 import json
 import math
+import os
 import signal
 import struct
 import sys
@@ -80,6 +86,13 @@ _INFINITE_NS = Infinite.nanoseconds
 
 
 # -- stamp functions --------------------------------------------------------------------------
+# Precompiled little-endian readers (CDR from rmw_fastrtps on x86/ARM is little-endian; a
+# big-endian buffer takes the general path).
+_LE_TIME = struct.Struct("<iI").unpack_from
+_LE_U32 = struct.Struct("<I").unpack_from
+_LE_F64 = struct.Struct("<d").unpack_from
+
+
 def _endian(raw: bytes) -> str:
     """``'<'`` or ``'>'`` from the CDR encapsulation header (0x0001 little, 0x0000 big)."""
     return "<" if raw[1] & 1 else ">"
@@ -93,13 +106,16 @@ def stamp_from_header(raw: bytes) -> int | None:
     """
     if len(raw) < 12:
         return None
-    sec, nsec = struct.unpack_from(_endian(raw) + "iI", raw, 4)
+    if raw[1] & 1:
+        sec, nsec = _LE_TIME(raw, 4)
+    else:
+        sec, nsec = struct.unpack_from(">iI", raw, 4)
     stamp = sec * 1_000_000_000 + nsec
     return stamp if stamp >= 0 else None
 
 
-def stamp_from_data0(raw: bytes) -> int | None:
-    """``data[0]`` (seconds) of a CDR ``std_msgs/Float64MultiArray``, as ns; None if empty."""
+def _data0_general(raw: bytes) -> float | None:
+    """``data[0]`` of a CDR ``std_msgs/Float64MultiArray`` (any layout, either endianness)."""
     e = _endian(raw)
     base, pos = 4, 0
 
@@ -121,9 +137,54 @@ def stamp_from_data0(raw: bytes) -> int | None:
         (value,) = struct.unpack_from(e + "d", raw, base + pos)
     except struct.error:
         return None
-    if not math.isfinite(value) or value < 0:
+    return value
+
+
+def _data0(raw: bytes) -> float | None:
+    """``data[0]`` of a Float64MultiArray; a direct read for the graph's one-dim layout.
+
+    CDR (offsets after the 4-byte encapsulation header): ``uint32 ndim`` at 0, then per dim
+    ``string label`` (uint32 length incl. NUL, bytes, pad to 4) and ``uint32 size, stride``;
+    ``uint32 data_offset``; ``uint32 n``; pad to 8; the doubles.
+    """
+    try:
+        if raw[1] & 1 and _LE_U32(raw, 4)[0] == 1:
+            pos = 8 + ((_LE_U32(raw, 8)[0] + 3) & ~3) + 4 + 8 + 4  # label, size/stride, offset
+            if _LE_U32(raw, pos)[0] == 0:
+                return None
+            pos = 4 + ((pos + 4 - 4 + 7) & ~7)
+            return _LE_F64(raw, pos)[0]
+    except struct.error:
+        return None
+    return _data0_general(raw)
+
+
+def stamp_from_data0(raw: bytes) -> int | None:
+    """``data[0]`` (seconds) of a CDR ``std_msgs/Float64MultiArray``, as ns; None if empty."""
+    value = _data0(raw)
+    if value is None or not math.isfinite(value) or value < 0:
         return None
     return round(value * 1e9)
+
+
+def _data0_offset(raw: bytes) -> int | None:
+    """Byte offset of ``data[0]`` in a little-endian Float64MultiArray buffer, or None."""
+    if not raw[1] & 1:
+        return None
+    e, base, pos = "<", 4, 0
+    try:
+        (ndim,) = struct.unpack_from(e + "I", raw, base)
+        pos = 4
+        for _ in range(ndim):
+            pos = (pos + 3) & ~3
+            (strlen,) = struct.unpack_from(e + "I", raw, base + pos)
+            pos = ((pos + 4 + strlen + 3) & ~3) + 8
+        pos = ((pos + 3) & ~3) + 4
+        (n,) = struct.unpack_from(e + "I", raw, base + pos)
+    except struct.error:
+        return None
+    offset = base + ((pos + 4 + 7) & ~7)
+    return offset if n > 0 and len(raw) >= offset + 8 else None
 
 
 def stamp_from_index(h_ns: int) -> StampFunction:
@@ -131,11 +192,28 @@ def stamp_from_index(h_ns: int) -> StampFunction:
 
     The graph's torque and diagnostic arrays carry ``data = [k, ...]`` (``docs/graph.md``):
     their stamp is ``t_k = k h`` with the control period ``h = h_ns`` nanoseconds.
+
+    A topic's messages share one layout, so the function remembers the bytes in front of
+    ``data[0]`` of the last message it parsed: a message that starts with the same bytes has
+    ``data[0]`` at the same offset (one ``bytes.startswith`` and one ``unpack_from``); any
+    other message is parsed in full.
     """
+    isfinite = math.isfinite
+    cache: list[Any] = [b"\xff", 0]  # prefix (never matches a CDR header), offset
 
     def stamp(raw: bytes) -> int | None:
-        seconds = stamp_from_data0(raw)  # data[0] * 1e9, i.e. k * 1e9
-        return None if seconds is None else round(seconds * 1e-9) * h_ns
+        if raw.startswith(cache[0]):
+            k = _LE_F64(raw, cache[1])[0]
+        else:
+            offset = _data0_offset(raw)
+            if offset is not None:
+                cache[0], cache[1] = bytes(raw[:offset]), offset
+                k = _LE_F64(raw, offset)[0]
+            else:
+                k = _data0_general(raw)
+        if k is None or not isfinite(k) or k < 0:
+            return None
+        return round(k) * h_ns
 
     return stamp
 
@@ -309,7 +387,12 @@ class Recorder(Node):
         policies = p("stamp_policy", [""], _descr("'/topic=header|data0|receive|auto'")).value
         depth = p("queue_depth", 0, _descr("0 = KEEP_ALL, else KEEP_LAST depth")).value
         reliability = p("reliability", "reliable", _descr("reliable | best_effort")).value
-        self.progress_every = int(p("progress_every", 1, _descr("messages per progress")).value)
+        self.progress_every = int(p("progress_every", 64, _descr("messages per progress")).value)
+        progress_period = float(p("progress_period", 0.02, _descr(
+            "wall s between progress/ack checks when messages were written")).value)
+        durability = p("durability", "volatile", _descr("volatile | transient_local")).value
+        self._status_path = p("status_path", "", _descr(
+            "JSON file with counts and newest stamps, rewritten with each progress")).value
         ack_topic = p("ack_topic", "/recorder/ack", _descr("Clock ack topic, '' = none")).value
         ack_topics = p("ack_topics", [""], _descr("topics the ack covers; [] = all")).value
         flush_period = float(p("flush_period", 1.0, _descr("flush period, wall s")).value)
@@ -325,6 +408,12 @@ class Recorder(Node):
             raise ParameterError(
                 f"`reliability` = {reliability!r}; allowed: 'reliable' or 'best_effort'"
             )
+        if durability not in ("volatile", "transient_local"):
+            raise ParameterError(
+                f"`durability` = {durability!r}; allowed: 'volatile' or 'transient_local'"
+            )
+        if not progress_period > 0:
+            raise ParameterError(f"`progress_period` = {progress_period} s; allowed: > 0")
         if self.progress_every < 0:
             raise ParameterError(f"`progress_every` = {self.progress_every}; allowed: >= 0")
         if not flush_period > 0 or not discovery_period > 0:
@@ -360,23 +449,38 @@ class Recorder(Node):
         self._types: dict[str, str] = {}
         self._handles: dict[str, TopicHandle] = {}
         self._subs: dict[str, Any] = {}
-        self._since_progress = 0
+        self._tick = [0]  # messages since the last progress
+        self._written_at_progress = -1
+        self._matched = False
+        self._ack_behind = False  # an acknowledgement is owed although nothing new was written
+        self._first: dict[str, int] = {}  # stamp of each topic's first message
         self._progress_pub = self.create_publisher(
             Float64MultiArray, PROGRESS_TOPIC, QoSProfile(depth=10)
         )
         self._progress_msg = Float64MultiArray()
         self._ack_topics = [t for t in ack_topics if t]
-        self._ack_pub = (
-            self.create_publisher(Clock, ack_topic, QoSProfile(depth=10)) if ack_topic else None
-        )
+        # What the clock node's ``ack_topics`` subscriptions request (reliable, newest only,
+        # transient local: a late subscriber still gets the newest acknowledgement).
+        ack_qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        self._ack_pub = self.create_publisher(Clock, ack_topic, ack_qos) if ack_topic else None
         self._ack_msg = Clock()
         self._acked = -1
         wall = RosClock(clock_type=ClockType.STEADY_TIME)
         self._flush_timer = self.create_timer(flush_period, self._on_flush_timer, clock=wall)
+        self._progress_timer = self.create_timer(
+            progress_period, self._on_progress_timer, clock=wall
+        )
         explicit = parse_topics([t for t in topics if t])
         self.discovering = not explicit
+        explicit_durability = (
+            DurabilityPolicy.TRANSIENT_LOCAL
+            if durability == "transient_local"
+            else DurabilityPolicy.VOLATILE
+        )
         for name, msgtype in explicit:
-            self._subscribe(name, msgtype, self._reliability, DurabilityPolicy.VOLATILE)
+            self._subscribe(name, msgtype, self._reliability, explicit_durability)
         if self.discovering:
             self._discovery_timer = self.create_timer(
                 discovery_period, self._discover, clock=wall
@@ -404,29 +508,39 @@ class Recorder(Node):
         qos.durability = durability
         self._types[name] = msgtype
         self.counts[name] = 0
+        self.newest[name] = -1
         self._rebuild_progress_layout()
         self._subs[name] = self.create_subscription(
             cls, name, self._make_callback(name, stamp_fn), qos, raw=True
         )
 
     def _make_callback(self, name: str, stamp_fn: StampFunction | None) -> Callable[[bytes], None]:
+        """The subscription callback of ``name``: stamp, write, count; nothing else.
+
+        Progress and acknowledgement are published every ``progress_every`` messages (and
+        from the wall timers), never per message: a publish costs more than a write.
+        """
         clock = self.get_clock()
-        writer = self.writer
-        counts, newest = self.counts, self.newest
+        write = self.writer.write
+        counts, newest, tick, first = self.counts, self.newest, self._tick, self._first
+        every = self.progress_every or 2**62
+        handle: TopicHandle | None = None
 
         def on_message(raw: bytes) -> None:
+            nonlocal handle
             stamp = stamp_fn(raw) if stamp_fn is not None else None
             if stamp is None:
                 stamp = max(clock.now().nanoseconds, 0)
-            handle = self._handles.get(name) or self._add_topic(name)
-            writer.write(handle, stamp, raw)
+            if handle is None:  # the topic's first message
+                handle = self._handles.get(name) or self._add_topic(name)
+                first.setdefault(name, stamp)
+            write(handle, stamp, raw)
             counts[name] += 1
-            if stamp > newest.get(name, -1):
+            if stamp > newest[name]:
                 newest[name] = stamp
-            if self.progress_every:
-                self._since_progress += 1
-                if self._since_progress >= self.progress_every:
-                    self.publish_progress()
+            tick[0] += 1
+            if tick[0] >= every:
+                self.publish_progress()
 
         return on_message
 
@@ -466,26 +580,66 @@ class Recorder(Node):
         ]
 
     def publish_progress(self) -> None:
-        """Publish ``/recorder/progress``: per topic, newest stamp written (s) and count."""
-        self._since_progress = 0
+        """Publish ``/recorder/progress`` (per topic: newest stamp written, s, and count) and
+        the acknowledgement; rewrite the status file."""
+        self._tick[0] = 0
+        self._written_at_progress = sum(self.counts.values())
         data: list[float] = []
         for name, count in self.counts.items():
-            t = self.newest.get(name)
-            data.append(t * 1e-9 if t is not None else math.nan)
+            t = self.newest[name]
+            data.append(t * 1e-9 if t >= 0 else math.nan)
             data.append(float(count))
         self._progress_msg.data = data
         self._progress_pub.publish(self._progress_msg)
         if self._ack_pub is not None:
-            newest = self.newest
-            covered = self._ack_topics or list(self.counts)
-            if covered and all(t in newest for t in covered):
-                ack = min(newest[t] for t in covered)
-                if ack > self._acked:
-                    self._acked = ack
-                    self._ack_msg.clock.sec, self._ack_msg.clock.nanosec = divmod(
-                        ack, 1_000_000_000
-                    )
-                    self._ack_pub.publish(self._ack_msg)
+            self._publish_ack()
+        if self._status_path:
+            self._write_status()
+
+    def _publish_ack(self) -> None:
+        newest = self.newest
+        covered = self._ack_topics or list(self.counts)
+        if not covered or any(newest.get(t, -1) < 0 for t in covered):
+            return
+        if not self._matched:
+            # Start-up handshake: no acknowledgement (so no /clock, so no graph beyond its
+            # window) before every subscription has met its publisher; a late-matched
+            # TRANSIENT_LOCAL subscription then still gets every sample from the history.
+            # The acknowledgement's own subscriber (the clock node) must be matched too, or
+            # it would see only the newest of the acknowledgements sent before.
+            if any(sub.get_publisher_count() == 0 for sub in self._subs.values()) or (
+                self._ack_pub is not None and self._ack_pub.get_subscription_count() == 0
+            ):
+                return
+            self._matched = True
+            # First acknowledge where every stream began (t_0 in the graph), so that /clock
+            # starts at its first sample rather than jumping in at a later one.
+            # (The clock keeps only the newest acknowledgement: the next one goes out on the
+            # next progress, at the latest one ``progress_period`` later.)
+            self._send_ack(min(self._first.get(t, newest[t]) for t in covered))
+            self._ack_behind = True
+            return
+        self._ack_behind = False
+        self._send_ack(min(newest[t] for t in covered))
+
+    def _send_ack(self, ack: int) -> None:
+        if ack > self._acked:
+            self._acked = ack
+            self._ack_msg.clock.sec, self._ack_msg.clock.nanosec = divmod(ack, 1_000_000_000)
+            self._ack_pub.publish(self._ack_msg)
+
+    def _write_status(self) -> None:
+        tmp = f"{self._status_path}.tmp"
+        with open(tmp, "w") as fh:
+            json.dump({"counts": self.counts, "newest_ns": self.newest,
+                       "acked_ns": self._acked}, fh)
+        os.replace(tmp, self._status_path)
+
+    def _on_progress_timer(self) -> None:
+        if self.writer.is_open and (
+            self._ack_behind or sum(self.counts.values()) != self._written_at_progress
+        ):
+            self.publish_progress()
 
     def _on_flush_timer(self) -> None:
         if self.writer.is_open:

@@ -1,4 +1,9 @@
-"""The multi-process graph through the launcher: exactness, failures, shutdown."""
+"""The multi-process graph through the launcher: exactness, failures, shutdown.
+
+The failure and shutdown tests record (``--bag``): the recorder is one more process and its
+bag must be closed properly (``metadata.yaml`` written, nothing to recover) however the run
+ends. The recording itself is tested in ``test_run_bag.py``.
+"""
 
 import json
 import os
@@ -11,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from ros_fdsmc.bag.reader import info
 from ros_fdsmc.sim import build_scenario, simulate
 
 pytestmark = pytest.mark.graph
@@ -46,8 +52,8 @@ def test_launcher_run_equals_reference(tmp_path, domain_id):
     column of --out equals the reference's to 1e-12 (in practice bit for bit)."""
     out = tmp_path / "graph.npz"
     proc = subprocess.run(_run_cmd("--duration", "2", "--controller", "pd", "--out", str(out),
-                                   "--domain-id", str(domain_id)),
-                          capture_output=True, text=True, timeout=90)
+                                   "--domain-id", str(domain_id), "--no-bag"),
+                          capture_output=True, text=True, timeout=90, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     ref = simulate(build_scenario("sync-nominal", duration=2.0,
                                   controller={"type": "pd", "delay_placement": "through-relay"}))
@@ -57,14 +63,16 @@ def test_launcher_run_equals_reference(tmp_path, domain_id):
         worst = max(float(np.abs(z[c] - cols[c]).max()) for c in cols)
     assert worst <= 1e-12
     assert "0 rejected" in proc.stdout
+    assert not (tmp_path / "bags").exists()  # --no-bag: no recorder, no bag
 
 
 def test_killed_node_stops_the_graph(tmp_path, domain_id):
-    """SIGKILL the slave simulator mid-run: the launcher stops every other node and exits
-    non-zero naming `slave`."""
-    logs = tmp_path / "logs"
+    """SIGKILL the slave simulator mid-run: the launcher stops every other node (the
+    recorder too, which closes its bag) and exits non-zero naming `slave`."""
+    logs, bag = tmp_path / "logs", tmp_path / "bag"
     proc = subprocess.Popen(_run_cmd("--duration", "60", "--controller", "pd", "--log-dir",
-                                     str(logs), "--domain-id", str(domain_id)),
+                                     str(logs), "--domain-id", str(domain_id),
+                                     "--bag", str(bag)),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         pids = _wait_for(lambda: (logs / "pids.json").is_file()
@@ -79,13 +87,18 @@ def test_killed_node_stops_the_graph(tmp_path, domain_id):
     assert proc.returncode not in (0, None)
     assert "'slave'" in err and "signal 9" in err
     _wait_for(lambda: not any(_alive(p) for p in pids.values()), 10, "every node to exit")
+    assert "recorder" in pids
+    summary = info(bag)
+    assert not summary.recovered and summary.message_count > 50
 
 
 def test_sigterm_stops_all_nodes_within_5_s(tmp_path, domain_id):
-    """SIGTERM to the launcher: every node is gone within 5 s."""
-    logs = tmp_path / "logs"
+    """SIGTERM to the launcher: every node, the recorder included, is gone within 5 s, and
+    the bag is closed properly."""
+    logs, bag = tmp_path / "logs", tmp_path / "bag"
     proc = subprocess.Popen(_run_cmd("--duration", "60", "--controller", "pd", "--log-dir",
-                                     str(logs), "--domain-id", str(domain_id)),
+                                     str(logs), "--domain-id", str(domain_id),
+                                     "--bag", str(bag)),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         pids = _wait_for(lambda: (logs / "pids.json").is_file()
@@ -100,6 +113,8 @@ def test_sigterm_stops_all_nodes_within_5_s(tmp_path, domain_id):
         if proc.poll() is None:
             proc.kill()
     assert proc.returncode != 0
+    assert "recorder" in pids
+    assert not info(bag).recovered
 
 
 def test_domain_id_out_of_range():

@@ -1,0 +1,147 @@
+"""``ros-fdsmc run`` records the run into a bag: nothing lost, exact, repeatable, replayable.
+
+References: the nodes' own counts of what they published (their records' ``n_published``);
+the reference simulation ``ros_fdsmc.sim.simulate`` of the same scenario (the graph is bit for
+bit equal to it, ``docs/graph.md``, so the bag must be too); the first bag itself for the
+repeated run and for ``play --rate 0`` into a second recorder.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+rclpy = pytest.importorskip("rclpy")
+
+from ros_fdsmc.analysis.run_data import load_run  # noqa: E402
+from ros_fdsmc.bag.reader import info, read_raw  # noqa: E402
+from ros_fdsmc.bench.recording import bench_env  # noqa: E402
+from ros_fdsmc.nodes.launch import (  # noqa: E402
+    GraphOptions,
+    published_topics,
+    recorder_parameters,
+    run_graph,
+)
+from ros_fdsmc.sim import build_scenario, simulate  # noqa: E402
+
+pytestmark = pytest.mark.graph
+DOMAIN = 70 + os.getpid() % 20
+DURATION = 2.0
+CONTROLLER = {"type": "fdsmc", "delay_placement": "through-relay"}
+
+
+def by_topic(path) -> dict[str, list[tuple[int, bytes]]]:
+    out: dict[str, list[tuple[int, bytes]]] = {}
+    for topic, _m, stamp, raw in read_raw(path):
+        if topic != "/run_config":
+            out.setdefault(topic, []).append((stamp, bytes(raw)))
+    return out
+
+
+@pytest.fixture(scope="module")
+def recorded(tmp_path_factory):
+    """One 2 s FDSMC run through the CLI (default options but --bag), logs kept."""
+    tmp = tmp_path_factory.mktemp("runbag")
+    bag, logs = tmp / "bag", tmp / "logs"
+    proc = subprocess.run(
+        [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", str(DURATION),
+         "--controller", "fdsmc", "--bag", str(bag), "--log-dir", str(logs),
+         "--domain-id", str(DOMAIN)],
+        capture_output=True, text=True, timeout=120, cwd=tmp)
+    assert proc.returncode == 0, proc.stderr
+    return bag, logs, proc.stdout
+
+
+def test_every_published_message_is_recorded(recorded):
+    """Per topic, the bag holds what its node published (n_published), every sample k of
+    0..n of the streams, and the bag was closed properly (metadata, not recovered)."""
+    bag, logs, stdout = recorded
+    sc = build_scenario("sync-nominal", duration=DURATION, controller=CONTROLLER)
+    summary = info(bag)
+    assert not summary.recovered and not summary.warnings
+    counts = {t.name: t.count for t in summary.topics}
+    for node, topics in published_topics(sc).items():
+        with np.load(logs / f"{node}.npz") as z:
+            published = int(z["n_published"])
+        assert sum(counts[t] for t, _ in topics) == published, node
+    h_ns = round(sc.control_period * 1e9)
+    rows = by_topic(bag)
+    for topic in ("/master/joint_states", "/slave/joint_states", "/master/tau_cmd",
+                  "/slave/tau_cmd", "/controller/diagnostics"):
+        assert [s for s, _ in rows[topic]] == [k * h_ns for k in range(sc.n_steps + 1)], topic
+    assert "recorded" in stdout and "(all published)" in stdout
+    assert summary.run_config["graph"]["bag"] == str(bag)
+    assert summary.run_config["scenario"] == "sync-nominal"
+
+
+def test_bag_equals_reference(recorded):
+    """load_run(bag) equals simulate() of the same scenario: theta, dtheta, tau_cmd and
+    tau_app of both robots, bit for bit (the graph computes the same floats in the same
+    order; the bag stores their CDR bytes unchanged)."""
+    bag, _logs, _ = recorded
+    ref = simulate(build_scenario("sync-nominal", duration=DURATION, controller=CONTROLLER))
+    res = load_run(bag)
+    assert np.array_equal(res.t, ref.t)
+    for robot in ("master", "slave"):
+        got, want = getattr(res, robot), getattr(ref, robot)
+        for field in ("theta", "dtheta", "tau_cmd", "tau_app"):
+            assert np.array_equal(getattr(got, field), getattr(want, field)), (robot, field)
+
+
+def test_repeated_run_gives_the_same_bag(recorded, tmp_path):
+    """A second run of the same scenario (in-process launcher): the same messages, bytes
+    and stamps, on every topic (stamps come from the data, never from a clock)."""
+    bag, _logs, _ = recorded
+    again = tmp_path / "again"
+    run = run_graph(GraphOptions(controller="fdsmc", duration=DURATION, bag=str(again),
+                                 domain_id=DOMAIN + 1))
+    assert run.bag_counts == {t.name: t.count for t in info(again).topics
+                              if t.name != "/run_config"}
+    first, second = by_topic(bag), by_topic(again)
+    clock_first, clock_second = first.pop("/clock"), second.pop("/clock")
+    assert second == first
+    # /clock is the newest sample every consumer acknowledged: its thinning depends on
+    # wall timing, but each value is a grid stamp and the last one is t_n.
+    assert clock_second[-1] == clock_first[-1]
+
+
+def test_play_round_trip(recorded, tmp_path):
+    """play --rate 0 of the graph bag into a second recorder (the launcher's topic list and
+    stamp policies): the same messages, bytes and stamps, on every topic."""
+    bag, _logs, _ = recorded
+    sc = build_scenario("sync-nominal", duration=DURATION, controller=CONTROLLER)
+    params = recorder_parameters(sc, GraphOptions(controller="fdsmc"), tmp_path / "copy")
+    lst = lambda xs: "[" + ",".join(f"'{x}'" for x in xs) + "]"  # noqa: E731
+    dom = DOMAIN + 2
+    rec = subprocess.Popen(
+        [sys.executable, "-m", "ros_fdsmc.nodes.recorder", "--ros-args",
+         "-p", f"bag:={params['bag']}", "-p", f"topics:={lst(params['topics'])}",
+         "-p", f"stamp_policy:={lst(params['stamp_policy'])}"],
+        env=bench_env(dom), stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        play = subprocess.run(
+            [sys.executable, "-m", "ros_fdsmc", "play", str(bag), "--rate", "0", "--quiet",
+             "--domain-id", str(dom), "--wait-timeout", "30"],
+            env=bench_env(dom), capture_output=True, text=True, timeout=120)
+        assert play.returncode == 0, play.stderr
+    finally:
+        rec.terminate()
+        rec.wait(30)
+    assert rec.returncode == 0, rec.stderr
+    assert by_topic(Path(params["bag"])) == by_topic(bag)
+
+
+def test_existing_bag_is_refused(tmp_path):
+    """An existing --bag without --force: exit 2 and one line, before any node starts."""
+    (tmp_path / "bag").mkdir()
+    proc = subprocess.run(
+        [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", "0.1",
+         "--bag", str(tmp_path / "bag")], capture_output=True, text=True, timeout=60)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and "exists already" in lines[0] and "--force" in lines[0]
