@@ -30,8 +30,6 @@ from __future__ import annotations
 
 import math
 
-from scipy import special
-
 from ros_fdsmc.core.validate import choice, in_open_interval, positive
 
 KINDS = ("gl", "rl", "caputo")
@@ -69,6 +67,13 @@ def order_of_accuracy(q: float, kind: str) -> int:
     return 2
 
 
+def rgamma(x: float) -> float:
+    """``1 / Gamma(x)``, zero at the poles ``x = 0, -1, -2, ...`` (as scipy's ``rgamma``)."""
+    if x <= 0.0 and x == math.floor(x):
+        return 0.0
+    return 1.0 / math.gamma(x)
+
+
 def start_coefficients(q: float, kind: str) -> tuple[float, float]:
     """Return ``(a0, a1)`` with ``D^q [f0 + s t] = a0 f0 t**-q + a1 s t**(1-q)``.
 
@@ -79,8 +84,8 @@ def start_coefficients(q: float, kind: str) -> tuple[float, float]:
     kind : {'rl', 'caputo'}
         Which differintegral of the starting line is added back.
     """
-    a0 = float(special.rgamma(1.0 - q))
-    a1 = float(special.rgamma(2.0 - q))
+    a0 = rgamma(1.0 - q)
+    a1 = rgamma(2.0 - q)
     if kind == "caputo" and q > 0.0:
         a0 = 0.0
         if q > 1.0:
