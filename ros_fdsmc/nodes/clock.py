@@ -69,7 +69,9 @@ class ClockNode(GraphNode):
             self.last[topic] = -1
             self.create_subscription(Clock, topic, lambda msg, t=topic: self.on_ack(t, msg),
                                      latest_qos())
-        self.pub = self.publisher(Clock, "/clock", latest_qos())
+        # every published /clock must reach the recorder: the stream is deterministic (all
+        # multiples of the stride, and the last sample), at most window/stride + 1 in flight
+        self.pub = self.publisher(Clock, "/clock", stream_qos(self.depth))
         self.published = -1
         self.read_state = RawJointStateReader(self.h_ns)
         self.wall_first = self.wall_last = float("nan")
@@ -96,18 +98,23 @@ class ClockNode(GraphNode):
             self._publish()
 
     def _publish(self) -> None:
-        k = min(self.last.values())
-        if k <= self.published or self.done:
-            return
-        if k < self.n:
-            k -= k % self.stride
-            if k <= self.published:
-                return
+        """Publish every multiple of the stride (and the last sample) up to the newest sample
+        all consumers acknowledged: which stamps appear on /clock does not depend on timing,
+        so a repeated run records the same /clock stream."""
+        top = min(self.last.values())
+        while self.published < top and not self.done:
+            nxt = 0 if self.published < 0 else min(
+                self.published - self.published % self.stride + self.stride, self.n)
+            if nxt > top:
+                break
+            self._emit(nxt)
+
+    def _emit(self, k: int) -> None:
         self.published = k
         self.pub.publish(raw_clock(k * self.h_ns))
         self.n_published += 1
         now = time.perf_counter()
-        if k == 0:
+        if self.n_published == 1:
             self.wall_first = now
         if self._progress_path and (now - self._progress_t > PROGRESS_EVERY or k >= self.n):
             self._progress_t = now

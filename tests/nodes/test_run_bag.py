@@ -94,8 +94,8 @@ def test_bag_equals_reference(recorded):
 
 
 def test_repeated_run_gives_the_same_bag(recorded, tmp_path):
-    """A second run of the same scenario (in-process launcher): the same messages, bytes
-    and stamps, on every topic (stamps come from the data, never from a clock)."""
+    """A second run of the same scenario: the same messages, bytes and stamps, on every
+    topic, /clock included (stamps come from the data, never from a wall clock)."""
     bag, _logs, _ = recorded
     again = tmp_path / "again"
     run = run_graph(GraphOptions(controller="fdsmc", duration=DURATION, bag=str(again),
@@ -103,11 +103,7 @@ def test_repeated_run_gives_the_same_bag(recorded, tmp_path):
     assert run.bag_counts == {t.name: t.count for t in info(again).topics
                               if t.name != "/run_config"}
     first, second = by_topic(bag), by_topic(again)
-    clock_first, clock_second = first.pop("/clock"), second.pop("/clock")
-    assert second == first
-    # /clock is the newest sample every consumer acknowledged: its thinning depends on
-    # wall timing, but each value is a grid stamp and the last one is t_n.
-    assert clock_second[-1] == clock_first[-1]
+    assert second == first  # /clock included: every multiple of the stride and t_n
 
 
 def test_play_round_trip(recorded, tmp_path):
