@@ -77,7 +77,9 @@ def run(args: argparse.Namespace) -> int:
         ("reconstructed attractor, 5 s delay (Fig. 3b)", "master_reconstructed.png"),
         ("joint-space attractor (Fig. 4a)", "master_joint_attractor.png"),
         ("Poincaré map θ1 = 0.5 rad (Fig. 4b)", "master_poincare.png"))]
-    n_L, bif_T = (30, 60.0) if demo else (117, 100.0)
+    # L from 1 to 22 ms: beyond ~23 ms the arm starts to spin over (theta2 grows without
+    # bound), which says nothing more about the onset and squashes the diagram
+    n_L, bif_T = (22, 60.0) if demo else (85, 100.0)
     h_bif = 1e-3 if demo else 0.25e-3
     L_values = (np.arange(1, n_L + 1) * 1e-3 if demo
                 else 1e-3 + np.arange(n_L) * h_bif)
