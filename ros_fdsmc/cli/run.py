@@ -9,6 +9,8 @@ import time
 from pathlib import Path
 
 from ros_fdsmc.cli.common import ProgressLine, add_scenario_options, scenario_from_args
+from ros_fdsmc.errors import GraphError, ParameterError
+from ros_fdsmc.nodes.launch import DEFAULT_CLOCK_STRIDE
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -22,7 +24,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "`ros-fdsmc simulate` computes. Every run is recorded into a rosbag2 "
                     "(MCAP) bag, by default bags/<scenario>-<controller>-<UTC time>/ under the "
                     "current directory: every data topic, every message, with the run's "
-                    "parameters. Ctrl-C / SIGTERM stops all nodes (the bag is closed).")
+                    "parameters. Ctrl-C / SIGTERM stops all nodes (the bag is closed). "
+                    "--only splits the graph over hosts: run one part per host, same "
+                    "--domain-id, with --discovery subnet or --peers (docs/multihost.md).")
     add_scenario_options(p)
     p.add_argument("--domain-id", type=int, default=None, metavar="ID",
                    help="ROS_DOMAIN_ID in 0..101 (default: the first id no other ros-fdsmc run "
@@ -46,13 +50,33 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--window", type=int, default=64, metavar="N",
                    help="back-pressure window: samples a simulator may run ahead of /clock "
                         "(default %(default)s)")
-    p.add_argument("--clock-stride", type=int, default=1, metavar="N",
-                   help="publish /clock every N samples (default %(default)s: every sample); "
-                        "every node receives /clock, so N = 10 saves ~15 %% of the graph's CPU "
-                        "at the price of a coarser sim time and acknowledgement")
+    p.add_argument("--clock-stride", type=int, default=DEFAULT_CLOCK_STRIDE, metavar="N",
+                   help="publish /clock at every N-th sample (default %(default)s); every node "
+                        "receives /clock, so a larger N saves CPU (10 vs 1: about a third) at "
+                        "the price of a coarser sim time and acknowledgement (N <= --window)")
     p.add_argument("--log-dir", metavar="DIR",
                    help="keep every node's log, record and pid here (default: a temporary "
                         "directory, removed after a successful run)")
+    p.add_argument("--stall-timeout", type=float, default=30.0, metavar="S",
+                   help="wall seconds without progress (after the peers appeared) before the "
+                        "run is stopped with an error (default %(default)g)")
+    hosts = p.add_argument_group("split over hosts (docs/multihost.md)")
+    hosts.add_argument("--only", metavar="NODE,...",
+                       help="run only these nodes here: clock, master, relay-master, master-pd, "
+                            "slave, relay-slave, controller, recorder; the others run in other "
+                            "parts (same --domain-id and scenario options). Without `recorder` "
+                            "another part records, unless every part has --no-bag. Default: "
+                            "the whole graph")
+    hosts.add_argument("--discovery", choices=("localhost", "subnet"), default="localhost",
+                       help="ROS_AUTOMATIC_DISCOVERY_RANGE of every node: localhost (default, "
+                            "DDS on loopback; other hosts only through --peers) or subnet "
+                            "(multicast discovery on the local networks)")
+    hosts.add_argument("--peers", metavar="ADDR,...",
+                       help="ROS_STATIC_PEERS: addresses or host names of the other parts' "
+                            "hosts (unicast discovery, no multicast needed)")
+    hosts.add_argument("--peer-timeout", type=float, default=60.0, metavar="S",
+                       help="wall seconds to wait for the other parts' nodes; then exit 3 "
+                            "naming the missing ones (default %(default)g)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
 
@@ -62,17 +86,43 @@ def _sigterm(_signum, _frame) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Run the graph; 0 when every node finished, 1 when a node died (named, log shown)."""
-    from ros_fdsmc.nodes.launch import GraphOptions, NodeDiedError, run_graph
+    """Run the graph (or this host's part of it); 0 when every node finished, 1 when a node
+    died (named, log shown) or the graph stalled, 3 when the peers never appeared."""
+    from ros_fdsmc.nodes.launch import (
+        EXIT_NO_PEERS,
+        RECORDER,
+        GraphOptions,
+        NodeDiedError,
+        PeersMissingError,
+        plan_part,
+        run_graph,
+    )
 
     sc = scenario_from_args(args)  # validate before starting anything
-    bag = None if args.no_bag else (args.bag or default_bag(args.scenario, args.controller))
+    only = _split_list(args.only, "--only")
+    peers = _split_list(args.peers, "--peers")
+    here = {n.replace("-", "_") for n in only}
+    remote_recorder = bool(only) and RECORDER not in here and not args.no_bag
+    if only and RECORDER not in here and args.bag:
+        raise ParameterError("`--bag` records in this part only with `recorder` in `--only`")
+    if only and RECORDER in here and args.no_bag:
+        raise ParameterError("`--no-bag` contradicts `recorder` in `--only`")
+    records_here = not args.no_bag and (not only or RECORDER in here)
+    bag = (args.bag or default_bag(args.scenario, args.controller)) if records_here else None
     opts = GraphOptions(scenario=args.scenario, controller=args.controller,
                         delay_placement=args.delay_placement, duration=args.duration, L=args.L,
                         params=tuple(args.params), domain_id=args.domain_id,
                         executor=args.executor, window=args.window,
-                        clock_stride=args.clock_stride, log_dir=args.log_dir, bag=bag,
-                        force=args.force, compression=args.compression or "")
+                        clock_stride=args.clock_stride, stall_timeout=args.stall_timeout,
+                        log_dir=args.log_dir, bag=bag, force=args.force,
+                        compression=args.compression or "", only=only,
+                        discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
+                        remote_recorder=remote_recorder)
+    part = plan_part(opts, sc)
+    if args.out and any(r != RECORDER for r in part.remote):
+        raise ParameterError("`--out` needs every graph node in this part; keep a split "
+                             "part's records with --log-dir (launch.read_records) or record "
+                             "the run (--bag)")
     progress = ProgressLine("run", sc.control_period, enabled=not args.quiet)
     previous = signal.signal(signal.SIGTERM, _sigterm)
     try:
@@ -81,19 +131,37 @@ def run(args: argparse.Namespace) -> int:
         print(f"ros-fdsmc run: error: {exc}", file=sys.stderr)
         print(f"--- last lines of {exc.node}'s log ---\n{exc.log_tail}", file=sys.stderr)
         return 1
+    except PeersMissingError as exc:
+        print(f"ros-fdsmc run: error: {exc}", file=sys.stderr)
+        return EXIT_NO_PEERS
+    except GraphError as exc:  # stalled (e.g. a link down for longer than --stall-timeout)
+        print(f"ros-fdsmc run: error: {exc}", file=sys.stderr)
+        return 1
     finally:
         signal.signal(signal.SIGTERM, previous)
-    res = graph.result
     if args.out:
-        print(f"wrote {res.save(args.out)}", file=sys.stderr)
+        print(f"wrote {graph.result.save(args.out)}", file=sys.stderr)
     rejected = sum(graph.rejected.values())
-    print(f"graph {sc.name}: {sc.duration:g} s simulated in {graph.step_wall_s:.2f} s of "
+    what = (f"graph {sc.name}" if not part.split else
+            f"part {','.join(n.replace('_', '-') for n in part.local) or '-'} of {sc.name}")
+    print(f"{what}: {sc.duration:g} s simulated in {graph.step_wall_s:.2f} s of "
           f"stepping (real-time factor {graph.rtf:.2f}), {graph.messages} messages, "
           f"{rejected} rejected, ROS domain {graph.domain_id}")
     if graph.bag is not None:
         print(f"recorded {sum(graph.bag_counts.values())} messages on "
               f"{len(graph.bag_counts)} topics (all published) into {graph.bag}")
     return 0
+
+
+def _split_list(text: str | None, option: str) -> tuple[str, ...]:
+    """``"a,b"`` -> ``("a", "b")``; an empty item is a usage error."""
+    if text is None:
+        return ()
+    items = tuple(x.strip() for x in text.split(","))
+    if not all(items):
+        raise ParameterError(f"`{option}` = {text!r} must be a comma-separated list without "
+                             "empty items")
+    return items
 
 
 def default_bag(scenario: str, controller: str, now: float | None = None) -> str:

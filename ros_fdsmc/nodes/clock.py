@@ -34,7 +34,7 @@ from ros_fdsmc.nodes.spin import run_node
 PROGRESS_EVERY = 0.25
 #: Default ``stride``: /clock every 10 samples cuts the deliveries per step from ≈ 18 to ≈ 9
 #: (every node subscribes to /clock for sim time); it must stay <= ``window`` (64).
-DEFAULT_STRIDE = 10
+DEFAULT_STRIDE = 10  # the launcher's DEFAULT_CLOCK_STRIDE
 
 
 class ClockNode(GraphNode):
