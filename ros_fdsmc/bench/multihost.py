@@ -21,6 +21,8 @@ from functools import lru_cache
 from pathlib import Path
 from statistics import median
 
+from ros_fdsmc.testhosts import TestHosts, can_make_namespaces
+
 #: Simulated seconds per measurement (as ``graph_rtf``).
 DURATION_S = 10.0
 #: The two parts (``ros-fdsmc run --only``).
@@ -29,51 +31,9 @@ PARTS = ("clock,master,relay-master,master-pd", "slave,relay-slave,controller")
 RUN_TIMEOUT_S = 300.0
 
 
-def _ip(*args: str, ns: str | None = None) -> None:
-    cmd = (["ip", "netns", "exec", ns] if ns else []) + ["ip", *args]
-    subprocess.run(cmd, check=True, capture_output=True, text=True)
-
-
-class _TwoHosts:
-    """Namespaces ``<prefix>a``/``<prefix>b`` on ``10.214.<x>.0/24``, torn down on exit."""
-
-    def __init__(self) -> None:
-        tag = os.getpid() % 10000
-        self.names = (f"fdsmcb{tag}_a", f"fdsmcb{tag}_b")
-        self.veth = (f"fdb{tag}va", f"fdb{tag}vb")
-        self.addrs = (f"10.214.{tag % 250}.1", f"10.214.{tag % 250}.2")
-
-    def __enter__(self) -> _TwoHosts:
-        try:
-            for ns in self.names:
-                _ip("netns", "add", ns)
-                _ip("link", "set", "lo", "up", ns=ns)
-            _ip("link", "add", self.veth[0], "netns", self.names[0], "type", "veth",
-                "peer", "name", self.veth[1], "netns", self.names[1])
-            for ns, dev, addr in zip(self.names, self.veth, self.addrs, strict=True):
-                _ip("addr", "add", f"{addr}/24", "dev", dev, ns=ns)
-                _ip("link", "set", dev, "up", "multicast", "on", ns=ns)
-                _ip("route", "add", "224.0.0.0/4", "dev", dev, ns=ns)
-        except BaseException:
-            self.__exit__()
-            raise
-        return self
-
-    def __exit__(self, *exc: object) -> None:
-        for ns in self.names:
-            r = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True)
-            for pid in r.stdout.split():
-                subprocess.run(["kill", "-9", pid], capture_output=True)
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
-
-
 def namespaces_unavailable() -> str:
     """Why two test hosts cannot be made here ('' when they can)."""
-    if os.geteuid() != 0:
-        return "needs root to create network namespaces"
-    if shutil.which("ip") is None:
-        return "needs iproute2's `ip`"
-    return ""
+    return can_make_namespaces()[1]
 
 
 def _one_run(domain_id: int) -> float:
@@ -84,7 +44,8 @@ def _one_run(domain_id: int) -> float:
     controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
     work = Path(tempfile.mkdtemp(prefix="ros_fdsmc_bench_mh_"))
     try:
-        with _TwoHosts() as hosts:
+        with TestHosts(prefix=f"fdsmcb{os.getpid() % 10000}_",
+                       subnet=f"10.214.{os.getpid() % 250}") as hosts:
             procs = []
             for host, only in enumerate(PARTS):
                 cmd = [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--no-bag",

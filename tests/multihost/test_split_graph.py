@@ -17,12 +17,12 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from netns import TestHosts, can_make_namespaces
 
 from ros_fdsmc.analysis.run_data import load_run
 from ros_fdsmc.nodes.assemble import assemble, nodes_for
 from ros_fdsmc.nodes.launch import read_records
 from ros_fdsmc.sim import build_scenario, simulate
+from ros_fdsmc.testhosts import TestHosts, can_make_namespaces
 
 pytestmark = pytest.mark.graph
 _OK, _WHY = can_make_namespaces()

@@ -1,5 +1,7 @@
 """Test hosts as Linux network namespaces joined by a veth pair (root only).
 
+Used by the multi-host tests and the ``graph_rtf_two_hosts`` bench; never imports rclpy.
+
 :class:`TestHosts` makes two namespaces joined by one veth pair, on a private /24 chosen by
 the test and used only inside those namespaces, with a multicast route so that DDS SUBNET
 discovery works between them. The machine's own namespace is never touched (its DDS stays on
