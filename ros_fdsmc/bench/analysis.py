@@ -56,7 +56,7 @@ def _graph_bag_100s() -> str:
         print(f"bench: recording a 100 s graph run into {bag} (once)", file=sys.stderr)
         subprocess.run([sys.executable, "-m", "ros_fdsmc", "run", "--scenario", "sync-nominal",
                         "--controller", "fdsmc", "--duration", "100", "--bag", str(bag),
-                        "--force", "--quiet"], check=True)
+                        "--force", "--quiet"], check=True, stdout=sys.stderr)
     return str(bag)
 
 
