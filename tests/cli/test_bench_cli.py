@@ -1,0 +1,35 @@
+"""``ros-fdsmc bench --json`` prints exactly one JSON object (figures are not asserted here:
+speed targets live in the bench, not in tests)."""
+
+import json
+import subprocess
+import sys
+
+
+def test_bench_json_is_one_object_with_the_asked_keys():
+    """--only two cheap figures: stdout parses as one JSON object holding both, > 0."""
+    r = subprocess.run([sys.executable, "-m", "ros_fdsmc", "bench", "--json", "--repeats", "1",
+                        "--only", "reference_steps_per_s", "fdsmc_run_20s_s"],
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    out = json.loads(r.stdout)
+    assert out["reference_steps_per_s"] > 0 and out["fdsmc_run_20s_s"] > 0
+
+
+def test_bench_lists_every_issue_key():
+    """Every figure the issues name is collected by the bench."""
+    from ros_fdsmc.cli.bench import collect
+
+    keys = set(collect())
+    for k in ("reference_steps_per_s", "batch_robot_steps_per_s", "fractional_update_us_1e3",
+              "fractional_update_us_1e6", "fdsmc_run_20s_s", "graph_rtf", "graph_msgs_per_s",
+              "record_msgs_per_s", "play_msgs_per_s", "analyze_100s_bag_s",
+              "rosenstein_1e5_s", "bifurcation_200x100s_s", "graph_rtf_two_hosts"):
+        assert k in keys, k
+
+
+def test_unknown_figure_is_a_one_line_error():
+    """--only with an unknown key: exit 2, one line listing the known figures."""
+    r = subprocess.run([sys.executable, "-m", "ros_fdsmc", "bench", "--only", "nope"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
