@@ -19,7 +19,7 @@ from ros_fdsmc.control.fdsmc import PAPER, PROJECT, FDSMCConfig, FDSMCController
 from ros_fdsmc.control.pd import PDSlaveController
 from ros_fdsmc.control.smc import SMCConfig, SMCController
 from ros_fdsmc.core.robot import NOMINAL
-from ros_fdsmc.core.validate import choice
+from ros_fdsmc.core.validate import choice, whole_periods
 from ros_fdsmc.errors import ParameterError
 
 CONTROLLERS = ("fdsmc", "paper", "pd", "smc", "smc-bl", "dsmc")
@@ -78,6 +78,10 @@ def make_controller(scenario) -> SlaveController:
         return PDSlaveController(scenario.reference, scenario.master_pd)
     if isinstance(cfg, SMCConfig):
         return SMCController(cfg, NOMINAL, scenario.master.params)
+    steps = slave_delay_steps(scenario)
+    if cfg.assumed_dead_time is not None and steps > 0:
+        steps = whole_periods("assumed_dead_time", cfg.assumed_dead_time,
+                              scenario.control_period, minimum=0)
     return FDSMCController(cfg, scenario.control_period, scenario.reference, scenario.master_pd,
                            model=NOMINAL, master_model=scenario.master.params,
-                           delay_steps=slave_delay_steps(scenario))
+                           delay_steps=steps)

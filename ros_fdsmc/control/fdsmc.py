@@ -86,6 +86,9 @@ class FDSMCConfig:
         Dead-time compensation.
     method : {'fast', 'direct'}
         Fractional-operator algorithm.
+    assumed_dead_time : float or None
+        Dead time (s) the predictor assumes; ``None`` = the slave's configured dead time. Set
+        it to study a mismatch between the model's and the true delay.
     integer : bool
         Integer-order DSMC: the fractional order goes to its integer limit, ``S = K_p e +
         K_d de + K_f dde`` and ``e3 = -(K_p/K_f) de - (K_d/K_f) dde - (K_s/K_f) sw(S)`` (in the
@@ -105,6 +108,7 @@ class FDSMCConfig:
     compensation: str = "predictor"
     method: str = "fast"
     integer: bool = False
+    assumed_dead_time: float | None = None
 
     def __post_init__(self) -> None:
         choice("surface", self.surface, SURFACES)
@@ -117,6 +121,9 @@ class FDSMCConfig:
         object.__setattr__(self, "lam", in_open_interval("lam", self.lam, 0.0, 1.0))
         object.__setattr__(self, "activation_time",
                            non_negative("activation_time", self.activation_time))
+        if self.assumed_dead_time is not None:
+            object.__setattr__(self, "assumed_dead_time",
+                               non_negative("assumed_dead_time", self.assumed_dead_time))
 
     def as_dict(self) -> dict:
         """Plain dict of every field."""

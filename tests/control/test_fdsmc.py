@@ -123,3 +123,18 @@ def test_gains_from_parameter_file(tmp_path):
                         controller=controller_config("fdsmc"))
     with pytest.raises(ParameterError, match="unknown FDSMC parameter"):
         make_controller(sc)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("true_ms", [14, 16])
+def test_predictor_tolerates_a_wrong_dead_time(tmp_path, true_ms):
+    """The predictor assumes 15 ms while the true slave delay is 14 or 16 ms (uncertain slave):
+    still synchronised, link-2 RMSE [5, 20] s below the paper's 1.675e-2 (measured 6.5e-3)."""
+    f = tmp_path / "d.yaml"
+    f.write_text(f"relay_slave:\n  ros__parameters:\n    dead_time: {true_ms / 1000}\n"
+                 "controller:\n  ros__parameters:\n    assumed_dead_time: 0.015\n")
+    sc = build_scenario("sync-uncertain", duration=20.0, param_files=[f],
+                        controller=controller_config("fdsmc"))
+    assert make_controller(sc).delay_steps == 15 and sc.slave.delay_steps == true_ms
+    m = sync_metrics(simulate(sc))
+    assert not m["diverged"] and m["rmse"]["5-20"]["link2"] <= PAPER_RMSE_UNCERTAIN
