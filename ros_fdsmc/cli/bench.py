@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 import time
 
@@ -35,6 +36,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     p.add_argument("--repeats", type=int, default=5, help="repetitions per figure (median)")
     p.add_argument("--only", nargs="+", metavar="KEY", help="measure only these figures")
+    p.add_argument("--strict", action="store_true",
+                   help="exit 1 if any figure failed (by default a failed figure is reported "
+                        "as null with its error under \"errors\", and the rest is printed)")
     p.set_defaults(func=run)
 
 
@@ -49,19 +53,50 @@ def run(args: argparse.Namespace) -> int:
         raise ParameterError(f"`--only` names unknown figures {unknown}; known: {list(figures)}")
     if args.repeats < 1:
         raise ParameterError(f"`--repeats` = {args.repeats} must be >= 1")
-    out: dict = {}
+    out: dict = {"load_average_1min_before": _load1()}
+    errors: dict[str, str] = {}
     for key in keys:
-        t0 = time.perf_counter()
-        out[key] = figures[key](args.repeats)
-        print(f"bench: {key} = {out[key]:.6g} ({time.perf_counter() - t0:.1f} s)",
-              file=sys.stderr, flush=True)
-    if "fractional_update_us_1e3" in out and "fractional_update_us_1e6" in out:
+        out[key] = _measure(key, figures[key], args.repeats, errors)
+    if out.get("fractional_update_us_1e3") and out.get("fractional_update_us_1e6"):
         out["fractional_update_ratio_1e6_1e3"] = (out["fractional_update_us_1e6"]
                                                   / out["fractional_update_us_1e3"])
     out["repeats"] = args.repeats
+    out["load_average_1min_after"] = _load1()
+    out["errors"] = errors
     if args.json:
         print(json.dumps(out, indent=2))
     else:
         for k, v in out.items():
-            print(f"{k:32s} {v:.6g}")
-    return 0
+            if k != "errors":
+                print(f"{k:32s} {_fmt(v)}")
+        for k, v in errors.items():
+            print(f"error: {k}: {v}")
+    return 1 if (errors and args.strict) else 0
+
+
+def _measure(key: str, fn, repeats: int, errors: dict[str, str]) -> float | None:
+    """One figure, or ``None`` with its error recorded: one slow or failing figure never loses
+    the others (KeyboardInterrupt still stops the bench)."""
+    t0 = time.perf_counter()
+    try:
+        value = float(fn(repeats))
+    except Exception as exc:  # noqa: BLE001 - any failure of a figure is reported, not raised
+        errors[key] = f"{type(exc).__name__}: {exc}".splitlines()[0]
+        print(f"bench: {key} FAILED after {time.perf_counter() - t0:.1f} s: {errors[key]}",
+              file=sys.stderr, flush=True)
+        return None
+    print(f"bench: {key} = {value:.6g} ({time.perf_counter() - t0:.1f} s)",
+          file=sys.stderr, flush=True)
+    return value
+
+
+def _load1() -> float | None:
+    """The 1-minute load average (the machine is shared: figures are read against it)."""
+    try:
+        return round(os.getloadavg()[0], 2)
+    except OSError:
+        return None
+
+
+def _fmt(v) -> str:
+    return "null" if v is None else f"{v:.6g}"

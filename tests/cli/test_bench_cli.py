@@ -33,3 +33,22 @@ def test_unknown_figure_is_a_one_line_error():
     r = subprocess.run([sys.executable, "-m", "ros_fdsmc", "bench", "--only", "nope"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and len(r.stderr.strip().splitlines()) == 1
+
+
+def test_failed_figure_is_null_and_the_rest_is_printed(monkeypatch, capsys):
+    """A figure that raises is reported as null with its error; the other figures are kept;
+    exit 0 by default and 1 with --strict."""
+    import argparse
+
+    from ros_fdsmc.cli import bench
+
+    def boom(repeats):
+        raise TimeoutError("recorder reports 5739 of 6000 messages")
+
+    monkeypatch.setattr(bench, "collect", lambda: {"ok": lambda r: 2.5, "bad": boom})
+    for strict, rc in ((False, 0), (True, 1)):
+        ns = argparse.Namespace(only=None, repeats=1, json=True, strict=strict)
+        assert bench.run(ns) == rc
+        out = json.loads(capsys.readouterr().out)
+        assert out["ok"] == 2.5 and out["bad"] is None
+        assert out["errors"] == {"bad": "TimeoutError: recorder reports 5739 of 6000 messages"}
