@@ -9,7 +9,6 @@ graph's sim time and its progress acknowledgement: the simulators never run more
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 from typing import Any
@@ -21,6 +20,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.lockstep import ClockMerger, NextIndex, validate_stride
 from ros_fdsmc.nodes.messages import (
     RawJointStateReader,
     RejectedMessage,
@@ -29,12 +29,15 @@ from ros_fdsmc.nodes.messages import (
 )
 from ros_fdsmc.nodes.qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.nodes.status import write_status
+from ros_fdsmc.nodes.topology import CLOCK, DEFAULT_CLOCK_STRIDE
 
 #: Wall seconds between two writes of the progress file.
 PROGRESS_EVERY = 0.25
-#: Default ``stride``: /clock every 10 samples cuts the deliveries per step from ≈ 18 to ≈ 9
-#: (every node subscribes to /clock for sim time); it must stay <= ``window`` (64).
-DEFAULT_STRIDE = 10  # the launcher's DEFAULT_CLOCK_STRIDE
+#: Default ``stride`` (:data:`ros_fdsmc.nodes.topology.DEFAULT_CLOCK_STRIDE`): /clock every
+#: 10 samples cuts the deliveries per step from ≈ 18 to ≈ 9 (every node subscribes to /clock
+#: for sim time); it must stay <= ``window``.
+DEFAULT_STRIDE = DEFAULT_CLOCK_STRIDE
 
 
 class ClockNode(GraphNode):
@@ -53,26 +56,22 @@ class ClockNode(GraphNode):
                         ">= 1. Larger strides mean fewer /clock deliveries (every node "
                         "subscribes to /clock for sim time) and a coarser acknowledgement"))
         self.stride = self._int_param("stride", 1)
-        if self.stride > self.window:
-            from ros_fdsmc.errors import ParameterError
-            raise ParameterError(f"`stride` = {self.stride} must be <= `window` = "
-                                 f"{self.window}, or the simulators would wait forever")
+        validate_stride(self.stride, self.window)
         self.mirror_parameters({})
         robots = ["master"] + (["slave"] if self.scenario.slave is not None else [])
-        self.last: dict[str, int] = {}
+        acks = list(self._param("ack_topics") or [])
+        self.merger = ClockMerger(self.n, self.stride, robots + acks)
+        self.expect = {r: NextIndex() for r in robots}
         q = stream_qos(self.depth)
         for r in robots:
-            self.last[r] = -1
             self.create_subscription(JointState, f"{r}/joint_states",
                                      lambda msg, r=r: self.on_state(r, msg), q, raw=True)
-        for topic in self._param("ack_topics") or []:
-            self.last[topic] = -1
+        for topic in acks:
             self.create_subscription(Clock, topic, lambda msg, t=topic: self.on_ack(t, msg),
                                      latest_qos())
         # every published /clock must reach the recorder: the stream is deterministic (all
         # multiples of the stride, and the last sample), at most window/stride + 1 in flight
-        self.pub = self.publisher(Clock, "/clock", stream_qos(self.depth))
-        self.published = -1
+        self.pub = self.publisher(Clock, CLOCK, stream_qos(self.depth))
         self.read_state = RawJointStateReader(self.h_ns)
         self.wall_first = self.wall_last = float("nan")
         self._progress_path = self._param("progress_path")
@@ -82,52 +81,33 @@ class ClockNode(GraphNode):
         """A robot's (serialised) sample: it must be the next one of that robot."""
         try:
             k, _ = self.read_state(msg)
-            if k != self.last[robot] + 1:
-                raise RejectedMessage(f"sample {k}, expected {self.last[robot] + 1}")
+            self.expect[robot].take(k)
         except RejectedMessage as exc:
             self.reject(f"{robot}/joint_states", exc)
             return
-        self.last[robot] = k
-        self._publish()
+        self._publish(robot, k)
 
     def on_ack(self, topic: str, msg: Clock) -> None:
         """An extra consumer's acknowledgement (monotone)."""
-        k = clock_ns(msg) // self.h_ns
-        if k > self.last[topic]:
-            self.last[topic] = k
-            self._publish()
+        self._publish(topic, clock_ns(msg) // self.h_ns)
 
-    def _publish(self) -> None:
-        """Publish every multiple of the stride (and the last sample) up to the newest sample
-        all consumers acknowledged: which stamps appear on /clock does not depend on timing,
-        so a repeated run records the same /clock stream."""
-        top = min(self.last.values())
-        while self.published < top and not self.done:
-            nxt = 0 if self.published < 0 else min(
-                self.published - self.published % self.stride + self.stride, self.n)
-            if nxt > top:
-                break
-            self._emit(nxt)
+    def _publish(self, source: str, k: int) -> None:
+        """Publish what the merger says is due now that ``source`` reached ``k``."""
+        if self.merger.update(source, k):
+            for due in self.merger.due():
+                self._emit(due)
 
     def _emit(self, k: int) -> None:
-        self.published = k
-        self.pub.publish(raw_clock(k * self.h_ns))
-        self.n_published += 1
+        self.publish(self.pub, raw_clock(k * self.h_ns))
         now = time.perf_counter()
         if self.n_published == 1:
             self.wall_first = now
         if self._progress_path and (now - self._progress_t > PROGRESS_EVERY or k >= self.n):
             self._progress_t = now
-            self._write_progress(k)
+            write_status(self._progress_path, k)
         if k >= self.n:
             self.wall_last = now
             self.mark_done()
-
-    def _write_progress(self, k: int) -> None:
-        tmp = f"{self._progress_path}.tmp"
-        with open(tmp, "w") as fh:
-            fh.write(f"{k}\n")
-        os.replace(tmp, self._progress_path)
 
     def record(self) -> dict[str, np.ndarray]:
         """Wall time (s, ``perf_counter``) at which ``/clock`` reached ``t_0`` and ``t_n``."""

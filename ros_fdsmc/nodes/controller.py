@@ -19,6 +19,7 @@ from std_msgs.msg import Float64MultiArray
 from ros_fdsmc.control.factory import make_controller
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.lockstep import NextIndex
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
     RawArrayWriter,
@@ -41,7 +42,7 @@ class SlaveControllerNode(GraphNode):
         self.ctrl = make_controller(self.scenario)
         self.labels = tuple(self.ctrl.diagnostic_labels)
         self.inbox = {"master": deque(), "slave": deque()}
-        self.expect = {"master": 0, "slave": 0}
+        self.expect = {"master": NextIndex(), "slave": NextIndex()}
         self.k = 0
         self.cmds: list[tuple[float, float]] = []
         self.diag: list[tuple[float, ...]] = []
@@ -66,25 +67,21 @@ class SlaveControllerNode(GraphNode):
     def _receive(self, robot: str, msg: bytes) -> None:
         try:
             k, sample = self.read_state(msg)
-            if k != self.expect[robot]:
-                raise RejectedMessage(f"sample {k}, expected {self.expect[robot]}")
+            self.expect[robot].take(k)
         except RejectedMessage as exc:
             self.reject(f"{robot}/joint_states", exc)
             return
-        self.expect[robot] += 1
         self.inbox[robot].append(sample)
         m, s = self.inbox["master"], self.inbox["slave"]
         while m and s and not self.done:
             k = self.k
             u = self.ctrl.step(k, k * self.h, m.popleft(), s.popleft())
             self.cmds.append(u)
-            self.pub.publish(self.writer.fill(k, u))
-            self.n_published += 1
+            self.publish(self.pub, self.writer.fill(k, u))
             if self.diag_pub is not None:
                 d = tuple(self.ctrl.diagnostics)
                 self.diag.append(d)
-                self.diag_pub.publish(self.diag_writer.fill(k, d))
-                self.n_published += 1
+                self.publish(self.diag_pub, self.diag_writer.fill(k, d))
             self.k += 1
             if k == self.n:
                 self.mark_done()

@@ -24,8 +24,10 @@ from std_msgs.msg import UInt64
 
 from ros_fdsmc.control.factory import controller_config
 from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.nodes.lockstep import history_depth
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
-from ros_fdsmc.nodes.qos import history_depth, latest_qos
+from ros_fdsmc.nodes.qos import latest_qos
+from ros_fdsmc.nodes.topology import DEFAULT_WINDOW
 from ros_fdsmc.sim.reference import slave_delay_steps
 from ros_fdsmc.sim.scenario import Scenario, build_scenario
 
@@ -40,7 +42,7 @@ SCENARIO_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
     ("L", -1.0, "dead time (s) of the chaos robot or of the master; < 0: from the files"),
     ("param_files", Parameter.Type.STRING_ARRAY,
      "user parameter files merged over msgs_config/params/default.yaml, in order"),
-    ("window", 64, "back-pressure window: a simulator publishes sample k only once "
+    ("window", DEFAULT_WINDOW, "back-pressure window: a simulator publishes sample k only once "
                    "/clock >= t_(k - window); whole number >= 1"),
     ("executor", "events", "events (rclpy.experimental.EventsExecutor) | single"),
     ("record_path", "", "write this node's trajectory (.npz) here when done; '' = off"),
@@ -49,6 +51,26 @@ SCENARIO_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
 
 class GraphNode(Node):
     """Base of the graph's nodes (do not run it on its own).
+
+    Contract of a subclass:
+
+    1. ``__init__(self, name=<default node name>, **kwargs)`` calls ``super().__init__(name,
+       **kwargs)`` first; the scenario (:attr:`scenario`), ``h``, ``h_ns``, ``n``,
+       ``window`` and the stream ``depth`` are then set. It calls :meth:`mirror_parameters`
+       with the values it derives from the scenario, and raises
+       :class:`~ros_fdsmc.errors.ParameterError` for anything it cannot run.
+    2. It creates its outputs with :meth:`publisher` (so :meth:`finalize` waits until they
+       are acknowledged) and its inputs with ``create_subscription(..., raw=True)``; every
+       lockstep rule (next expected index, advance gate, clock merging) is an object of
+       :mod:`ros_fdsmc.nodes.lockstep`, the node only connects topics to it.
+    3. It publishes only through :meth:`publish` (``self.publish(pub, data)``), which counts
+       :attr:`n_published`; nothing counts by hand.
+    4. A malformed or out-of-order input is passed to :meth:`reject` (counted, logged, the
+       value is dropped).
+    5. It calls :meth:`mark_done` once it has produced and consumed everything of samples
+       ``0 .. n`` (and ignores input after that).
+    6. It overrides :meth:`record` to return its part of the trajectory (``.npz`` arrays),
+       and :meth:`report` if it has more to log at shutdown.
 
     Parameters
     ----------
@@ -133,10 +155,15 @@ class GraphNode(Node):
         return slave_delay_steps(self.scenario)
 
     def publisher(self, msg_type, topic: str, qos):
-        """Create a publisher that :meth:`finalize` waits on."""
+        """Create a publisher that :meth:`finalize` waits on (publish with :meth:`publish`)."""
         pub = self.create_publisher(msg_type, topic, qos)
         self._own_pubs.append(pub)
         return pub
+
+    def publish(self, pub, data) -> None:
+        """Publish ``data`` (a message or its serialised bytes) on ``pub`` and count it."""
+        pub.publish(data)
+        self.n_published += 1
 
     def reject(self, topic: str, exc: RejectedMessage) -> None:
         """Count and log (rate-limited) a rejected message; publish the running total."""

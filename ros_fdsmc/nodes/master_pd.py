@@ -15,6 +15,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.lockstep import NextIndex
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
     RawArrayWriter,
@@ -33,7 +34,7 @@ class MasterPDNode(GraphNode):
         sc = self.scenario
         self.ref, self.gains = sc.reference, sc.master_pd
         self.mirror_parameters({"K_p": self.gains.K_p, "K_d": self.gains.K_d})
-        self.next_k = 0
+        self.expect = NextIndex()
         self.cmds: list[tuple[float, float]] = []
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.read_state = RawJointStateReader(self.h_ns)
@@ -45,18 +46,15 @@ class MasterPDNode(GraphNode):
         """Command of the sample the (serialised) state belongs to."""
         try:
             k, x = self.read_state(msg)
-            if k != self.next_k:
-                raise RejectedMessage(f"sample {k}, expected {self.next_k}")
+            self.expect.take(k)
         except RejectedMessage as exc:
             self.reject("master/joint_states", exc)
             return
         if self.done:
             return
-        self.next_k += 1
         u = pd_torque(k * self.h, x, self.ref, self.gains)
         self.cmds.append(u)
-        self.pub.publish(self.writer.fill(k, u))
-        self.n_published += 1
+        self.publish(self.pub, self.writer.fill(k, u))
         if k == self.n:
             self.mark_done()
 

@@ -25,7 +25,6 @@ ordinary checks, so a message is accepted or rejected exactly as before.
 
 from __future__ import annotations
 
-import array
 import math
 import struct
 from collections.abc import Callable
@@ -36,16 +35,14 @@ from builtin_interfaces.msg import Time
 from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+from std_msgs.msg import Float64MultiArray
+
+from ros_fdsmc.nodes.lockstep import RejectedMessage
 
 JOINT_NAMES = ["joint1", "joint2"]
 TORQUE_COLUMNS = ("k", "tau1", "tau2")
 _NS = 1_000_000_000
 _isfinite = math.isfinite
-
-
-class RejectedMessage(Exception):  # noqa: N818 - a verdict, not an error
-    """An incoming message is malformed (wrong length, non-finite, off-grid, out of order)."""
 
 
 def period_ns(h: float) -> int:
@@ -70,24 +67,6 @@ def stamp_index(stamp: Time, h_ns: int) -> int:
     return k
 
 
-class JointStateWriter:
-    """Reuses one ``JointState`` to publish samples ``(k, theta, dtheta, effort)``."""
-
-    def __init__(self, h_ns: int) -> None:
-        self.h_ns = h_ns
-        self.msg = JointState()
-        self.msg.name = list(JOINT_NAMES)
-
-    def fill(self, k: int, x: tuple[float, ...], effort: tuple[float, ...]) -> JointState:
-        """Fill the message for sample ``k`` with state ``x`` (4 floats) and ``effort`` (2)."""
-        m = self.msg
-        set_stamp(m.header.stamp, k * self.h_ns)
-        m.position = array.array("d", (x[0], x[1]))
-        m.velocity = array.array("d", (x[2], x[3]))
-        m.effort = array.array("d", effort)
-        return m
-
-
 def check_joint_state(msg: JointState, h_ns: int) -> tuple[int, tuple[float, ...]]:
     """Decode a ``JointState`` into ``(k, (theta1, theta2, dtheta1, dtheta2, e1, e2))``.
 
@@ -105,20 +84,6 @@ def check_joint_state(msg: JointState, h_ns: int) -> tuple[int, tuple[float, ...
         if not _isfinite(value):
             raise RejectedMessage("JointState has a non-finite value")
     return stamp_index(msg.header.stamp, h_ns), sample
-
-
-class ArrayWriter:
-    """Reuses one ``Float64MultiArray`` of columns ``("k", ...)`` to publish ``[k, values]``."""
-
-    def __init__(self, columns: tuple[str, ...]) -> None:
-        self.msg = Float64MultiArray()
-        n = len(columns)
-        self.msg.layout.dim = [MultiArrayDimension(label=",".join(columns), size=n, stride=n)]
-
-    def fill(self, k: int, values: tuple[float, ...]) -> Float64MultiArray:
-        """Fill the message for sample ``k``."""
-        self.msg.data = array.array("d", (float(k), *values))
-        return self.msg
 
 
 def check_array(msg: Float64MultiArray, width: int) -> tuple[int, tuple[float, ...]]:
@@ -291,7 +256,7 @@ def clock_layout() -> FixedLayout:
 
 
 class RawJointStateWriter:
-    """Serialised ``JointState`` of sample ``k`` (as :class:`JointStateWriter`)."""
+    """Serialised ``JointState`` of sample ``k`` (stamp ``k * h_ns``, state, effort)."""
 
     def __init__(self, h_ns: int) -> None:
         self.h_ns = h_ns
@@ -304,7 +269,7 @@ class RawJointStateWriter:
 
 
 class RawArrayWriter:
-    """Serialised ``Float64MultiArray`` ``[k, values]`` of ``columns`` (as :class:`ArrayWriter`)."""
+    """Serialised ``Float64MultiArray`` ``[k, values]`` of ``columns`` (label: the columns)."""
 
     def __init__(self, columns: tuple[str, ...]) -> None:
         self._encode = array_layout(tuple(columns)).encode

@@ -3,28 +3,19 @@
 Every data stream is RELIABLE, KEEP_LAST with a depth larger than anything the lockstep
 protocol can have in flight, and TRANSIENT_LOCAL so that a subscriber matched late (start-up)
 still receives every sample published before it appeared. The protocol bounds what is in
-flight, so the depth never decides whether a message survives.
+flight (:func:`ros_fdsmc.nodes.lockstep.history_depth`), so the depth never decides
+whether a message survives. The QoS *kind* of each topic is in
+:data:`ros_fdsmc.nodes.topology.TOPICS`.
 """
 
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-#: Head-room added to ``window + max dead time`` for the stream depth.
-DEPTH_MARGIN = 8
+from ros_fdsmc.nodes.lockstep import history_depth
 
+__all__ = ["history_depth", "latest_qos", "qos_for", "stream_qos"]
 
-def history_depth(window: int, max_delay_steps: int) -> int:
-    """Depth of every data stream: the most samples the protocol can have in flight + margin.
-
-    A simulator publishes sample ``k`` only once ``/clock >= t_(k - window)``, and ``/clock``
-    needs every robot's sample ``k - window``: one robot leads the other by at most ``window``
-    samples. It also needs the applied torque of sample ``k - 1``, i.e. the command of
-    ``k - 1 - d``: a controller lags the robot it drives by at most ``d + 1``. So the slowest
-    consumer of any stream (the slave controller reading the master) is at most
-    ``window + d + 1`` samples behind its producer; the depth adds ``d`` and a margin on top.
-    """
-    return window + 2 * max_delay_steps + 1 + DEPTH_MARGIN
 
 
 def stream_qos(depth: int) -> QoSProfile:
@@ -40,3 +31,8 @@ def latest_qos() -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def qos_for(kind: str, depth: int) -> QoSProfile:
+    """The profile of a QoS kind of :data:`ros_fdsmc.nodes.topology.TOPICS`."""
+    return stream_qos(depth) if kind == "stream" else latest_qos()

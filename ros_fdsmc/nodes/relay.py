@@ -18,6 +18,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from std_msgs.msg import Float64MultiArray
 
 from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.lockstep import NextIndex, relay_lookahead, relay_target
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
     RawArrayReader,
@@ -48,30 +49,27 @@ class DelayRelayNode(GraphNode):
                                  f"sync scenarios; `scenario` = {sc.name!r})")
         self.d = d
         self.mirror_parameters({"dead_time": setup.dead_time, "delay_steps": d})
-        self.next_cmd = 0
+        self.expect = NextIndex("command of sample")
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.read_cmd = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(Float64MultiArray, f"{robot}/tau_applied",
                                   stream_qos(self.depth))
         self.create_subscription(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd,
                                  stream_qos(self.depth), raw=True)
-        for k in range(min(d, self.n + 1)):  # the zero history: the simulator's lookahead
-            self.pub.publish(self.writer.fill(k, (0.0, 0.0)))
-            self.n_published += 1
+        for k in relay_lookahead(d, self.n):  # the zero history: the simulator's lookahead
+            self.publish(self.pub, self.writer.fill(k, (0.0, 0.0)))
 
     def on_cmd(self, msg: bytes) -> None:
         """Re-stamp the command of sample ``k`` as the applied torque of sample ``k + d``."""
         try:
             k, tau = self.read_cmd(msg)
-            if k != self.next_cmd:
-                raise RejectedMessage(f"command of sample {k}, expected {self.next_cmd}")
+            self.expect.take(k)
         except RejectedMessage as exc:
             self.reject(f"{self._param('robot')}/tau_cmd", exc)
             return
-        self.next_cmd += 1
-        if k + self.d <= self.n:
-            self.pub.publish(self.writer.fill(k + self.d, tau))
-            self.n_published += 1
+        target = relay_target(k, self.d, self.n)
+        if target is not None:
+            self.publish(self.pub, self.writer.fill(target, tau))
         if k == self.n:
             self.mark_done()
 

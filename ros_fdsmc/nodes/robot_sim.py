@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import math
 import sys
-from collections import deque
 from typing import Any
 
 import numpy as np
@@ -21,6 +20,7 @@ from std_msgs.msg import Float64MultiArray
 
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.nodes.graph_node import GraphNode
+from ros_fdsmc.nodes.lockstep import AdvanceGate, NextIndex
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
     RawArrayReader,
@@ -49,10 +49,8 @@ class RobotSimNode(GraphNode):
                                 "substeps": setup.substeps, **setup.params.as_dict()})
         self.coeffs = setup.params.coeffs
         self.x: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
-        self.k = 0
-        self.ack_k = -1
-        self.applied: deque[tuple[float, float]] = deque()
-        self.next_applied = 0
+        self.gate = AdvanceGate(self.n, self.window)
+        self.expect = NextIndex("applied torque of sample")
         self.rows: list[tuple[float, ...]] = []
         self.writer = RawJointStateWriter(self.h_ns)
         self.read_applied = RawArrayReader(TORQUE_COLUMNS)
@@ -60,45 +58,35 @@ class RobotSimNode(GraphNode):
         self.create_subscription(Float64MultiArray, "~/tau_applied", self.on_applied,
                                  stream_qos(self.depth), raw=True)
         self.create_subscription(Clock, "/clock", self.on_clock, latest_qos(), raw=True)
-        self.pub.publish(self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
-        self.n_published += 1
+        self.publish(self.pub, self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
 
     def on_applied(self, msg: bytes) -> None:
         """Buffer the applied torque of the next sample (serialised); advance as far as possible."""
         try:
             k, tau = self.read_applied(msg)
-            if k != self.next_applied:
-                raise RejectedMessage(f"applied torque of sample {k}, expected "
-                                      f"{self.next_applied}")
+            self.expect.take(k)
         except RejectedMessage as exc:
             self.reject("~/tau_applied", exc)
             return
-        self.next_applied += 1
-        self.applied.append(tau)
+        self.gate.push(tau)
         self._advance()
 
     def on_clock(self, msg: bytes) -> None:
         """The graph's progress acknowledgement (monotone: only the newest matters)."""
-        k = raw_clock_ns(msg) // self.h_ns
-        if k > self.ack_k:
-            self.ack_k = k
+        if self.gate.acknowledge(raw_clock_ns(msg) // self.h_ns):
             self._advance()
 
     def _advance(self) -> None:
-        n, h, coeffs, subs = self.n, self.h, self.coeffs, self.setup.substeps
-        while self.applied and not self.done:
-            if self.k == n:  # the applied torque of the last sample, for the record
-                self.rows.append((*self.x, *self.applied.popleft()))
+        """Take every step the gate allows: record, integrate, publish sample ``k + 1``."""
+        h, coeffs, subs, gate = self.h, self.coeffs, self.setup.substeps, self.gate
+        while (step := gate.pop()) is not None:
+            k, tau = step
+            self.rows.append((*self.x, *tau))
+            if gate.finished:  # the applied torque of the last sample, for the record
                 self.mark_done()
                 return
-            if self.ack_k < self.k + 1 - self.window:
-                return  # back-pressure: a consumer is behind
-            tau = self.applied.popleft()
-            self.rows.append((*self.x, *tau))
             self.x = rk4_period(self.x, tau[0], tau[1], coeffs, h, subs, math)
-            self.k += 1
-            self.pub.publish(self.writer.fill(self.k, self.x, tau))
-            self.n_published += 1
+            self.publish(self.pub, self.writer.fill(k + 1, self.x, tau))
 
     def record(self) -> dict[str, np.ndarray]:
         """``rows``: (theta1, theta2, dtheta1, dtheta2, tau_app1, tau_app2) per sample."""

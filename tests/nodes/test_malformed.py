@@ -123,8 +123,10 @@ def test_serialised_messages_round_trip_through_rclpy():
     assert (*js.position, *js.velocity, *js.effort) == (*x, *eff)
     read = m.RawJointStateReader(h_ns)
     assert read(raw) == (123_456_789, (*x, *eff))
-    assert read(serialize_message(m.JointStateWriter(h_ns).fill(123_456_789, x, eff))) \
-        == (123_456_789, (*x, *eff))
+    plain = JointState(name=["joint1", "joint2"], position=list(x[:2]), velocity=list(x[2:]),
+                       effort=list(eff))
+    m.set_stamp(plain.header.stamp, 123_456_789 * h_ns)
+    assert read(serialize_message(plain)) == (123_456_789, (*x, *eff))
 
     cols = ("k", "s1", "s2", "s3")
     araw = m.RawArrayWriter(cols).fill(42, (1.5, -2.5, 7.0))
