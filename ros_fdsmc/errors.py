@@ -30,3 +30,19 @@ class BagError(FdsmcError):
 
 class GraphError(FdsmcError):
     """The node graph failed: a node died, peers never appeared, a timeout expired."""
+
+
+class NodeDiedError(GraphError):
+    """A node exited with a non-zero status; ``node`` names it, ``log_tail`` shows its end."""
+
+    def __init__(self, message: str, node: str, log_tail: str) -> None:
+        super().__init__(message)
+        self.node, self.log_tail = node, log_tail
+
+
+class PeersMissingError(GraphError):
+    """The peers of a split part did not appear within ``peer_timeout``; ``missing`` names them."""
+
+    def __init__(self, message: str, missing: list[str]) -> None:
+        super().__init__(message)
+        self.missing = missing

@@ -263,7 +263,7 @@ def graph_rtf_recording(repeats: int) -> float:
     """Median real-time factor of the ``graph_rtf`` run, recorded into a bag."""
     from ros_fdsmc.bench.graph import DURATION_S
     from ros_fdsmc.control.factory import CONTROLLERS
-    from ros_fdsmc.nodes.launch import GraphOptions, run_graph
+    from ros_fdsmc.launch import GraphOptions, run_graph
 
     controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
     out = []

@@ -183,7 +183,7 @@ def _master_slave(scen: str, duration: float, out: Path, use_graph: bool):
     sc = build_scenario(scen, duration=duration, controller=controller_config("fdsmc"))
     if use_graph:
         from ros_fdsmc.analysis.run_data import load_run
-        from ros_fdsmc.nodes.launch import GraphOptions, run_graph
+        from ros_fdsmc.launch import GraphOptions, run_graph
 
         bag = out / "bags" / f"{scen}-fdsmc"
         log(f"{scen}: the node graph for {duration:g} s (8 processes), recording {bag}")

@@ -10,7 +10,10 @@ from pathlib import Path
 
 from ros_fdsmc.cli.common import ProgressLine, add_scenario_options, scenario_from_args
 from ros_fdsmc.errors import GraphError, ParameterError
-from ros_fdsmc.nodes.launch import DEFAULT_CLOCK_STRIDE
+from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE, DEFAULT_WINDOW, RECORDER
+
+#: Exit status of ``ros-fdsmc run`` when its peers never appeared.
+EXIT_NO_PEERS = 3
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -47,7 +50,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="rclpy executor of every node: events = rclpy.experimental."
                         "EventsExecutor (fast), single = SingleThreadedExecutor (fallback). "
                         "Default: %(default)s")
-    p.add_argument("--window", type=int, default=64, metavar="N",
+    p.add_argument("--window", type=int, default=DEFAULT_WINDOW, metavar="N",
                    help="back-pressure window: samples a simulator may run ahead of /clock "
                         "(default %(default)s)")
     p.add_argument("--clock-stride", type=int, default=DEFAULT_CLOCK_STRIDE, metavar="N",
@@ -88,15 +91,8 @@ def _sigterm(_signum, _frame) -> None:
 def run(args: argparse.Namespace) -> int:
     """Run the graph (or this host's part of it); 0 when every node finished, 1 when a node
     died (named, log shown) or the graph stalled, 3 when the peers never appeared."""
-    from ros_fdsmc.nodes.launch import (
-        EXIT_NO_PEERS,
-        RECORDER,
-        GraphOptions,
-        NodeDiedError,
-        PeersMissingError,
-        plan_part,
-        run_graph,
-    )
+    from ros_fdsmc.errors import NodeDiedError, PeersMissingError
+    from ros_fdsmc.launch import GraphOptions, plan_part, run_graph
 
     sc = scenario_from_args(args)  # validate before starting anything
     only = _split_list(args.only, "--only")
@@ -121,8 +117,8 @@ def run(args: argparse.Namespace) -> int:
     part = plan_part(opts, sc)
     if args.out and any(r != RECORDER for r in part.remote):
         raise ParameterError("`--out` needs every graph node in this part; keep a split "
-                             "part's records with --log-dir (launch.read_records) or record "
-                             "the run (--bag)")
+                             "part's records with --log-dir (ros_fdsmc.launch.read_records) or "
+                             "record the run (--bag)")
     progress = ProgressLine("run", sc.control_period, enabled=not args.quiet)
     previous = signal.signal(signal.SIGTERM, _sigterm)
     try:

@@ -1,4 +1,4 @@
-"""Which nodes a scenario runs, and how their records become a :class:`SimResult` (no rclpy).
+"""How the nodes' records become a :class:`SimResult` (no rclpy).
 
 Each node writes its part of the run when it is done (``record_path``): the simulators their
 states and applied torques, ``master_pd`` and ``controller`` their commands (and diagnostics).
@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -18,24 +17,6 @@ import numpy as np
 from ros_fdsmc.errors import GraphError
 from ros_fdsmc.sim.result import RobotTrace, SimResult
 from ros_fdsmc.sim.scenario import Scenario
-
-
-@dataclass(frozen=True)
-class NodeSpec:
-    """One node of the graph: its name and the module (``ros_fdsmc.nodes.<module>``)."""
-
-    name: str
-    module: str
-
-
-def nodes_for(scenario: Scenario) -> list[NodeSpec]:
-    """The nodes ``scenario`` needs (the slave's three only in sync scenarios)."""
-    specs = [NodeSpec("clock", "clock"), NodeSpec("master", "robot_sim"),
-             NodeSpec("relay_master", "relay"), NodeSpec("master_pd", "master_pd")]
-    if scenario.slave is not None:
-        specs += [NodeSpec("slave", "robot_sim"), NodeSpec("relay_slave", "relay"),
-                  NodeSpec("controller", "controller")]
-    return specs
 
 
 def assemble(scenario: Scenario, records: Mapping[str, Mapping[str, Any]]) -> SimResult:

@@ -13,9 +13,10 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from ros_fdsmc.errors import GraphError
-from ros_fdsmc.nodes.assemble import assemble, nodes_for
+from ros_fdsmc.nodes.assemble import assemble
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.spin import make_executor
+from ros_fdsmc.nodes.topology import nodes_for
 from ros_fdsmc.sim.result import SimResult
 
 _CLASSES = {}

@@ -3,6 +3,7 @@
 Every rule the nodes follow to stay in step lives here; the nodes only connect topics to these
 objects:
 
+* :func:`period_ns` — the control period in integer nanoseconds (stamps are ``k * h_ns``).
 * :class:`NextIndex` — "the next expected sample index ``k``, anything else is rejected" (every
   node checks each of its input streams with one).
 * :func:`relay_lookahead` / :func:`relay_target` — a delay relay's pre-published zero history
@@ -29,6 +30,14 @@ DEPTH_MARGIN = 8
 
 class RejectedMessage(Exception):  # noqa: N818 - a verdict, not an error
     """An incoming message is malformed (wrong length, non-finite, off-grid, out of order)."""
+
+
+def period_ns(h: float) -> int:
+    """The control period ``h`` (s) as integer nanoseconds; ``h`` must be a whole number of ns."""
+    h_ns = round(h * 1e9)
+    if h_ns < 1 or abs(h_ns - h * 1e9) > 1e-6:
+        raise ParameterError(f"`control_period` = {h!r} s must be a whole number of nanoseconds")
+    return h_ns
 
 
 class NextIndex:

@@ -37,21 +37,13 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ros_fdsmc.nodes.lockstep import RejectedMessage
+# re-exported: the protocol (rclpy-free) defines them
+from ros_fdsmc.nodes.lockstep import RejectedMessage, period_ns  # noqa: F401
 
 JOINT_NAMES = ["joint1", "joint2"]
 TORQUE_COLUMNS = ("k", "tau1", "tau2")
 _NS = 1_000_000_000
 _isfinite = math.isfinite
-
-
-def period_ns(h: float) -> int:
-    """The control period ``h`` (s) as integer nanoseconds; ``h`` must be a whole number of ns."""
-    h_ns = round(h * _NS)
-    if h_ns < 1 or abs(h_ns - h * _NS) > 1e-6:
-        from ros_fdsmc.errors import ParameterError
-        raise ParameterError(f"`control_period` = {h!r} s must be a whole number of nanoseconds")
-    return h_ns
 
 
 def set_stamp(stamp: Time, ns: int) -> None:

@@ -13,7 +13,7 @@ import sys
 import pytest
 
 from ros_fdsmc.errors import ParameterError
-from ros_fdsmc.nodes.launch import GraphOptions, dds_env, plan_part
+from ros_fdsmc.launch import GraphOptions, dds_env, plan_part
 
 
 def _run(*args: str, timeout: float = 60) -> subprocess.CompletedProcess:

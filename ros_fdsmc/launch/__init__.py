@@ -1,0 +1,26 @@
+"""Launching the node graph as OS processes, without rclpy (``docs/graph.md``, *Launcher*).
+
+=================  ===========================================================================
+``options``        :class:`GraphOptions`, :class:`Part`, :func:`plan_part` (split runs)
+``commands``       command lines and environment of every process, the recorder's parameters
+``domain``         the ROS domain allocator and its lock files
+``supervise``      starting, polling and stopping the processes
+``recording``      the recording-completion check at the end of a recorded run
+``records``        the nodes' records and :class:`GraphRun`
+``run``            :func:`run_graph`
+=================  ===========================================================================
+
+The status files the processes share are read and written by :mod:`ros_fdsmc.nodes.status`,
+the graph's shape is :mod:`ros_fdsmc.nodes.topology`, the peer probe is the node
+:mod:`ros_fdsmc.nodes.probe`.
+"""
+
+from ros_fdsmc.launch.commands import dds_env, recorder_parameters, run_config
+from ros_fdsmc.launch.domain import DomainLock, allocate_domain
+from ros_fdsmc.launch.options import MAX_DOMAIN_ID, GraphOptions, Part, plan_part
+from ros_fdsmc.launch.records import GraphRun, read_records
+from ros_fdsmc.launch.run import run_graph
+
+__all__ = ["MAX_DOMAIN_ID", "DomainLock", "GraphOptions", "GraphRun", "Part", "allocate_domain",
+           "dds_env", "plan_part", "read_records", "recorder_parameters", "run_config",
+           "run_graph"]

@@ -1,0 +1,120 @@
+"""Command lines and environment of a run's processes (no rclpy)."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import sys
+from pathlib import Path
+
+from ros_fdsmc.core.params_file import config_dir
+from ros_fdsmc.errors import BagError
+from ros_fdsmc.launch.options import DISCOVERY_RANGES, GraphOptions, Part
+from ros_fdsmc.nodes.lockstep import period_ns
+from ros_fdsmc.nodes.topology import RECORDER, RECORDER_ACK, NodeSpec, published_topics
+from ros_fdsmc.sim.scenario import Scenario
+
+
+def dds_env(opts: GraphOptions, domain_id: int, base: dict[str, str] | None = None
+            ) -> dict[str, str]:
+    """Environment of every process of the run: domain, discovery range, static peers."""
+    env = dict(os.environ if base is None else base)
+    for key in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):
+        env.pop(key, None)  # only what the options say: LOCALHOST stays loopback-only
+    env.update(ROS_AUTOMATIC_DISCOVERY_RANGE=DISCOVERY_RANGES[opts.discovery],
+               ROS_DOMAIN_ID=str(domain_id), RMW_IMPLEMENTATION="rmw_fastrtps_cpp",
+               PYTHONUNBUFFERED="1")
+    if opts.peers:
+        env["ROS_STATIC_PEERS"] = ";".join(opts.peers)
+    # Publish from the caller's thread (no hand-off to an asynchronous writer thread): ~25 %
+    # faster here; the protocol bounds what is in flight, so nothing needs the async queue.
+    env.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    return env
+
+
+def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path) -> list[str]:
+    """The command line of one node: its module, its name, parameter files and options."""
+    files = [config_dir() / "params" / "default.yaml"]
+    if sc.name == "sync-uncertain":
+        files.append(config_dir() / "params" / "uncertain.yaml")
+    files += [Path(p) for p in opts.params]
+    cmd = [sys.executable, "-m", f"ros_fdsmc.nodes.{spec.module}", "--ros-args",
+           "-r", f"__node:={spec.name}"]
+    for f in files:
+        cmd += ["--params-file", str(f)]
+    p = {"scenario": opts.scenario, "controller": opts.controller,
+         "delay_placement": opts.delay_placement, "duration": repr(float(sc.duration)),
+         "L": repr(-1.0 if opts.L is None else float(opts.L)), "window": str(opts.window),
+         "executor": opts.executor, "record_path": str(workdir / f"{spec.name}.npz")}
+    if opts.params:
+        p["param_files"] = json.dumps(list(opts.params))
+    if spec.name == "relay_master":
+        p["dead_time"] = repr(sc.master.dead_time)
+    if spec.name == "clock":
+        p["progress_path"] = str(workdir / "progress")
+        p["stride"] = str(opts.clock_stride)
+        if opts.recorded:
+            p["ack_topics"] = f"['{RECORDER_ACK}']"
+    for k, v in p.items():
+        cmd += ["-p", f"{k}:={v}"]
+    return cmd
+
+
+def run_config(opts: GraphOptions, sc: Scenario) -> dict:
+    """The run's full parameter set, as stored in the bag.
+
+    :meth:`Scenario.to_dict` (what ``simulate --out`` and the analysis read) plus the key
+    ``graph``: the :class:`GraphOptions`.
+    """
+    return {**sc.to_dict(), "graph": dataclasses.asdict(opts)}
+
+
+def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
+                        status_path: str = "") -> dict:
+    """ROS parameters of the recorder of ``sc``'s graph (bag ``bag``).
+
+    Every data topic, TRANSIENT_LOCAL (a late-matched recorder still gets the history) and
+    KEEP_ALL; ``index:h_ns`` stamps for the arrays; the acknowledgement on
+    :data:`RECORDER_ACK` covers every topic but ``/clock`` (``/clock`` waits for it) every
+    ``window // 8`` samples' worth of messages (so ≥ 8 acknowledgements per window).
+    """
+    topics = [t for ts in published_topics(sc).values() for t in ts]
+    h_ns = period_ns(sc.control_period)
+    arrays = [n for n, t in topics if t.endswith("Float64MultiArray")]
+    return {
+        "bag": str(bag), "force": bool(opts.force), "compression": opts.compression,
+        "topics": [f"{n}:{t}" for n, t in topics],
+        "stamp_policy": [f"{n}=index:{h_ns}" for n in arrays],
+        "durability": "transient_local", "queue_depth": 0,
+        "ack_topic": RECORDER_ACK,
+        "ack_topics": [n for n, _ in topics if n != "/clock"],
+        "progress_every": max(1, opts.window // 8) * len(topics),
+        "run_config": json.dumps(run_config(opts, sc), sort_keys=True, default=str),
+        "status_path": status_path,
+    }
+
+
+def recorder_command(params: dict, workdir: Path) -> list[str]:
+    """Command line of the recorder; ``params`` go through a parameter file (JSON is YAML)."""
+    path = workdir / "recorder_params.yaml"
+    path.write_text(json.dumps({RECORDER: {"ros__parameters": params}}, indent=1))
+    return [sys.executable, "-m", "ros_fdsmc.nodes.recorder", "--ros-args",
+            "-r", f"__node:={RECORDER}", "--params-file", str(path)]
+
+
+def probe_command(part: Part, sc: Scenario, workdir: Path) -> list[str]:
+    """Command line of the peer probe of ``part`` (:func:`ros_fdsmc.nodes.probe.main`)."""
+    cmd = [sys.executable, "-m", "ros_fdsmc.nodes.probe", "--peers", ",".join(part.remote),
+           "--status", str(workdir / "peers.json")]
+    if not part.has_clock:
+        h_ns = period_ns(sc.control_period)
+        cmd += ["--progress", str(workdir / "progress"), "--h-ns", str(h_ns),
+                "--last-ns", str(sc.n_steps * h_ns)]
+    return cmd
+
+
+def check_bag_path(opts: GraphOptions) -> None:
+    if opts.bag and not opts.force and Path(opts.bag).exists():
+        raise BagError(f"bag {opts.bag} exists already; choose another --bag or pass --force "
+                       "to overwrite it")

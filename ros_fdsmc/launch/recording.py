@@ -1,0 +1,99 @@
+"""The end of a recorded run: has the recorder written everything, and did it close the bag?
+
+No rclpy: the recorder's ``recorder_status.json`` (counts and newest stamps per topic) is
+compared with what the nodes published (their records), then the recorder gets SIGINT.
+"""
+
+from __future__ import annotations
+
+import signal
+import subprocess
+import time
+from pathlib import Path
+
+import numpy as np
+
+from ros_fdsmc.errors import GraphError, NodeDiedError
+from ros_fdsmc.launch.options import Part
+from ros_fdsmc.launch.supervise import tail
+from ros_fdsmc.nodes.lockstep import period_ns
+from ros_fdsmc.nodes.status import read_int_map
+from ros_fdsmc.nodes.topology import RECORDER, published_topics
+from ros_fdsmc.sim.scenario import Scenario
+
+#: Wall seconds the recorder gets to close the bag after SIGINT at the end of a run.
+RECORDER_CLOSE_S = 30.0
+
+
+def _expected_counts(sc: Scenario, workdir: Path, local: tuple[str, ...]
+                     ) -> dict[str, tuple[int, list[str]]]:
+    """Messages per node that the bag must hold: a local node's own count (its record); a
+    node of another part publishes ``n + 1`` samples on each of its streams (every stream
+    carries each ``k = 0 .. n`` once, the relays' zeros included), and ``/clock``, whose
+    count depends on wall timing, is complete when its newest stamp is ``t_n`` (``-1``)."""
+    expected = {}
+    for node, topics in published_topics(sc).items():
+        names = [t for t, _ in topics]
+        if node in local:
+            with np.load(workdir / f"{node}.npz") as z:
+                expected[node] = (int(z["n_published"]), names)
+        else:
+            expected[node] = (-1 if node == "clock" else (sc.n_steps + 1) * len(names), names)
+    return expected
+
+
+def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: Path,
+                      stall_timeout: float, part: Part | None = None) -> dict[str, int]:
+    """Every node has finished: wait until the recorder has written all they published,
+    then SIGINT it (it closes the bag); returns the recorded counts per topic.
+
+    Raises
+    ------
+    GraphError
+        The recorder stopped making progress short of the published counts, or did not
+        close the bag cleanly.
+    """
+    local = part.local if part is not None else tuple(published_topics(sc))
+    expected = _expected_counts(sc, workdir, local)
+    t_n = sc.n_steps * period_ns(sc.control_period)
+    rec, status_path = procs[RECORDER], workdir / "recorder_status.json"
+    last, last_change, counts = -1, time.monotonic(), {}
+
+    def complete(n: int, ts: list[str]) -> bool:
+        if n < 0:
+            return read_int_map(status_path, "newest_ns").get("/clock", -1) >= t_n
+        return sum(counts.get(t, 0) for t in ts) >= n
+
+    while True:
+        counts = read_int_map(status_path, "counts")
+        if all(complete(n, ts) for n, ts in expected.values()):
+            break
+        total, now = sum(counts.values()), time.monotonic()
+        if rec.poll() is not None:
+            raise NodeDiedError(f"node {RECORDER!r} died (status {rec.returncode}) before "
+                                "recording the end of the run", RECORDER,
+                                tail(workdir / f"{RECORDER}.log"))
+        if total > last:
+            last, last_change = total, now
+        elif now - last_change > stall_timeout:
+            short = {n: (sum(counts.get(t, 0) for t in ts), want)
+                     for n, (want, ts) in expected.items()
+                     if sum(counts.get(t, 0) for t in ts) < want}
+            raise GraphError(f"the recorder lost messages: recorded/published per node {short}")
+        time.sleep(0.02)  # poll period of the supervisor, not a synchronisation
+    rec.send_signal(signal.SIGINT)
+    try:
+        rc = rec.wait(timeout=RECORDER_CLOSE_S)
+    except subprocess.TimeoutExpired:
+        rec.kill()
+        rec.wait()
+        raise GraphError(f"the recorder did not close the bag within {RECORDER_CLOSE_S:g} s; "
+                         "it was killed (the bag is recoverable: ros-fdsmc bag info)") from None
+    if rc != 0:
+        raise NodeDiedError(f"node {RECORDER!r} exited with status {rc} closing the bag",
+                            RECORDER, tail(workdir / f"{RECORDER}.log"))
+    for n, (want, ts) in expected.items():
+        got = sum(counts.get(t, 0) for t in ts)
+        if want >= 0 and got != want:
+            raise GraphError(f"node {n!r} published {want} messages, the bag has {got}")
+    return counts

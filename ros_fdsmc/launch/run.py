@@ -1,0 +1,88 @@
+"""Run the node graph: every node its own OS process, supervised until the run is complete.
+
+No rclpy here: the launcher only starts ``python -m ros_fdsmc.nodes.<module> --ros-args ...``
+processes (:mod:`ros_fdsmc.launch.commands`), watches them (:mod:`ros_fdsmc.launch.supervise`)
+and assembles their records (:mod:`ros_fdsmc.launch.records`). Every process gets
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (unless the options say otherwise) and the run's
+own ``ROS_DOMAIN_ID`` (:mod:`ros_fdsmc.launch.domain`).
+
+A split part (``docs/multihost.md``) also starts the peer probe (``python -m
+ros_fdsmc.nodes.probe``), which waits for the other parts' nodes by name and, in a part
+without the clock node, follows ``/clock`` so that the part knows the run's progress and end.
+"""
+
+from __future__ import annotations
+
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+from ros_fdsmc.launch.commands import (
+    check_bag_path,
+    dds_env,
+    node_command,
+    probe_command,
+    recorder_command,
+    recorder_parameters,
+)
+from ros_fdsmc.launch.domain import allocate_domain
+from ros_fdsmc.launch.options import GraphOptions, plan_part
+from ros_fdsmc.launch.recording import finish_recording
+from ros_fdsmc.launch.records import GraphRun, collect
+from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
+from ros_fdsmc.nodes.topology import RECORDER, nodes_for
+
+#: Status files a previous run in the same ``log_dir`` may have left.
+STALE_STATUS = ("progress", "peers.json", "recorder_status.json")
+
+
+def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = None
+              ) -> GraphRun:
+    """Start this part's nodes (all, unless ``opts.only``), wait until they finished, stop all
+    on failure; return the run.
+
+    Raises
+    ------
+    ParameterError
+        ``opts.only`` does not fit the scenario (before anything starts).
+    PeersMissingError
+        A split part's peers did not appear within ``opts.peer_timeout`` s.
+    NodeDiedError
+        A node exited non-zero (the others are stopped first).
+    GraphError
+        The graph made no progress for ``opts.stall_timeout`` s.
+    """
+    sc = opts.build_scenario()
+    part = plan_part(opts, sc)
+    check_bag_path(opts)
+    lock = allocate_domain(opts.domain_id)
+    workdir = Path(opts.log_dir) if opts.log_dir else Path(tempfile.mkdtemp(prefix="ros_fdsmc_"))
+    workdir.mkdir(parents=True, exist_ok=True)
+    for stale in STALE_STATUS:
+        (workdir / stale).unlink(missing_ok=True)
+    commands = [(spec.name, node_command(spec, opts, sc, workdir)) for spec in nodes_for(sc)
+                if spec.name in part.local]
+    if part.recorder:  # first, so that it imports while the nodes do; the ack gates the graph
+        params = recorder_parameters(sc, opts, Path(opts.bag).absolute(),
+                                     status_path=str(workdir / "recorder_status.json"))
+        commands.insert(0, (RECORDER, recorder_command(params, workdir)))
+    if part.split:
+        commands.insert(0, (PROBE, probe_command(part, sc, workdir)))
+    procs = {}
+    ok = False
+    try:
+        procs = start(commands, dds_env(opts, lock.domain_id), workdir)
+        supervise(procs, sc.n_steps, workdir, opts, progress,
+                  domain_id=lock.domain_id, remote=list(part.remote))
+        run = collect(sc, workdir, list(part.local), lock.domain_id)
+        if part.recorder:
+            run.bag = Path(opts.bag)
+            run.bag_counts = finish_recording(procs, sc, workdir, opts.stall_timeout, part)
+        ok = True
+        return run
+    finally:
+        stop(procs)
+        lock.release()
+        if ok and not opts.log_dir:
+            shutil.rmtree(workdir, ignore_errors=True)

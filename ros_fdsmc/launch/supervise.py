@@ -1,0 +1,147 @@
+"""Starting, supervising and stopping a run's processes (no rclpy).
+
+The supervisor polls the processes and the ``progress`` status file (written by the clock node,
+or by the peer probe in a part without it): a process that exits non-zero stops the run
+(:class:`~ros_fdsmc.errors.NodeDiedError`), so does a run without progress for
+``stall_timeout`` s, and a split part first waits for its peers (``peers.json``).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import signal
+import subprocess
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from ros_fdsmc.errors import GraphError, NodeDiedError, PeersMissingError
+from ros_fdsmc.launch.options import GraphOptions
+from ros_fdsmc.nodes.status import read_progress, read_status, write_status
+from ros_fdsmc.nodes.topology import RECORDER
+
+#: Seconds a node gets to stop after SIGINT before it is killed.
+STOP_GRACE_S = 3.0
+#: Log lines shown of a node that died.
+TAIL_LINES = 15
+#: Process name (log, ``pids.json``) of the peer probe of a split run.
+PROBE = "peers"
+
+
+def _die_with_parent() -> None:  # pragma: no cover - runs in the child
+    try:
+        ctypes.CDLL("libc.so.6").prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except OSError:
+        pass
+
+
+def start(commands: list[tuple[str, list[str]]], env: dict[str, str], workdir: Path
+          ) -> dict[str, subprocess.Popen]:
+    """Start ``(name, command)`` processes, each logging to ``<workdir>/<name>.log``, in their
+    own session and killed with the launcher; write ``pids.json``.
+
+    A process that fails to start stops the ones started before it.
+    """
+    procs: dict[str, subprocess.Popen] = {}
+    try:
+        for name, cmd in commands:
+            with open(workdir / f"{name}.log", "wb") as log:
+                procs[name] = subprocess.Popen(
+                    cmd, env=env, stdin=subprocess.DEVNULL,
+                    stdout=log, stderr=subprocess.STDOUT, start_new_session=True,
+                    preexec_fn=_die_with_parent)
+    except BaseException:
+        stop(procs)
+        raise
+    write_status(workdir / "pids.json", {n: p.pid for n, p in procs.items()})
+    return procs
+
+
+def _no_peers(opts: GraphOptions, workdir: Path, domain_id: int, remote: list[str]
+              ) -> PeersMissingError:
+    missing = read_status(workdir / "peers.json", {}).get("missing", remote)
+    how = (f"discovery {opts.discovery}"
+           + (f", static peers {','.join(opts.peers)}" if opts.peers else ""))
+    hint = (" (LOCALHOST discovery finds other hosts only through --peers)"
+            if opts.discovery == "localhost" and not opts.peers else "")
+    return PeersMissingError(
+        f"peers never appeared within {opts.peer_timeout:g} s: no node "
+        f"{', '.join(m.replace('_', '-') for m in missing)} on ROS domain {domain_id} "
+        f"({how}){hint}; start the other part(s) with the same --domain-id, scenario and "
+        "discovery options, or raise --peer-timeout", list(missing))
+
+
+def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: GraphOptions,
+               progress: Callable[[int, int], None] | None, *, domain_id: int = -1,
+               remote: list[str] | None = None) -> None:
+    """Poll the processes until every one but the recorder has exited 0.
+
+    A split part first waits for its peers (the probe's ``peers.json``), for at most
+    ``opts.peer_timeout`` s; the stall clock starts when they are there.
+    """
+    stall_timeout = opts.stall_timeout
+    waiting = PROBE in procs
+    last_k, last_change = -1, time.monotonic()
+    while True:
+        running = 0
+        for name, p in procs.items():
+            rc = p.poll()
+            if rc is None:
+                # the probe has done its job once t_n was seen (its DDS teardown may linger)
+                running += name != RECORDER and not (name == PROBE and last_k >= n)
+            elif rc != 0 or name == RECORDER:
+                stop(procs)
+                why = f"signal {-rc}" if rc < 0 else f"status {rc}"
+                raise NodeDiedError(f"node {name!r} died ({why}); the other nodes were stopped",
+                                    name, tail(workdir / f"{name}.log"))
+        if not running:
+            return
+        now = time.monotonic()
+        if waiting:
+            # Sim time running proves the peers are there, even before the probe has seen
+            # every name (node-name discovery can lag behind the data's).
+            if (read_status(workdir / "peers.json", {}).get("found")
+                    or read_progress(workdir / "progress") >= 0):
+                waiting, last_change = False, now
+            elif now - last_change > opts.peer_timeout:
+                err = _no_peers(opts, workdir, domain_id, remote or [])
+                stop(procs)
+                raise err
+            time.sleep(0.05)  # poll period of the supervisor, not a synchronisation
+            continue
+        k = read_progress(workdir / "progress")
+        if k > last_k:
+            last_k, last_change = k, now
+            if progress is not None:
+                progress(k, n)
+        elif now - last_change > stall_timeout:
+            late = [nm for nm, p in procs.items() if p.poll() is None]
+            stop(procs)
+            raise GraphError(f"the graph made no progress for {stall_timeout:g} s (at sample "
+                             f"{max(last_k, 0)} of {n}); still running: {', '.join(late)}")
+        time.sleep(0.05)  # poll period of the supervisor, not a synchronisation
+
+
+def stop(procs: dict[str, subprocess.Popen]) -> None:
+    """SIGINT every running node, wait up to :data:`STOP_GRACE_S`, then SIGKILL."""
+    alive = [p for p in procs.values() if p.poll() is None]
+    for p in alive:
+        try:
+            p.send_signal(signal.SIGINT)
+        except ProcessLookupError:
+            pass
+    deadline = time.monotonic() + STOP_GRACE_S
+    for p in alive:
+        try:
+            p.wait(timeout=max(0.0, deadline - time.monotonic()))
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+
+
+def tail(path: Path, n: int = TAIL_LINES) -> str:
+    try:
+        lines = path.read_text(errors="replace").splitlines()
+    except OSError:
+        return "(no log)"
+    return "\n".join(lines[-n:]) or "(empty log)"
