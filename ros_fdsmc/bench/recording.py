@@ -113,7 +113,8 @@ class StreamPublisher:
         from rclpy.qos import QoSProfile
         from std_msgs.msg import Float64MultiArray
 
-        from ros_fdsmc.nodes.recorder import PROGRESS_TOPIC, import_message
+        from ros_fdsmc.nodes.messages import import_message
+        from ros_fdsmc.nodes.recorder_params import PROGRESS_TOPIC
 
         self.node = Node("stream_publisher", context=context)
         qos = QoSProfile(depth=1000)

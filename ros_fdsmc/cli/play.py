@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.signals import SignalHandlerOptions
 
     from ros_fdsmc.nodes.player import Player, print_progress
-    from ros_fdsmc.nodes.recorder import StopFlag
+    from ros_fdsmc.nodes.spin import StopFlag
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag()

@@ -25,6 +25,7 @@ ordinary checks, so a message is accepted or rejected exactly as before.
 
 from __future__ import annotations
 
+import importlib
 import math
 import struct
 from collections.abc import Callable
@@ -38,12 +39,26 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 # re-exported: the protocol (rclpy-free) defines them
+from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.lockstep import RejectedMessage, period_ns  # noqa: F401
 
 JOINT_NAMES = ["joint1", "joint2"]
 TORQUE_COLUMNS = ("k", "tau1", "tau2")
 _NS = 1_000_000_000
 _isfinite = math.isfinite
+
+
+def import_message(msgtype: str) -> type:
+    """Import a ROS 2 message class from its name, e.g. ``sensor_msgs/msg/JointState``."""
+    parts = msgtype.split("/")
+    if len(parts) == 2:
+        parts = [parts[0], "msg", parts[1]]
+    if len(parts) != 3 or not all(parts):
+        raise ParameterError(f"message type {msgtype!r}; allowed: 'package/msg/Name'")
+    try:
+        return getattr(importlib.import_module(f"{parts[0]}.{parts[1]}"), parts[2])
+    except (ImportError, AttributeError):
+        raise ParameterError(f"message type {msgtype!r} cannot be imported") from None
 
 
 def set_stamp(stamp: Time, ns: int) -> None:

@@ -35,7 +35,7 @@ from rosgraph_msgs.msg import Clock
 
 from ros_fdsmc.bag.reader import BagRecoveryWarning, info, read_raw
 from ros_fdsmc.errors import GraphError, ParameterError
-from ros_fdsmc.nodes.recorder import import_message
+from ros_fdsmc.nodes.messages import import_message
 
 CLOCK_TOPIC = "/clock"
 

@@ -14,7 +14,8 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ros_fdsmc.nodes.lockstep import history_depth
 
-__all__ = ["history_depth", "latest_qos", "qos_for", "stream_qos"]
+__all__ = ["history_depth", "latest_qos", "qos_for", "qos_to_dict", "stream_qos",
+           "subscription_qos"]
 
 
 
@@ -36,3 +37,39 @@ def latest_qos() -> QoSProfile:
 def qos_for(kind: str, depth: int) -> QoSProfile:
     """The profile of a QoS kind of :data:`ros_fdsmc.nodes.topology.TOPICS`."""
     return stream_qos(depth) if kind == "stream" else latest_qos()
+
+
+def subscription_qos(depth: int, reliability: ReliabilityPolicy,
+                     durability: DurabilityPolicy) -> QoSProfile:
+    """A recorder subscription: KEEP_ALL for ``depth`` 0, else KEEP_LAST(``depth``)."""
+    if depth == 0:
+        qos = QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1)
+    else:
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth)
+    qos.reliability = reliability
+    qos.durability = durability
+    return qos
+
+
+def _duration_dict(d) -> dict[str, int]:
+    from rclpy.duration import Infinite
+
+    ns = d.nanoseconds
+    if ns >= Infinite.nanoseconds:  # what rosbag2 stores for an infinite duration
+        return {"sec": 2147483647, "nsec": 4294967295}
+    return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
+
+
+def qos_to_dict(q: QoSProfile) -> dict:
+    """A discovered QoS profile as the mapping :func:`ros_fdsmc.bag.writer.normalize_qos` takes."""
+    return {
+        "history": q.history.name.lower(),
+        "depth": int(q.depth),
+        "reliability": q.reliability.name.lower(),
+        "durability": q.durability.name.lower(),
+        "deadline": _duration_dict(q.deadline),
+        "lifespan": _duration_dict(q.lifespan),
+        "liveliness": q.liveliness.name.lower(),
+        "liveliness_lease_duration": _duration_dict(q.liveliness_lease_duration),
+        "avoid_ros_namespace_conventions": bool(q.avoid_ros_namespace_conventions),
+    }

@@ -1,20 +1,25 @@
-"""Executors and the ``main()`` every node module shares.
+"""Executors, the stop flag and the ``main()`` every node module shares.
 
 The hot path is subscription callbacks only; ``rclpy.experimental.EventsExecutor`` runs a
 callback in ≈ 12 µs against ≈ 70 µs for the ``SingleThreadedExecutor`` on this machine, so it is
-the default, with ``-p executor:=single`` as the fallback.
+the default, with ``-p executor:=single`` as the fallback. The graph's nodes spin with
+:func:`run_node`; the recorder and the player, which run until a signal, with a
+:class:`StopFlag` and :func:`spin_until_stopped`.
 """
 
 from __future__ import annotations
 
+import signal
 import sys
 import time
+from typing import TYPE_CHECKING, Any
 
 import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from ros_fdsmc.nodes.graph_node import PARAMETER_EXCEPTIONS, GraphNode
+if TYPE_CHECKING:
+    from ros_fdsmc.nodes.graph_node import GraphNode
 
 #: Exit status of a node refused at start-up (invalid parameter).
 EXIT_PARAMETER = 2
@@ -22,12 +27,49 @@ EXIT_PARAMETER = 2
 EXIT_INTERRUPTED = 130
 
 
-def make_executor(kind: str, context: Context | None = None):
-    """``events`` -> ``EventsExecutor``; ``single`` -> ``SingleThreadedExecutor``."""
+def make_executor(kind: str = "events", context: Context | None = None):
+    """``events`` -> ``EventsExecutor`` (a ``SingleThreadedExecutor`` if it cannot be built);
+    ``single`` -> ``SingleThreadedExecutor``."""
     if kind == "events":
-        from rclpy.experimental import EventsExecutor
-        return EventsExecutor(context=context)
+        try:
+            from rclpy.experimental import EventsExecutor
+
+            return EventsExecutor(context=context)
+        except Exception:  # noqa: BLE001 - any failure to build it means: use the fallback
+            pass
     return SingleThreadedExecutor(context=context)
+
+
+class StopFlag:
+    """Set by SIGINT/SIGTERM (see :meth:`install`); polled by :func:`spin_until_stopped`."""
+
+    def __init__(self) -> None:
+        self.signum: int | None = None
+
+    def __bool__(self) -> bool:
+        return self.signum is not None
+
+    def set(self, signum: int = 0, _frame: Any = None) -> None:
+        """Request the spin to return (signal handler signature)."""
+        self.signum = signum
+
+    def install(self) -> StopFlag:
+        """Make SIGINT and SIGTERM set this flag; returns ``self``."""
+        signal.signal(signal.SIGINT, self.set)
+        signal.signal(signal.SIGTERM, self.set)
+        return self
+
+
+def spin_until_stopped(executor: Any, stop: StopFlag, context: Any = None, period: float = 0.1):
+    """Spin ``executor`` until ``stop`` is set or the context shuts down.
+
+    ``EventsExecutor.spin()`` neither returns on a context shutdown nor lets Python signal
+    handlers run while it waits; ``spin_once(timeout_sec=period)`` in a loop does both, and
+    costs little: the events executor runs every ready event per call.
+    """
+    ok = context.ok if context is not None else rclpy.ok
+    while not stop and ok():
+        executor.spin_once(timeout_sec=period)
 
 
 def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
@@ -35,6 +77,8 @@ def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
 
     An invalid parameter is logged as one line naming it and gives :data:`EXIT_PARAMETER`.
     """
+    from ros_fdsmc.nodes.graph_node import PARAMETER_EXCEPTIONS
+
     rclpy.init(args=args)
     node = None
     try:

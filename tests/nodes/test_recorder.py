@@ -21,6 +21,7 @@ from rclpy.context import Context  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
 
 from ros_fdsmc.bag.reader import BagRecoveryWarning, info, read_raw  # noqa: E402
+from ros_fdsmc.bag.stamps import stamp_from_data0  # noqa: E402
 from ros_fdsmc.bench.recording import (  # noqa: E402
     STREAM_STAMP_POLICY,
     STREAM_TOPICS,
@@ -29,7 +30,8 @@ from ros_fdsmc.bench.recording import (  # noqa: E402
     start_recorder,
 )
 from ros_fdsmc.errors import BagError  # noqa: E402
-from ros_fdsmc.nodes.recorder import Recorder, make_executor, stamp_from_data0  # noqa: E402
+from ros_fdsmc.nodes.recorder import Recorder  # noqa: E402
+from ros_fdsmc.nodes.spin import make_executor  # noqa: E402
 
 pytestmark = pytest.mark.graph
 DOMAIN = 70 + os.getpid() % 20
@@ -64,7 +66,7 @@ def test_in_process_records_everything(tmp_path):
         Parameter("compression", value="zstd"),
     ])
     pub = StreamPublisher(ctx)
-    executor = make_executor(ctx)
+    executor = make_executor("events", ctx)
     executor.add_node(rec)
     stream = sample_stream(300)
     try:

@@ -1,0 +1,117 @@
+"""The recorder's ROS parameters as one validated, frozen dataclass (no rclpy at import).
+
+:meth:`RecorderParams.declare` declares every parameter on a node (so ``ros2 param`` lists them)
+and builds the dataclass; :meth:`RecorderParams.__post_init__` refuses a malformed value with a
+one-line :class:`~ros_fdsmc.errors.ParameterError` naming it and the allowed range.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field, fields
+from typing import Any
+
+from ros_fdsmc.errors import ParameterError
+
+#: Topic of the recorder's progress messages.
+PROGRESS_TOPIC = "/recorder/progress"
+#: Topics never recorded when discovering the graph.
+DEFAULT_EXCLUDE = ("/rosout", "/parameter_events", PROGRESS_TOPIC)
+
+
+def _strings(values: Any) -> tuple[str, ...]:
+    return tuple(v for v in (values or ()) if v)
+
+
+@dataclass(frozen=True)
+class RecorderParams:
+    """Parameters of :class:`ros_fdsmc.nodes.recorder.Recorder` (see its docstring).
+
+    The field's ``metadata["doc"]`` is the parameter's ROS description; list parameters are
+    declared with ``[""]`` (a typed empty list) and stored without empty entries.
+    """
+
+    bag: str = field(default="", metadata={"doc": "bag directory to create"})
+    topics: tuple[str, ...] = field(default=(), metadata={
+        "doc": "'/name:pkg/msg/Type' entries; [] = discover"})
+    exclude: tuple[str, ...] = field(default=DEFAULT_EXCLUDE,
+                                     metadata={"doc": "topics not discovered"})
+    compression: str = field(default="", metadata={"doc": "'' or 'zstd'"})
+    force: bool = field(default=False, metadata={"doc": "overwrite an existing bag"})
+    run_config: str = field(default="", metadata={"doc": "the run's parameters, JSON"})
+    stamp_policy: tuple[str, ...] = field(default=(), metadata={
+        "doc": "'/topic=header|data0|receive|auto|index:H_NS'"})
+    queue_depth: int = field(default=0, metadata={"doc": "0 = KEEP_ALL, else KEEP_LAST depth"})
+    reliability: str = field(default="reliable", metadata={"doc": "reliable | best_effort"})
+    progress_every: int = field(default=64, metadata={"doc": "messages per progress"})
+    progress_period: float = field(default=0.02, metadata={
+        "doc": "wall s between progress/ack checks when messages were written"})
+    durability: str = field(default="volatile", metadata={"doc": "volatile | transient_local"})
+    status_path: str = field(default="", metadata={
+        "doc": "JSON file with counts and newest stamps, rewritten with each progress"})
+    ack_topic: str = field(default="/recorder/ack", metadata={
+        "doc": "Clock ack topic, '' = none"})
+    ack_topics: tuple[str, ...] = field(default=(), metadata={
+        "doc": "topics the ack covers; [] = all"})
+    flush_period: float = field(default=1.0, metadata={"doc": "flush period, wall s"})
+    discovery_period: float = field(default=0.5, metadata={"doc": "scan period, wall s"})
+
+    def __post_init__(self) -> None:
+        if not self.bag:
+            raise ParameterError("`bag` = ''; allowed: a directory path to create")
+        if self.compression not in ("", "zstd"):
+            raise ParameterError(f"`compression` = {self.compression!r}; allowed: '' or 'zstd'")
+        if self.queue_depth < 0:
+            raise ParameterError(f"`queue_depth` = {self.queue_depth}; allowed: integer >= 0")
+        if self.reliability not in ("reliable", "best_effort"):
+            raise ParameterError(f"`reliability` = {self.reliability!r}; allowed: 'reliable' "
+                                 "or 'best_effort'")
+        if self.durability not in ("volatile", "transient_local"):
+            raise ParameterError(f"`durability` = {self.durability!r}; allowed: 'volatile' or "
+                                 "'transient_local'")
+        if not self.progress_period > 0:
+            raise ParameterError(f"`progress_period` = {self.progress_period} s; allowed: > 0")
+        if self.progress_every < 0:
+            raise ParameterError(f"`progress_every` = {self.progress_every}; allowed: >= 0")
+        if not self.flush_period > 0 or not self.discovery_period > 0:
+            raise ParameterError(f"`flush_period` = {self.flush_period}, `discovery_period` = "
+                                 f"{self.discovery_period} s; allowed: > 0")
+        self.config()  # validate the JSON now
+
+    def config(self) -> dict | None:
+        """``run_config`` parsed (None if empty).
+
+        Raises
+        ------
+        ParameterError
+            Not valid JSON, or not a JSON object.
+        """
+        if not self.run_config:
+            return None
+        try:
+            config = json.loads(self.run_config)
+        except ValueError as exc:
+            raise ParameterError(f"`run_config` is not valid JSON: {exc}") from None
+        if not isinstance(config, dict):
+            raise ParameterError("`run_config` must be a JSON object")
+        return config
+
+    @classmethod
+    def declare(cls, node: Any) -> RecorderParams:
+        """Declare every field as a ROS parameter of ``node``; the validated values."""
+        from rcl_interfaces.msg import ParameterDescriptor
+
+        values: dict[str, Any] = {}
+        for f in fields(cls):
+            default = f.default
+            ros_default = (list(default) or [""]) if isinstance(default, tuple) else default
+            value = node.declare_parameter(
+                f.name, ros_default, ParameterDescriptor(description=f.metadata["doc"])).value
+            if isinstance(default, tuple):
+                value = _strings(value)
+            elif isinstance(default, float):
+                value = float(value)
+            elif isinstance(default, int) and not isinstance(default, bool):
+                value = int(value)
+            values[f.name] = value
+        return cls(**values)
