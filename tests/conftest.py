@@ -1,8 +1,34 @@
-"""Test-wide settings: DDS stays on loopback, and every test session has its own domain."""
+"""Test-wide settings: DDS stays on loopback, and every test gets a ROS domain of its own.
+
+Domain ids come from the project's one allocator (:func:`ros_fdsmc.launch.allocate_domain`),
+which holds the id's lock file: two test sessions, a bench or a ``ros-fdsmc run`` beside them
+never share an id. An exported ``ROS_DOMAIN_ID`` is overridden by the session's own id, so it
+cannot make every test of every session share one.
+"""
 
 import os
 
+import pytest
+
+from ros_fdsmc.launch.domain import allocate_domain
+
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
-# A domain id of our own (0..101 are valid for Fast DDS on Linux); tests that start graphs
-# derive further ids from it so that concurrent sessions on one machine never cross.
-os.environ.setdefault("ROS_DOMAIN_ID", str(20 + os.getpid() % 60))
+#: The session's id (held until the session ends), for tests that start DDS without a fixture.
+SESSION_DOMAIN = allocate_domain()
+os.environ["ROS_DOMAIN_ID"] = str(SESSION_DOMAIN.domain_id)
+
+
+@pytest.fixture
+def domain_id(monkeypatch) -> int:
+    """This test's own ROS_DOMAIN_ID (locked, set in the environment); DDS stays on loopback."""
+    with allocate_domain() as lock:
+        monkeypatch.setenv("ROS_DOMAIN_ID", str(lock.domain_id))
+        monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+        yield lock.domain_id
+
+
+@pytest.fixture(scope="module")
+def module_domain() -> int:
+    """A locked ROS domain id shared by the tests of one module (module-scoped fixtures)."""
+    with allocate_domain() as lock:
+        yield lock.domain_id

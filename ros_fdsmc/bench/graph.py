@@ -11,10 +11,12 @@ from __future__ import annotations
 from functools import lru_cache
 from statistics import median
 
+from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE
+
 #: Simulated seconds per measurement.
 DURATION_S = 10.0
 #: ``--clock-stride`` of the measured runs (the clock node's default ``stride``).
-CLOCK_STRIDE = 10
+CLOCK_STRIDE = DEFAULT_CLOCK_STRIDE
 
 
 @lru_cache(maxsize=4)

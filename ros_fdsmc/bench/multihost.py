@@ -72,7 +72,13 @@ def _one_run(domain_id: int) -> float:
 
 @lru_cache(maxsize=4)
 def _rtfs(repeats: int) -> tuple[float, ...]:
-    return tuple(_one_run(39) for _ in range(max(1, repeats)))
+    from ros_fdsmc.launch import allocate_domain
+
+    out = []
+    for _ in range(max(1, repeats)):
+        with allocate_domain() as lock:
+            out.append(_one_run(lock.domain_id))
+    return tuple(out)
 
 
 def graph_rtf_two_hosts(repeats: int) -> float:

@@ -167,8 +167,11 @@ class StreamPublisher:
         self.node.destroy_node()
 
 
-def _domain() -> int:
-    return 90 + os.getpid() % 10
+def _domain():
+    """A held lock of a free ROS domain id (:func:`ros_fdsmc.launch.allocate_domain`)."""
+    from ros_fdsmc.launch import allocate_domain
+
+    return allocate_domain()
 
 
 def _record_once(tmp: Path, k: int, stream: list[tuple[str, int, bytes]]) -> float:
@@ -177,7 +180,8 @@ def _record_once(tmp: Path, k: int, stream: list[tuple[str, int, bytes]]) -> flo
 
     from ros_fdsmc.bag.reader import info
 
-    dom = _domain()
+    lock = _domain()
+    dom = lock.domain_id
     bag = tmp / f"rec{k}"
     proc = start_recorder(bag, dom)
     ctx = Context()
@@ -194,6 +198,7 @@ def _record_once(tmp: Path, k: int, stream: list[tuple[str, int, bytes]]) -> flo
         rclpy.shutdown(context=ctx)
         proc.terminate()
         proc.wait(20)
+        lock.release()
     n = info(bag).message_count
     return len(stream) / elapsed if n == len(stream) else 0.0
 
@@ -209,7 +214,8 @@ def _play_once(tmp: Path, k: int, source: Path, n: int) -> float:
     import rclpy
     from rclpy.context import Context
 
-    dom = _domain()
+    lock = _domain()
+    dom = lock.domain_id
     rec = start_recorder(tmp / f"play{k}", dom)
     ctx = Context()
     rclpy.init(context=ctx, domain_id=dom)
@@ -231,6 +237,7 @@ def _play_once(tmp: Path, k: int, source: Path, n: int) -> float:
             play.wait(60)
         rec.terminate()
         rec.wait(20)
+        lock.release()
     return (n - n0) / elapsed
 
 
@@ -242,7 +249,8 @@ def play_msgs_per_s(repeats: int) -> float:
     stream = sample_stream(N_SAMPLES)
     with tempfile.TemporaryDirectory() as tmp_s:
         tmp = Path(tmp_s)
-        dom = _domain()
+        lock = _domain()
+        dom = lock.domain_id
         source = tmp / "source"
         proc = start_recorder(source, dom)
         ctx = Context()
@@ -257,6 +265,7 @@ def play_msgs_per_s(repeats: int) -> float:
             rclpy.shutdown(context=ctx)
             proc.terminate()
             proc.wait(20)
+            lock.release()
         return median(_play_once(tmp, k, source, len(stream)) for k in range(repeats))
 
 

@@ -9,7 +9,6 @@ SUBNET discovery (multicast) happens only inside the test's own namespaces.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import time
@@ -32,8 +31,6 @@ needs_netns = pytest.mark.skipif(not _OK, reason=f"cannot make test hosts: {_WHY
 CONTROLLER = {"type": "pd", "delay_placement": "through-relay"}
 PART_A = "clock,master,relay-master,master-pd"
 PART_B = "slave,relay-slave,controller"
-#: ROS domains 30..39 are this file's (private inside the namespaces anyway).
-DOMAIN = 30 + os.getpid() % 5
 
 
 def _run(*args: str) -> list[str]:
@@ -93,11 +90,11 @@ def _assert_equals_reference(duration: float, dir_a: Path, dir_b: Path) -> None:
 
 @needs_netns
 @pytest.mark.parametrize("discovery", ["subnet", "peers"])
-def test_split_run_equals_one_host_run(tmp_path, discovery):
+def test_split_run_equals_one_host_run(tmp_path, discovery, domain_id):
     """Master side on host a, slave side and recorder on host b, 2 s: both parts exit 0,
     the trajectories assembled from both parts and the bag equal the reference bit for bit,
     and the data crossed the veth (thousands of packets, not shared memory)."""
-    dom = DOMAIN + (discovery == "peers") * 5
+    dom = domain_id
     bag = tmp_path / "bag"
     with TestHosts() as hosts:
         how = (["--discovery", "subnet"],) * 2 if discovery == "subnet" else (
@@ -122,12 +119,12 @@ def test_split_run_equals_one_host_run(tmp_path, discovery):
 
 
 @needs_netns
-def test_link_cut_stalls_and_resumes(tmp_path):
+def test_link_cut_stalls_and_resumes(tmp_path, domain_id):
     """veth down for 1.5 s mid-run: sim time stops on both hosts while the link is down,
     resumes after, and the run still equals the reference bit for bit with nothing rejected
     (nothing lost, duplicated or reordered)."""
     dir_a, dir_b = tmp_path / "a", tmp_path / "b"
-    common = ("--duration", "5", "--domain-id", str(DOMAIN + 2), "--no-bag",
+    common = ("--duration", "5", "--domain-id", str(domain_id), "--no-bag",
               "--discovery", "subnet")
     with TestHosts() as hosts:
         a = _start(hosts, 0, *common, "--only", PART_A, "--log-dir", str(dir_a))
@@ -149,11 +146,11 @@ def test_link_cut_stalls_and_resumes(tmp_path):
 
 
 @needs_netns
-def test_link_cut_longer_than_stall_timeout_fails_clearly(tmp_path):
+def test_link_cut_longer_than_stall_timeout_fails_clearly(tmp_path, domain_id):
     """The link stays down: both parts stop after --stall-timeout 3 s with one clear error
     ("no progress") and a non-zero exit, never a silently different result."""
     dir_a, dir_b = tmp_path / "a", tmp_path / "b"
-    common = ("--duration", "30", "--domain-id", str(DOMAIN + 3), "--no-bag",
+    common = ("--duration", "30", "--domain-id", str(domain_id), "--no-bag",
               "--discovery", "subnet", "--stall-timeout", "3", "--peer-timeout", "10")
     with TestHosts() as hosts:
         a = _start(hosts, 0, *common, "--only", PART_A, "--log-dir", str(dir_a))

@@ -6,7 +6,6 @@ before any process starts; peers that never appear exit 3 after ``--peer-timeout
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 
@@ -43,11 +42,11 @@ def test_usage_errors_exit_2_with_one_line(args, needle, tmp_path):
 
 
 @pytest.mark.graph
-def test_peers_that_never_appear_exit_3(tmp_path):
+def test_peers_that_never_appear_exit_3(tmp_path, domain_id):
     """The slave side alone on loopback, --peer-timeout 3: exit 3 with one line naming the
     missing nodes, every process stopped."""
     proc = _run("--only", "slave,relay-slave,controller", "--no-bag", "--duration", "1",
-                "--peer-timeout", "3", "--domain-id", str(36 + os.getpid() % 4),
+                "--peer-timeout", "3", "--domain-id", str(domain_id),
                 "--log-dir", str(tmp_path))
     assert proc.returncode == 3, proc.stderr
     lines = proc.stderr.strip().splitlines()

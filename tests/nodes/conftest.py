@@ -1,25 +1,7 @@
-"""Fixtures of the node-graph tests: a private ROS domain and Context per test."""
-
-import itertools
-import os
+"""Fixtures of the node-graph tests: a private rclpy Context per test on its own locked domain
+(``domain_id`` and ``module_domain`` come from ``tests/conftest.py``)."""
 
 import pytest
-
-_ids = itertools.count()
-
-
-def _domain() -> int:
-    # 0..101 are valid for Fast DDS on Linux; spread by session pid and test order.
-    return (int(os.environ.get("ROS_DOMAIN_ID", "20")) + 7 + next(_ids)) % 100 + 1
-
-
-@pytest.fixture
-def domain_id(monkeypatch) -> int:
-    """This test's own ROS_DOMAIN_ID (set in the environment); DDS stays on loopback."""
-    dom = _domain()
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(dom))
-    monkeypatch.setenv("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    return dom
 
 
 @pytest.fixture

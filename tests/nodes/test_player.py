@@ -6,7 +6,6 @@ same messages (bytes and stamps) per topic.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 
@@ -25,7 +24,6 @@ from ros_fdsmc.bench.recording import (  # noqa: E402
 )
 
 pytestmark = pytest.mark.graph
-DOMAIN = 70 + os.getpid() % 20
 
 
 def by_topic(path):
@@ -37,11 +35,11 @@ def by_topic(path):
 
 
 @pytest.fixture(scope="module")
-def source_bag(tmp_path_factory):
+def source_bag(tmp_path_factory, module_domain):
     bag = tmp_path_factory.mktemp("play") / "source"
-    proc = start_recorder(bag, DOMAIN)
+    proc = start_recorder(bag, module_domain)
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    rclpy.init(context=ctx, domain_id=module_domain)
     pub = StreamPublisher(ctx)
     stream = sample_stream(300)
     try:
@@ -56,9 +54,9 @@ def source_bag(tmp_path_factory):
     return bag
 
 
-def test_round_trip_rate0(source_bag, tmp_path):
+def test_round_trip_rate0(source_bag, tmp_path, domain_id):
     """play --rate 0 into a second recorder: same bytes and stamps per topic."""
-    dom = DOMAIN
+    dom = domain_id
     copy = tmp_path / "copy"
     rec = start_recorder(copy, dom)
     try:
@@ -78,7 +76,7 @@ def test_round_trip_rate0(source_bag, tmp_path):
 
 @pytest.mark.parametrize("case", ["file", "empty", "missing", "truncated", "bad-meta", "topic",
                                   "rate"])
-def test_bad_input_exits_2(source_bag, tmp_path, case, capsys, monkeypatch):
+def test_bad_input_exits_2(source_bag, tmp_path, case, capsys, domain_id):
     """Bad input: exit status 2 and one line on stderr, no traceback."""
     args = [str(source_bag)]
     if case == "file":
@@ -105,7 +103,6 @@ def test_bad_input_exits_2(source_bag, tmp_path, case, capsys, monkeypatch):
         args += ["--rate", "-1"]
     from ros_fdsmc.cli import main
 
-    monkeypatch.setenv("ROS_DOMAIN_ID", str(DOMAIN))
     status = main(["play", *args, "--quiet", "--wait-timeout", "1"])
     err = capsys.readouterr().err
     lines = err.strip().splitlines()

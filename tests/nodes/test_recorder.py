@@ -7,7 +7,6 @@ Clock's own time): sample ``k`` has stamp ``k * H_NS`` on every topic.
 
 from __future__ import annotations
 
-import os
 import signal
 import time
 import warnings
@@ -34,7 +33,6 @@ from ros_fdsmc.nodes.recorder import Recorder  # noqa: E402
 from ros_fdsmc.nodes.spin import make_executor  # noqa: E402
 
 pytestmark = pytest.mark.graph
-DOMAIN = 70 + os.getpid() % 20
 
 
 def by_topic(rows):
@@ -54,10 +52,10 @@ def test_data0_stamp_parses_cdr():
     assert stamp_from_data0(raw) == 3_000_000_000
 
 
-def test_in_process_records_everything(tmp_path):
+def test_in_process_records_everything(tmp_path, domain_id):
     """N samples of three topics: counts, bytes and stamps k*h equal what was published."""
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    rclpy.init(context=ctx, domain_id=domain_id)
     rec = Recorder(context=ctx, parameter_overrides=[
         Parameter("bag", value=str(tmp_path / "bag")),
         Parameter("topics", value=[f"{n}:{t}" for n, t in STREAM_TOPICS]),
@@ -99,10 +97,10 @@ def test_in_process_records_everything(tmp_path):
     assert js.qos and js.qos[0]["reliability"] == "reliable"
 
 
-def _stream_into_subprocess(bag, n_samples, end_signal):
-    proc = start_recorder(bag, DOMAIN, ["-p", "flush_period:=0.2"])
+def _stream_into_subprocess(bag, n_samples, end_signal, dom):
+    proc = start_recorder(bag, dom, ["-p", "flush_period:=0.2"])
     ctx = Context()
-    rclpy.init(context=ctx, domain_id=DOMAIN)
+    rclpy.init(context=ctx, domain_id=dom)
     pub = StreamPublisher(ctx)
     stream = sample_stream(n_samples)
     try:
@@ -134,10 +132,10 @@ def _stream_into_subprocess(bag, n_samples, end_signal):
 
 
 @pytest.mark.parametrize("end_signal", [signal.SIGINT, signal.SIGTERM])
-def test_subprocess_closes_bag_on_signal(tmp_path, end_signal):
+def test_subprocess_closes_bag_on_signal(tmp_path, end_signal, domain_id):
     """A recorder subprocess stopped by SIGINT/SIGTERM writes metadata.yaml; nothing lost."""
     bag = tmp_path / "bag"
-    stream, proc = _stream_into_subprocess(bag, 400, end_signal)
+    stream, proc = _stream_into_subprocess(bag, 400, end_signal, domain_id)
     assert proc.returncode == 0
     assert (bag / "metadata.yaml").is_file()
     summary = info(bag)
@@ -145,10 +143,10 @@ def test_subprocess_closes_bag_on_signal(tmp_path, end_signal):
     assert bag_by_topic(bag) == by_topic(stream)
 
 
-def test_sigkill_is_recovered(tmp_path):
+def test_sigkill_is_recovered(tmp_path, domain_id):
     """SIGKILL after the last flush: no metadata, info recovers every message with a warning."""
     bag = tmp_path / "bag"
-    stream, proc = _stream_into_subprocess(bag, 200, signal.SIGKILL)
+    stream, proc = _stream_into_subprocess(bag, 200, signal.SIGKILL, domain_id)
     assert proc.returncode == -signal.SIGKILL
     assert not (bag / "metadata.yaml").exists()
     summary = info(bag)
@@ -157,11 +155,11 @@ def test_sigkill_is_recovered(tmp_path):
         n: 200 for n, _ in STREAM_TOPICS}
 
 
-def test_refuses_to_overwrite(tmp_path):
+def test_refuses_to_overwrite(tmp_path, domain_id):
     """An existing bag makes the recorder exit 2 with one line, and is left alone."""
     (tmp_path / "bag").mkdir()
     (tmp_path / "bag" / "keep.mcap").write_bytes(b"x")
-    proc = start_recorder(tmp_path / "bag", DOMAIN)
+    proc = start_recorder(tmp_path / "bag", domain_id)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2
     assert "exists already" in err.strip().splitlines()[-1]

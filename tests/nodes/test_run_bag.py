@@ -8,7 +8,6 @@ repeated run and for ``play --rate 0`` into a second recorder.
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 from pathlib import Path
@@ -26,7 +25,6 @@ from ros_fdsmc.nodes.topology import published_topics  # noqa: E402
 from ros_fdsmc.sim import build_scenario, simulate  # noqa: E402
 
 pytestmark = pytest.mark.graph
-DOMAIN = 70 + os.getpid() % 20
 DURATION = 2.0
 CONTROLLER = {"type": "fdsmc", "delay_placement": "through-relay"}
 
@@ -40,14 +38,14 @@ def by_topic(path) -> dict[str, list[tuple[int, bytes]]]:
 
 
 @pytest.fixture(scope="module")
-def recorded(tmp_path_factory):
+def recorded(tmp_path_factory, module_domain):
     """One 2 s FDSMC run through the CLI (default options but --bag), logs kept."""
     tmp = tmp_path_factory.mktemp("runbag")
     bag, logs = tmp / "bag", tmp / "logs"
     proc = subprocess.run(
         [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", str(DURATION),
          "--controller", "fdsmc", "--bag", str(bag), "--log-dir", str(logs),
-         "--domain-id", str(DOMAIN)],
+         "--domain-id", str(module_domain)],
         capture_output=True, text=True, timeout=120, cwd=tmp)
     assert proc.returncode == 0, proc.stderr
     return bag, logs, proc.stdout
@@ -89,27 +87,27 @@ def test_bag_equals_reference(recorded):
             assert np.array_equal(getattr(got, field), getattr(want, field)), (robot, field)
 
 
-def test_repeated_run_gives_the_same_bag(recorded, tmp_path):
+def test_repeated_run_gives_the_same_bag(recorded, tmp_path, domain_id):
     """A second run of the same scenario: the same messages, bytes and stamps, on every
     topic, /clock included (stamps come from the data, never from a wall clock)."""
     bag, _logs, _ = recorded
     again = tmp_path / "again"
     run = run_graph(GraphOptions(controller="fdsmc", duration=DURATION, bag=str(again),
-                                 domain_id=DOMAIN + 1))
+                                 domain_id=domain_id))
     assert run.bag_counts == {t.name: t.count for t in info(again).topics
                               if t.name != "/run_config"}
     first, second = by_topic(bag), by_topic(again)
     assert second == first  # /clock included: every multiple of the stride and t_n
 
 
-def test_play_round_trip(recorded, tmp_path):
+def test_play_round_trip(recorded, tmp_path, domain_id):
     """play --rate 0 of the graph bag into a second recorder (the launcher's topic list and
     stamp policies): the same messages, bytes and stamps, on every topic."""
     bag, _logs, _ = recorded
     sc = build_scenario("sync-nominal", duration=DURATION, controller=CONTROLLER)
     params = recorder_parameters(sc, GraphOptions(controller="fdsmc"), tmp_path / "copy")
     lst = lambda xs: "[" + ",".join(f"'{x}'" for x in xs) + "]"  # noqa: E731
-    dom = DOMAIN + 2
+    dom = domain_id
     rec = subprocess.Popen(
         [sys.executable, "-m", "ros_fdsmc.nodes.recorder", "--ros-args",
          "-p", f"bag:={params['bag']}", "-p", f"topics:={lst(params['topics'])}",
