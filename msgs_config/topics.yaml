@@ -1,9 +1,12 @@
 # Topics of the master-slave node graph (ros_fdsmc.nodes); see docs/graph.md.
+# The source of truth is ros_fdsmc/nodes/topology.py (TOPICS, DEFAULT_WINDOW,
+# DEFAULT_CLOCK_STRIDE); tests/nodes/test_topology.py checks that this file agrees with it.
 # QoS names: stream = RELIABLE, KEEP_LAST(depth), TRANSIENT_LOCAL with
 #   depth = window + 2 * max_delay_steps + 9 (window = 64, max_delay_steps = 15 -> 103);
 # latest = RELIABLE, KEEP_LAST(1), TRANSIENT_LOCAL (monotone values: only the newest matters).
 # Float64MultiArray payloads are [k, values...]: k = sample index (t_k = k h), and
 # layout.dim[0].label lists the columns, size = stride = number of elements.
+defaults: {window: 64, clock_stride: 10}
 qos:
   stream: {reliability: reliable, history: keep_last, depth: "window + 2*max_delay + 9", durability: transient_local}
   latest: {reliability: reliable, history: keep_last, depth: 1, durability: transient_local}
