@@ -55,8 +55,11 @@ def add_parser(subparsers: Any) -> None:
 def run(args: argparse.Namespace) -> int:
     """Play the bag; returns the exit status."""
     if args.domain_id is not None:
-        if not 0 <= args.domain_id <= 101:
-            raise ParameterError(f"`--domain-id` = {args.domain_id}; allowed: 0..101")
+        from ros_fdsmc.launch.options import MAX_DOMAIN_ID
+
+        if not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+            raise ParameterError(f"`--domain-id` = {args.domain_id}; allowed: "
+                                 f"0..{MAX_DOMAIN_ID}")
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     if args.wait_subscribers < 0 or not args.wait_timeout > 0:
         raise ParameterError(

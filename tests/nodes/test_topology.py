@@ -48,3 +48,18 @@ def test_published_topics_cover_every_node_once():
     chaos = build_scenario("chaos", duration=0.1)
     names = sorted(n for ts in published_topics(chaos).values() for n, _ in ts)
     assert names == ["/clock", "/master/joint_states", "/master/tau_applied", "/master/tau_cmd"]
+
+
+def test_protocol_and_launcher_import_without_rclpy():
+    """The lockstep protocol, the topology, the status files, the recorder's parameters, the
+    stamp parser and the whole launch package import with rclpy made unimportable."""
+    import subprocess
+    import sys
+
+    mods = ["ros_fdsmc.nodes.lockstep", "ros_fdsmc.nodes.topology", "ros_fdsmc.nodes.status",
+            "ros_fdsmc.nodes.recorder_params", "ros_fdsmc.nodes.assemble",
+            "ros_fdsmc.bag.stamps", "ros_fdsmc.launch", "ros_fdsmc.launch.run"]
+    code = ("import sys, importlib; sys.modules['rclpy'] = None\n"
+            f"for m in {mods!r}: importlib.import_module(m)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
