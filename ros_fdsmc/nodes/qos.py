@@ -14,7 +14,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ros_fdsmc.nodes.lockstep import history_depth
 
-__all__ = ["history_depth", "latest_qos", "qos_for", "qos_to_dict", "stream_qos",
+__all__ = ["history_depth", "latest_qos", "qos_to_dict", "stream_qos",
            "subscription_qos"]
 
 
@@ -32,11 +32,6 @@ def latest_qos() -> QoSProfile:
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-def qos_for(kind: str, depth: int) -> QoSProfile:
-    """The profile of a QoS kind of :data:`ros_fdsmc.nodes.topology.TOPICS`."""
-    return stream_qos(depth) if kind == "stream" else latest_qos()
 
 
 def subscription_qos(depth: int, reliability: ReliabilityPolicy,
