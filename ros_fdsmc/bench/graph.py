@@ -11,17 +11,19 @@ from __future__ import annotations
 from functools import lru_cache
 from statistics import median
 
+from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE
+
 #: Simulated seconds per measurement.
 DURATION_S = 10.0
 #: ``--clock-stride`` of the measured runs (the clock node's default ``stride``).
-CLOCK_STRIDE = 10
+CLOCK_STRIDE = DEFAULT_CLOCK_STRIDE
 
 
 @lru_cache(maxsize=4)
 def _runs(repeats: int) -> tuple[tuple[float, float], ...]:
     """``(rtf, messages per wall second)`` of ``repeats`` runs (shared by both figures)."""
     from ros_fdsmc.control.factory import CONTROLLERS
-    from ros_fdsmc.nodes.launch import GraphOptions, run_graph
+    from ros_fdsmc.launch import GraphOptions, run_graph
 
     controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
     out = []
