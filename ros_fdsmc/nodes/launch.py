@@ -65,6 +65,9 @@ PART_NODES = ("clock", "master", "relay_master", "master_pd", "slave", "relay_sl
 DISCOVERY_RANGES = {"localhost": "LOCALHOST", "subnet": "SUBNET"}
 #: Exit status of ``ros-fdsmc run`` when its peers never appeared.
 EXIT_NO_PEERS = 3
+#: Version of the graph's public node protocol (docs/protocol.md), stored in the bag's run
+#: configuration as ``protocol_version``.
+PROTOCOL_VERSION = 1
 _HOSTNAME = re.compile(r"^[A-Za-z0-9]([A-Za-z0-9.-]{0,252})$")
 
 
@@ -400,10 +403,11 @@ def published_topics(sc: Scenario) -> dict[str, list[tuple[str, str]]]:
 def run_config(opts: GraphOptions, sc: Scenario) -> dict:
     """The run's full parameter set, as stored in the bag.
 
-    :meth:`Scenario.to_dict` (what ``simulate --out`` and the analysis read) plus the key
-    ``graph``: the :class:`GraphOptions`.
+    :meth:`Scenario.to_dict` (what ``simulate --out`` and the analysis read) plus the keys
+    ``protocol_version`` (:data:`PROTOCOL_VERSION`) and ``graph``: the :class:`GraphOptions`.
     """
-    return {**sc.to_dict(), "graph": dataclasses.asdict(opts)}
+    return {**sc.to_dict(), "protocol_version": PROTOCOL_VERSION,
+            "graph": dataclasses.asdict(opts)}
 
 
 def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
