@@ -9,6 +9,7 @@ controller, on the same ROS domain (README, "Try your own controller")::
 """
 
 import math
+import sys
 
 import rclpy
 from rclpy.duration import Duration
@@ -68,21 +69,23 @@ class ExternalPD(Node):
         return kp * (qd - x[0]) + kd * (dqd - x[2]), kp * (qd - x[1]) + kd * (dqd - x[3])
 
 
-def main() -> None:
+def main() -> int:
     rclpy.init()
     node, executor = ExternalPD(), SingleThreadedExecutor()
     executor.add_node(node)
     try:
         while rclpy.ok() and not node.done:
             executor.spin_once(timeout_sec=0.5)
-        node.pub.wait_for_all_acked(Duration(seconds=10.0))  # relay and recorder have it all
+        if node.done:  # wait until the relay and the recorder have every command
+            node.pub.wait_for_all_acked(Duration(seconds=10.0))
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
         executor.shutdown()
         node.destroy_node()
         rclpy.try_shutdown()
+    return 0 if node.done else 130  # 130: interrupted before command n
 
 
 if __name__ == "__main__":
-    main()
+    sys.exit(main())
