@@ -28,7 +28,7 @@ class ExternalPD(Node):
         p = {n: self.declare_parameter(n, v).value for n, v in (
             ("duration", 20.0), ("control_period", 0.001), ("K_p", 4.0), ("K_d", 4.0),
             ("reference_amplitude", math.pi / 4), ("reference_omega", 0.5 * math.pi),
-            ("qos_depth", 103), ("controller_name", "external_pd"))}
+            ("qos_depth", 103), ("controller_name", "external_pd"))}  # depth: protocol.md
         self.p, self.h = p, p["control_period"]
         self.h_ns, self.n = round(self.h * 1e9), round(p["duration"] / self.h)
         qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=p["qos_depth"],
@@ -47,12 +47,13 @@ class ExternalPD(Node):
     def on_state(self, robot: str, msg: JointState) -> None:
         ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         k, off_grid = divmod(ns, self.h_ns)
-        if off_grid or k != self.expect[robot] or len(msg.position) != 2:
-            self.get_logger().warning(f"ignored {robot} sample {k}, expected "
-                                      f"{self.expect[robot]}", throttle_duration_sec=1.0)
-            return
+        x = (*msg.position, *msg.velocity)  # (theta1, theta2, dtheta1, dtheta2)
+        if off_grid or k != self.expect[robot] or len(x) != 4 or not all(map(math.isfinite, x)):
+            self.get_logger().warning(f"rejected {robot} sample {k} (expected "
+                                      f"{self.expect[robot]})", throttle_duration_sec=1.0)
+            return  # and keep waiting for the expected one (docs/protocol.md)
         self.expect[robot] += 1
-        self.inbox[robot][k] = (*msg.position, *msg.velocity)
+        self.inbox[robot][k] = x
         while self.k in self.inbox["master"] and self.k in self.inbox["slave"] and not self.done:
             k = self.k
             self.inbox["master"].pop(k)
