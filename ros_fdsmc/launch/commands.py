@@ -12,7 +12,13 @@ from ros_fdsmc.core.params_file import config_dir
 from ros_fdsmc.errors import BagError
 from ros_fdsmc.launch.options import DISCOVERY_RANGES, GraphOptions, Part
 from ros_fdsmc.nodes.lockstep import period_ns
-from ros_fdsmc.nodes.topology import RECORDER, RECORDER_ACK, NodeSpec, published_topics
+from ros_fdsmc.nodes.topology import (
+    PROTOCOL_VERSION,
+    RECORDER,
+    RECORDER_ACK,
+    NodeSpec,
+    published_topics,
+)
 from ros_fdsmc.sim.scenario import Scenario
 
 
@@ -64,10 +70,12 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
 def run_config(opts: GraphOptions, sc: Scenario) -> dict:
     """The run's full parameter set, as stored in the bag.
 
-    :meth:`Scenario.to_dict` (what ``simulate --out`` and the analysis read) plus the key
-    ``graph``: the :class:`GraphOptions`.
+    :meth:`Scenario.to_dict` (what ``simulate --out`` and the analysis read) plus the keys
+    ``protocol_version`` (:data:`~ros_fdsmc.nodes.topology.PROTOCOL_VERSION`) and ``graph``:
+    the :class:`GraphOptions`.
     """
-    return {**sc.to_dict(), "graph": dataclasses.asdict(opts)}
+    return {**sc.to_dict(), "protocol_version": PROTOCOL_VERSION,
+            "graph": dataclasses.asdict(opts)}
 
 
 def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
