@@ -14,10 +14,10 @@ from dataclasses import dataclass
 
 from ros_fdsmc.sim.scenario import Scenario
 
-#: Back-pressure window (samples a simulator may run ahead of ``/clock``).
 #: Version of the graph's public node protocol (docs/protocol.md), stored in the bag's run
 #: configuration as ``protocol_version``.
 PROTOCOL_VERSION = 1
+#: Back-pressure window (samples a simulator may run ahead of ``/clock``).
 DEFAULT_WINDOW = 64
 #: ``/clock`` every 10 samples: every node receives /clock, and 10 cuts the graph's CPU per
 #: step by about a third (docs/graph.md, Performance); it must stay <= the window.
