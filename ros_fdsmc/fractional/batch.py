@@ -15,6 +15,8 @@ from ros_fdsmc.fractional.schemes import (
     check_kind,
     check_q,
     start_coefficients,
+    start_slope,
+    three_point,
 )
 from ros_fdsmc.fractional.weights import bdf2_weights, gl_weights
 
@@ -56,8 +58,8 @@ def differintegral(f: object, q: float, dt: float, kind: str = "rl") -> np.ndarr
         Sample period (s), > 0.
     kind : {'rl', 'caputo', 'gl'}
         Scheme: ``'gl'`` Grünwald–Letnikov (order 1), ``'rl'`` Riemann–Liouville by corrected
-        fractional BDF2 (order 2), ``'caputo'`` Caputo by corrected fractional BDF2 (order 2
-        for q <= 1, order 1 for 1 < q < 2).
+        fractional BDF2 (order 2), ``'caputo'`` Caputo by corrected fractional BDF2 (order 2;
+        for 1 < q < 2 with a three-point estimate of f'(0), sample 1 set to 0).
 
     Returns
     -------
@@ -93,7 +95,7 @@ def _differintegral_2d(f: np.ndarray, q: float, dt: float, kind: str) -> np.ndar
         return scale * _convolve(gl_weights(q, n), f)
     omega = bdf2_weights(q, n)
     f0 = f[0]
-    s = (f[1] - f0) / dt if n > 1 else np.zeros_like(f0)
+    s = start_slope(f, dt, three_point(q, kind))
     t = dt * np.arange(n, dtype=float)
     a = f - f0 - s * t[:, None]
     out = scale * _convolve(omega, a)
@@ -101,6 +103,8 @@ def _differintegral_2d(f: np.ndarray, q: float, dt: float, kind: str) -> np.ndar
     tt = t[1:, None]
     out[1:] += a0 * f0 * tt**-q + a1 * s * tt ** (1.0 - q)
     out[0] = _first_sample(q, kind, scale * omega[0], f0)
+    if n > 1 and three_point(q, kind):
+        out[1] = 0.0  # what the causal (streaming) operator gives before f[2] is known
     return out
 
 

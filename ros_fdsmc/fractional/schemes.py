@@ -14,8 +14,11 @@
 ``'caputo'``
     The same with the Caputo differintegral of ``p``: for 0 < q <= 1 only ``s t**(1-q)/Γ(2-q)``,
     for 1 < q < 2 zero (the Caputo derivative of a line vanishes); for q <= 0 Caputo equals
-    Riemann–Liouville. Error ``O(dt**2)`` for q <= 1; ``O(dt)`` for 1 < q < 2, because f'(0) is
-    only known through the first difference ``s``.
+    Riemann–Liouville. For 1 < q < 2 the line must be the Taylor line of f at 0, so ``s`` is
+    the second-order three-point estimate ``(-3 f[0] + 4 f[1] - f[2]) / (2 dt)`` of f'(0)
+    (the first difference would leave an error ``f''(0) dt / 2 · t**(1-q) / Γ(2-q)``, first
+    order); sample 1 is then 0, as the causal operator has only two samples there.
+    Error ``O(dt**2)`` for every q.
 
 Whole orders work and are the limits of the fractional formulas: q = 0 is the identity (exactly),
 q = 1 the backward difference (GL) or the BDF2 difference (rl, caputo), q = -1 the running sum
@@ -29,6 +32,8 @@ infinite; ``'rl'`` returns the finite convolution value ``dt**-q * omega_0 * f[0
 from __future__ import annotations
 
 import math
+
+import numpy as np
 
 from ros_fdsmc.core.validate import choice, in_open_interval, positive
 
@@ -61,8 +66,6 @@ def order_of_accuracy(q: float, kind: str) -> int:
     q = check_q(q)
     kind = check_kind(kind)
     if kind == "gl":
-        return 1
-    if kind == "caputo" and q > 1.0:
         return 1
     return 2
 
@@ -98,3 +101,33 @@ def split_order(q: float) -> tuple[int, float]:
     m = math.floor(q)
     r = q - m
     return m, r
+
+
+def three_point(q: float, kind: str) -> bool:
+    """True if scheme ``kind`` at order ``q`` needs f'(0) to second order (Caputo, 1 < q < 2)."""
+    return kind == "caputo" and q > 1.0
+
+
+def start_slope(f: np.ndarray, dt: float, three: bool) -> np.ndarray:
+    """Return the slope ``s`` of the starting line ``f[0] + s t``, units of f per s.
+
+    Parameters
+    ----------
+    f : numpy.ndarray, shape (n, channels)
+        The first samples (only ``f[:3]`` is read).
+    dt : float
+        Sample period, s.
+    three : bool
+        Use the three-point estimate ``(-3 f[0] + 4 f[1] - f[2]) / (2 dt)`` of f'(0) (error
+        ``O(dt**2)``) when n >= 3; otherwise the first difference ``(f[1] - f[0]) / dt``.
+
+    Returns
+    -------
+    numpy.ndarray, shape (channels,)
+        Zero when n < 2.
+    """
+    if f.shape[0] < 2:
+        return np.zeros_like(f[0])
+    if three and f.shape[0] > 2:
+        return (-3.0 * f[0] + 4.0 * f[1] - f[2]) / (2.0 * dt)
+    return (f[1] - f[0]) / dt

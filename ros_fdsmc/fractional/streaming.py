@@ -34,6 +34,8 @@ from ros_fdsmc.fractional.schemes import (
     check_q,
     split_order,
     start_coefficients,
+    start_slope,
+    three_point,
 )
 from ros_fdsmc.fractional.soe import gl_tail_exponentials
 from ros_fdsmc.fractional.weights import bdf2_factor, bdf2_weights, gl_weights
@@ -206,6 +208,7 @@ class StreamingDifferintegral:
         self._n = 0
         self._f0 = np.zeros(self.channels)
         self._slope = np.zeros(self.channels)
+        self._x1 = np.zeros(self.channels)
         self._stages = self._build_stages()
 
     def _build_stages(self) -> list:
@@ -265,13 +268,7 @@ class StreamingDifferintegral:
                 g = stage(g)
             return self._scale * g
         # 'rl' / 'caputo': convolve f - p, p(t) = f0 + s t, then add D^q p exactly
-        if n == 0:
-            self._f0 = x.copy()
-            g = np.zeros(self.channels)
-        else:
-            if n == 1:
-                self._slope = (x - self._f0) / self.dt
-            g = x - self._f0 - self._slope * (n * self.dt)
+        g = self._residual(n, x)
         for stage in self._stages:
             g = stage(g)
         if n == 0:
@@ -284,6 +281,28 @@ class StreamingDifferintegral:
             + (self._a0 * t**-self.q) * self._f0
             + (self._a1 * t ** (1.0 - self.q)) * self._slope
         )
+
+    def _residual(self, n: int, x: np.ndarray) -> np.ndarray:
+        """``f[n] - f0 - s t_n``, learning ``f0`` at n = 0 and the slope ``s`` at n = 1.
+
+        For Caputo 1 < q < 2 the slope is re-estimated from three samples at n = 2
+        (:func:`~ros_fdsmc.fractional.schemes.start_slope`), and the stages are rebuilt and
+        fed samples 0 and 1 again with it, as the batch scheme does.
+        """
+        if n == 0:
+            self._f0 = x.copy()
+            self._x1 = x.copy()
+            return np.zeros(self.channels)
+        if n == 1:
+            self._x1 = x.copy()
+            self._slope = start_slope(np.stack([self._f0, x]), self.dt, False)
+        elif n == 2 and three_point(self.q, self.kind):
+            self._slope = start_slope(np.stack([self._f0, self._x1, x]), self.dt, True)
+            self._stages = self._build_stages()
+            for g in (np.zeros(self.channels), self._x1 - self._f0 - self._slope * self.dt):
+                for stage in self._stages:
+                    g = stage(g)
+        return x - self._f0 - self._slope * (n * self.dt)
 
     def update_block(self, x: object) -> np.ndarray:
         """Feed samples ``x`` of shape (m, channels) (or (m,) for one channel) in order.

@@ -73,8 +73,9 @@ def test_convergence_order(kind, q):
 def test_power_functions(p, q):
     """Reference: D^q t^p = Γ(p+1)/Γ(p+1-q) t^(p-q) (Podlubny eq. 2.117); Caputo equals RL for
     p > 1 since t^p has zero value and slope at 0. At t in [0.5, 1]: GL error within 10 % of
-    its leading term (q h/2) D^{q+1} t^p (+ h^2); second-order schemes below 5 h^2; Caputo for
-    1 < q < 2 (first order, f'(0) from the first difference) below 2 h."""
+    its leading term (q h/2) D^{q+1} t^p (+ h^2); second-order schemes below 5 h^2. Caputo for
+    1 < q < 2 estimates f'(0) from three samples, exact for p = 2, 3 but off by
+    (4 - 2^p) h^(p-1) / 2 for non-integer p (f''' singular at 0): below 2 h^(p-1) there."""
     h = 2.0**-9
     t = _grid(h)
     ts = t[t >= 0.5]
@@ -85,6 +86,8 @@ def test_power_functions(p, q):
     for kind in ("rl", "caputo"):
         got = differintegral(t**p, q, h, kind=kind)[t >= 0.5]
         bound = 5 * h**2 if order_of_accuracy(q, kind) == 2 else 2 * h
+        if kind == "caputo" and q > 1 and p % 1:
+            bound = 2 * h ** (p - 1.0)
         assert np.abs(got - exact).max() < bound, kind
 
 
