@@ -9,8 +9,12 @@
 - chunks closed and flushed to the operating system at least every ``chunk_size`` bytes or
   ``chunk_span_s`` seconds of message stamps, and on :meth:`BagWriter.flush`, so a process
   killed with SIGKILL loses at most the chunk in progress (see ``docs/bags.md``);
-- the run configuration in the metadata's ``custom_data`` and on a ``/run_config`` topic
-  (:func:`write_run_config`), so it also survives a SIGKILL.
+- CRCs of every chunk, of the data section and of the summary
+  (:mod:`~ros_fdsmc.bag.mcap_writer`, the mcap package's writer).
+
+The run configuration (:mod:`~ros_fdsmc.bag.run_config`), the QoS profiles
+(:mod:`~ros_fdsmc.bag.qos`) and the typestore (:mod:`~ros_fdsmc.bag.typestore`) have their
+own modules; their names stay importable from here.
 
 Time is passed in (``stamp_ns``), never read from a clock here.
 """
@@ -19,7 +23,6 @@ from __future__ import annotations
 
 import dataclasses
 import functools
-import json
 import shutil
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -29,12 +32,35 @@ from typing import Any, Literal
 from rosbags.interfaces import Connection, Qos
 from rosbags.rosbag2 import Writer, WriterError
 from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlugin
-from rosbags.rosbag2.metadata import parse_qos
-from rosbags.rosbag2.storage_mcap import McapWriter
-from rosbags.typesys import Stores, get_typestore
 from rosbags.typesys.store import Typestore
 
+from ros_fdsmc.bag.mcap_writer import McapStorageWriter
+from ros_fdsmc.bag.qos import QOS_PRESETS, normalize_qos
+from ros_fdsmc.bag.run_config import (
+    RUN_CONFIG_KEY,
+    RUN_CONFIG_TOPIC,
+    RUN_CONFIG_TYPE,
+    run_config_json,
+    write_run_config,
+)
+from ros_fdsmc.bag.typestore import jazzy_typestore
 from ros_fdsmc.errors import BagError, ParameterError
+
+__all__ = [
+    "DEFAULT_CHUNK_SIZE",
+    "DEFAULT_CHUNK_SPAN_S",
+    "METADATA_VERSION",
+    "QOS_PRESETS",
+    "RUN_CONFIG_KEY",
+    "RUN_CONFIG_TOPIC",
+    "RUN_CONFIG_TYPE",
+    "BagWriter",
+    "TopicHandle",
+    "jazzy_typestore",
+    "normalize_qos",
+    "run_config_json",
+    "write_run_config",
+]
 
 #: rosbag2 metadata version Jazzy (rosbag2 0.26.x) writes.
 METADATA_VERSION: Literal[8] = 8
@@ -42,74 +68,7 @@ METADATA_VERSION: Literal[8] = 8
 DEFAULT_CHUNK_SIZE = 64 * 1024
 #: Default upper bound of the stamp span of a chunk before it is written out, seconds.
 DEFAULT_CHUNK_SPAN_S = 1.0
-#: Topic, type and ``custom_data`` key of the stored run configuration.
-RUN_CONFIG_TOPIC = "/run_config"
-RUN_CONFIG_TYPE = "std_msgs/msg/String"
-RUN_CONFIG_KEY = "run_config"
-
-_QOS_DEFAULTS: dict[str, Any] = {
-    "history": "keep_last",
-    "depth": 10,
-    "reliability": "reliable",
-    "durability": "volatile",
-    "deadline": {"sec": 0, "nsec": 0},
-    "lifespan": {"sec": 0, "nsec": 0},
-    "liveliness": "automatic",
-    "liveliness_lease_duration": {"sec": 0, "nsec": 0},
-    "avoid_ros_namespace_conventions": False,
-}
-#: Named QoS profiles accepted by :meth:`BagWriter.add_topic` (rclpy's presets of that name).
-QOS_PRESETS: dict[str, dict[str, Any]] = {
-    "default": {},
-    "sensor_data": {"depth": 5, "reliability": "best_effort"},
-    "transient_local": {"depth": 1, "durability": "transient_local"},
-}
 _BAG_FILE_SUFFIXES = (".mcap", ".mcap.zstd", ".db3", ".db3.zstd", ".yaml", ".yaml.tmp")
-
-
-def jazzy_typestore() -> Typestore:
-    """Return rosbags' typestore of ROS 2 Jazzy's message types (cached by rosbags)."""
-    return get_typestore(Stores.ROS2_JAZZY)
-
-
-class _FlushingMcapWriter(McapWriter):
-    """rosbags' MCAP storage writer with a bounded chunk and a flush after every chunk.
-
-    rosbags closes a chunk only past 1 MiB and leaves the file buffered; this subclass also
-    closes it past ``chunk_size`` bytes or ``chunk_span_ns`` of stamps, and flushes the file
-    after each chunk so the chunk is in the operating system's hands (it survives SIGKILL).
-    """
-
-    def __init__(
-        self, path: Path, compression: CompressionMode, *, chunk_size: int, chunk_span_ns: int
-    ) -> None:
-        super().__init__(path, compression)
-        self.chunk_size = chunk_size
-        self.chunk_span_ns = chunk_span_ns
-        self.flushed_messages = 0
-        self._chunk_messages = 0
-        self.bio.flush()
-
-    def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """Write one message; close the chunk when it is large or long enough."""
-        self._chunk_messages += 1
-        super().write(connection, timestamp, data)  # closes the chunk itself past 1 MiB
-        if self.chunk.msgs:
-            span = self.chunk.message_end_time - self.chunk.message_start_time
-            if self.chunk.bio.tell() >= self.chunk_size or span >= self.chunk_span_ns:
-                self.close_chunk()
-
-    def close_chunk(self) -> None:
-        """Write the pending chunk and its message index, then flush the file."""
-        super().close_chunk()
-        self.bio.flush()
-        self.flushed_messages += self._chunk_messages
-        self._chunk_messages = 0
-
-    def flush(self) -> None:
-        """Close the pending chunk if it holds messages."""
-        if self.chunk.msgs:
-            self.close_chunk()
 
 
 @dataclasses.dataclass(frozen=True)
@@ -129,85 +88,6 @@ class TopicHandle:
     topic: str
     msgtype: str
     connection: Connection
-
-
-def _qos_dict(item: Mapping[str, Any] | Qos, where: str) -> dict[str, Any]:
-    if isinstance(item, Qos):
-        return {"_qos": item}
-    if not isinstance(item, Mapping):
-        raise ParameterError(
-            f"`qos` entry {where} must be a mapping of QoS policies, got {item!r}"
-        )
-    unknown = set(item) - set(_QOS_DEFAULTS)
-    if unknown:
-        raise ParameterError(
-            f"`qos` entry {where} has unknown keys {sorted(unknown)}; allowed: "
-            f"{sorted(_QOS_DEFAULTS)}"
-        )
-    return {**_QOS_DEFAULTS, **item}
-
-
-def normalize_qos(qos: Sequence[Mapping[str, Any] | Qos] | str | None) -> list[Qos]:
-    """Return offered QoS profiles as rosbags :class:`~rosbags.interfaces.Qos` tuples.
-
-    Parameters
-    ----------
-    qos : list of dict or Qos, str or None
-        ``None``: no profile recorded (``ros2 bag`` then uses its defaults when playing).
-        A list of mappings with the keys of rosbag2's metadata (``history``, ``depth``,
-        ``reliability``, ``durability``, ``deadline``, ``lifespan``, ``liveliness``,
-        ``liveliness_lease_duration``, ``avoid_ros_namespace_conventions``); missing keys
-        take rclpy's default profile (keep_last 10, reliable, volatile, durations 0 =
-        unspecified). Policies are names (``"best_effort"``) or rmw enum integers.
-        A string: one of :data:`QOS_PRESETS`, or the YAML text of such a list (as in the
-        ``offered_qos_profiles`` field of a version-8 ``metadata.yaml``).
-
-    Raises
-    ------
-    ParameterError
-        A malformed profile.
-    """
-    if qos is None:
-        return []
-    if isinstance(qos, str):
-        if qos in QOS_PRESETS:
-            qos = [QOS_PRESETS[qos]]
-        else:
-            import yaml
-
-            try:
-                loaded = yaml.safe_load(qos)
-            except yaml.YAMLError as exc:
-                raise ParameterError(f"`qos` is neither a preset nor valid YAML: {exc}") from None
-            if loaded is None:
-                return []
-            if not isinstance(loaded, list):
-                raise ParameterError(
-                    f"`qos` = {qos!r} is neither a preset {sorted(QOS_PRESETS)} nor a YAML "
-                    "list of QoS profiles"
-                )
-            qos = loaded
-    if isinstance(qos, Mapping | Qos):
-        qos = [qos]
-    out: list[Qos] = []
-    for i, item in enumerate(qos):
-        dct = _qos_dict(item, f"#{i}")
-        if "_qos" in dct:
-            out.append(dct["_qos"])
-            continue
-        try:
-            (parsed,) = parse_qos([dct])  # type: ignore[list-item]
-        except (KeyError, TypeError, ValueError) as exc:
-            raise ParameterError(f"`qos` entry #{i} = {dict(item)!r} is malformed: {exc}") from None
-        bad = [k for k in ("history", "reliability", "durability", "liveliness")
-               if getattr(parsed, k).name == "UNKNOWN" and str(dct[k]).lower() != "unknown"]
-        if bad:
-            raise ParameterError(
-                f"`qos` entry #{i} has unknown policy values: "
-                + ", ".join(f"{k}={dct[k]!r}" for k in bad)
-            )
-        out.append(parsed)
-    return out
 
 
 def _looks_like_bag(path: Path) -> bool:
@@ -287,7 +167,7 @@ class BagWriter:
         for key, value in (custom_data or {}).items():
             self.set_custom_data(key, value)
         self._writer: Writer | None = None
-        self._storage: _FlushingMcapWriter | None = None
+        self._storage: McapStorageWriter | None = None
         self._handles: dict[str, TopicHandle] = {}
         self._closed = False
         if self.path.exists() and not self.force:
@@ -314,7 +194,7 @@ class BagWriter:
             _remove_bag(self.path)
         writer = Writer(self.path, version=METADATA_VERSION, storage_plugin=StoragePlugin.MCAP)
         factory = functools.partial(
-            _FlushingMcapWriter,
+            McapStorageWriter,
             chunk_size=self.chunk_size,
             chunk_span_ns=round(self.chunk_span_s * 1e9),
         )
@@ -369,7 +249,7 @@ class BagWriter:
         """Number of messages in chunks already handed to the operating system."""
         return self._storage.flushed_messages if self._storage is not None else 0
 
-    def _require_open(self) -> _FlushingMcapWriter:
+    def _require_open(self) -> McapStorageWriter:
         if self._writer is None or self._storage is None:
             raise BagError(f"bag {self.path} is not open (call open() or use `with`)")
         return self._storage
@@ -485,62 +365,3 @@ class BagWriter:
             self._writer.write(handle.connection, stamp_ns, raw)
         except WriterError as exc:
             raise BagError(f"cannot write to {handle.topic}: {exc}") from None
-
-
-def _jsonable(obj: Any) -> Any:
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return dataclasses.asdict(obj)
-    if hasattr(obj, "tolist"):  # numpy arrays and scalars
-        return obj.tolist()
-    if isinstance(obj, tuple | set | frozenset):
-        return list(obj)
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"{type(obj).__name__} is not JSON serializable")
-
-
-def run_config_json(config: Mapping[str, Any]) -> str:
-    """Return the run configuration as the JSON text stored in bags (sorted keys)."""
-    if not isinstance(config, Mapping):
-        raise ParameterError(f"`config` must be a mapping, got {type(config).__name__}")
-    try:
-        return json.dumps(config, sort_keys=True, default=_jsonable, allow_nan=True)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError(f"`config` cannot be stored as JSON: {exc}") from None
-
-
-def write_run_config(
-    writer: BagWriter,
-    config: Mapping[str, Any],
-    stamp_ns: int = 0,
-    *,
-    as_topic: bool = True,
-) -> str:
-    """Store the run configuration in the bag; returns the JSON text stored.
-
-    The configuration goes into ``custom_data['run_config']`` (written at close) and, with
-    ``as_topic``, as one ``std_msgs/msg/String`` message on ``/run_config`` (QoS
-    transient_local, depth 1) whose chunk is flushed at once, so it survives a SIGKILL.
-
-    Parameters
-    ----------
-    writer : BagWriter
-        An open writer.
-    config : mapping
-        JSON-serialisable configuration (dataclasses, tuples and numpy values are converted).
-    stamp_ns : int
-        Stamp of the ``/run_config`` message, nanoseconds.
-    as_topic : bool
-        Also write the ``/run_config`` message.
-    """
-    text = run_config_json(config)
-    writer.set_custom_data(RUN_CONFIG_KEY, text)
-    if as_topic:
-        store = jazzy_typestore()
-        handle = writer.topics.get(RUN_CONFIG_TOPIC) or writer.add_topic(
-            RUN_CONFIG_TOPIC, RUN_CONFIG_TYPE, qos="transient_local", typestore=store
-        )
-        msg = store.types[RUN_CONFIG_TYPE](data=text)
-        writer.write(handle, stamp_ns, store.serialize_cdr(msg, RUN_CONFIG_TYPE).tobytes())
-        writer.flush()
-    return text

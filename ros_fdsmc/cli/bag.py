@@ -1,8 +1,11 @@
 """``ros-fdsmc bag``: inspect recorded rosbag2 bags.
 
-``ros-fdsmc bag info BAG [--json]`` prints topics, types, message counts, stamps, duration,
-offered QoS, compression and the stored run parameters; a bag whose recorder was killed is
-read by recovery and the output says so. Bad input exits with status 2 and one line.
+``ros-fdsmc bag info BAG [--json] [--verify]`` prints topics, types, message counts, stamps,
+duration, offered QoS, compression, whether CRCs are present and the stored run parameters; a
+bag whose recorder was killed is read by recovery and the output says so. ``--verify`` also
+checks every CRC and the message counts (:func:`ros_fdsmc.bag.verify.verify`), names the first
+corrupt chunk and exits with status 1 if anything is wrong. Bad input exits with status 2 and
+one line.
 """
 
 from __future__ import annotations
@@ -11,8 +14,9 @@ import argparse
 import json
 from typing import Any
 
-from ros_fdsmc.bag.reader import BagInfo, info
-from ros_fdsmc.bag.writer import RUN_CONFIG_KEY
+from ros_fdsmc.bag.info import BagInfo, info
+from ros_fdsmc.bag.run_config import RUN_CONFIG_KEY
+from ros_fdsmc.bag.verify import VerifyReport, verify
 
 
 def add_parser(subparsers: Any) -> None:
@@ -40,6 +44,12 @@ def add_parser(subparsers: Any) -> None:
     p_info.add_argument(
         "--json", action="store_true", help="print the summary as JSON instead of a table"
     )
+    p_info.add_argument(
+        "--verify",
+        action="store_true",
+        help="check every CRC (chunks, data section, summary) and the message counts against "
+        "the summary and metadata.yaml; exit 1 and name the first corrupt chunk if corrupt",
+    )
     parser.set_defaults(func=run, _bag_parser=parser)
 
 
@@ -49,11 +59,32 @@ def run(args: argparse.Namespace) -> int:
         args._bag_parser.print_help()
         return 2
     summary = info(args.bag)
+    report = verify(args.bag) if args.verify else None
     if args.json:
-        print(json.dumps(summary.to_dict(), indent=2, sort_keys=False))
+        doc = summary.to_dict()
+        if report is not None:
+            doc["verify"] = report.to_dict()
+        print(json.dumps(doc, indent=2, sort_keys=False))
     else:
         print(format_info(summary))
-    return 0
+        if report is not None:
+            print(format_verify(report))
+    return 0 if report is None or report.ok else 1
+
+
+def format_verify(report: VerifyReport) -> str:
+    """Return the ``Verify:`` block ``ros-fdsmc bag info --verify`` prints."""
+    state = "OK" if report.ok else "CORRUPT"
+    checked = (
+        f"{report.chunks_checked} of {report.chunks} chunk CRCs checked"
+        if report.crcs != "absent"
+        else "no CRCs to check (bag written without CRCs)"
+    )
+    lines = [f"Verify:       {state}: {checked}, {report.message_count} messages counted"]
+    if report.first_corrupt_chunk:
+        lines.append(f"  first corrupt chunk: {report.first_corrupt_chunk}")
+    lines += [f"  ! {p}" for p in report.problems]
+    return "\n".join(lines)
 
 
 def _qos_short(qos: list[dict[str, Any]]) -> str:
@@ -93,6 +124,7 @@ def format_info(summary: BagInfo) -> str:
     lines.append(f"Storage:      mcap ({version}{distro})")
     lines.append(f"Files:        {', '.join(summary.files)}")
     lines.append(f"Compression:  {summary.compression}")
+    lines.append(f"CRCs:         {summary.crcs}")
     lines.append(f"Messages:     {summary.message_count}")
     lines.append(f"Start:        {_seconds(summary.start_s)}")
     lines.append(f"End:          {_seconds(summary.end_s)}")

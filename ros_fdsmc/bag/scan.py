@@ -1,0 +1,185 @@
+"""Streaming MCAP files record by record, recovering the complete chunks of cut files.
+
+Every MCAP file is read with the ``mcap`` package's non-seeking :class:`~mcap.stream_reader.
+StreamReader`, which needs neither the summary nor the footer; reading stops cleanly at the
+first incomplete record. A bag whose recorder was killed (no ``metadata.yaml``, an MCAP file
+without summary and footer) therefore yields every message of every chunk written before the
+kill. :func:`scan_bag` says so in its notes and its ``recovered`` flag.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import struct
+import zlib
+from collections.abc import Iterable
+from pathlib import Path
+from typing import Any, BinaryIO
+
+import yaml
+import zstandard
+from mcap.exceptions import McapError, RecordLengthLimitExceeded
+from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Metadata, Schema
+from mcap.stream_reader import StreamReader, breakup_chunk
+
+from ros_fdsmc.bag.metadata import Bag
+from ros_fdsmc.errors import BagError
+
+
+class BagRecoveryWarning(UserWarning):
+    """Issued when messages are read from a bag that was not closed properly."""
+
+
+class WholeReads:
+    """File wrapper whose ``read(n)`` returns exactly ``n`` bytes or ``b''``.
+
+    The mcap stream reader raises ``EndOfFile`` on an empty read only; a short read at a cut
+    would otherwise become a short record. This makes any cut an ``EndOfFile``.
+    """
+
+    def __init__(self, f: BinaryIO) -> None:
+        self._f = f
+        self.pos = 0
+        self.cut = False
+
+    def read(self, n: int = -1) -> bytes:
+        data = self._f.read(n)
+        if n >= 0 and len(data) < n:
+            self.cut = True
+            return b""
+        self.pos += len(data)
+        return data
+
+
+@dataclasses.dataclass
+class Scan:
+    """What streaming one MCAP file found."""
+
+    path: Path
+    schemas: dict[int, Schema] = dataclasses.field(default_factory=dict)
+    channels: dict[int, Channel] = dataclasses.field(default_factory=dict)
+    counts: dict[int, int] = dataclasses.field(default_factory=dict)
+    first: dict[int, int] = dataclasses.field(default_factory=dict)
+    last: dict[int, int] = dataclasses.field(default_factory=dict)
+    messages: list[tuple[int, int, bytes]] = dataclasses.field(default_factory=list)
+    rosbag2_meta: dict[str, Any] | None = None
+    compressions: set[str] = dataclasses.field(default_factory=set)
+    complete: bool = False
+    problem: str | None = None
+    size: int = 0
+    good_bytes: int = 0
+    chunks: int = 0
+    chunks_with_crc: int = 0
+    data_crc: int | None = None
+    summary_crc: int | None = None
+
+    def topic(self, channel_id: int) -> str:
+        return self.channels[channel_id].topic
+
+    def msgtype(self, channel_id: int) -> str:
+        ch = self.channels[channel_id]
+        schema = self.schemas.get(ch.schema_id)
+        return schema.name if schema is not None else ""
+
+
+STREAM_ERRORS = (
+    McapError,
+    struct.error,
+    ValueError,
+    KeyError,
+    EOFError,
+    zstandard.ZstdError,
+    zlib.error,
+    MemoryError,
+    UnicodeDecodeError,
+)
+
+
+def _take(scan: Scan, rec: Any, keep: set[str] | None, keep_ids: set[int]) -> None:
+    """Account for one MCAP record in ``scan``."""
+    if isinstance(rec, Message):
+        cid = rec.channel_id
+        if cid not in scan.channels:
+            return  # message of a channel never declared: unusable
+        scan.counts[cid] += 1
+        t = rec.log_time
+        scan.first[cid] = min(scan.first.get(cid, t), t)
+        scan.last[cid] = max(scan.last.get(cid, t), t)
+        if cid in keep_ids:
+            scan.messages.append((cid, t, rec.data))
+    elif isinstance(rec, Channel):
+        scan.channels[rec.id] = rec
+        scan.counts.setdefault(rec.id, 0)
+        if keep is None or rec.topic in keep:
+            keep_ids.add(rec.id)
+    elif isinstance(rec, Schema):
+        scan.schemas[rec.id] = rec
+    elif isinstance(rec, Metadata) and rec.name == "rosbag2":
+        try:
+            doc = yaml.safe_load(rec.metadata.get("serialized_metadata", ""))
+        except yaml.YAMLError:
+            doc = None
+        scan.rosbag2_meta = doc if isinstance(doc, dict) else None
+    elif isinstance(rec, DataEnd):
+        scan.data_crc = rec.data_section_crc
+    elif isinstance(rec, Footer):
+        scan.summary_crc = rec.summary_crc
+        scan.complete = True
+
+
+def scan_file(path: Path, keep: set[str] | None) -> Scan:
+    """Stream one MCAP file; keep the payloads of topics in ``keep`` (all if ``None``)."""
+    scan = Scan(path, size=path.stat().st_size)
+    keep_ids: set[int] = set()
+    with path.open("rb") as f:
+        src = WholeReads(f)
+        reader = StreamReader(src, emit_chunks=True, record_size_limit=scan.size)
+        try:
+            for top in reader.records:
+                if isinstance(top, Chunk):
+                    scan.compressions.add(top.compression)
+                    scan.chunks += 1
+                    scan.chunks_with_crc += top.uncompressed_crc != 0
+                    records: Iterable[Any] = breakup_chunk(top)
+                else:
+                    records = (top,)
+                for rec in records:
+                    _take(scan, rec, keep, keep_ids)
+                scan.good_bytes = src.pos
+        except RecordLengthLimitExceeded:
+            src.cut = True  # a record longer than the whole file: it runs past the cut
+        except STREAM_ERRORS as exc:
+            if not src.cut:
+                scan.problem = f"corrupt record after byte {scan.good_bytes} ({exc})"
+    if not scan.complete and scan.problem is None:
+        scan.problem = (
+            f"cut at byte {scan.size}, last complete record ends at byte {scan.good_bytes}, "
+            "no summary/footer"
+        )
+    return scan
+
+
+def scan_bag(bag: Bag, keep: set[str] | None) -> tuple[list[Scan], list[str], bool]:
+    scans = [scan_file(file, keep) for file in bag.files]
+    notes = list(bag.warnings)
+    recovered = bag.metadata is None and bag.path.is_dir()
+    for scan in scans:
+        if scan.complete:
+            continue
+        recovered = True
+        n = sum(scan.counts.values())
+        if not scan.channels:
+            raise BagError(
+                f"{scan.path} is truncated before its first complete chunk ({scan.problem}); "
+                "no message can be recovered"
+            )
+        notes.append(
+            f"{scan.path.name} was not closed properly ({scan.problem}); "
+            f"{n} complete message{'' if n == 1 else 's'} recovered"
+        )
+    if bag.metadata is not None:
+        listed = bag.metadata.get("message_count")
+        found = sum(sum(s.counts.values()) for s in scans)
+        if isinstance(listed, int) and listed != found:
+            notes.append(f"metadata.yaml lists {listed} messages but {found} could be read")
+    return scans, notes, recovered
