@@ -19,8 +19,17 @@ from ros_fdsmc.analysis.embedding import (
     lag_from_autocorrelation,
 )
 from ros_fdsmc.analysis.neighbours import nearest_outside_window
+from ros_fdsmc.analysis.rosenstein_fit import (  # the verdict thresholds stay importable here
+    MIN_GROWTH_PER_PERIOD,  # noqa: F401
+    MIN_R2,  # noqa: F401
+    MIN_RISE,  # noqa: F401
+    check_band,
+    fit_indices,
+    linear_fit,
+    verdict,
+)
 from ros_fdsmc.analysis.spectrum import mean_period
-from ros_fdsmc.core.validate import as_float, in_open_interval, positive, positive_int
+from ros_fdsmc.core.validate import as_float, positive, positive_int
 from ros_fdsmc.errors import DataError, ParameterError
 
 #: Default fraction band of the curve's rise (from its first value to its maximum) fitted.
@@ -28,10 +37,6 @@ FIT_BAND = (0.2, 0.7)
 #: Default trajectory length, in Theiler windows (mean periods), and its floor (samples).
 TRAJ_PERIODS = 8
 TRAJ_MIN = 40
-#: Verdict thresholds (see :func:`rosenstein`, Notes).
-MIN_RISE = 0.5
-MIN_GROWTH_PER_PERIOD = 0.1
-MIN_R2 = 0.95
 #: Random pairs used to estimate the saturation level (fixed seed: results are reproducible).
 _N_RANDOM_PAIRS = 4000
 #: Elements of a (pairs, steps) block held at once (~32 MB of float64).
@@ -105,11 +110,6 @@ class RosensteinResult:
             raise DataError(
                 f"`time` {self.time.shape} and `divergence` {self.divergence.shape} differ"
             )
-
-    @property
-    def growth_per_period(self) -> float:
-        """Exponent times mean period: ln-growth of a separation over one mean period."""
-        return float(self.exponent * self.mean_period)
 
     def plot(self, ax: Any = None) -> Any:
         """Draw the divergence curve, the fitted line and the saturation level.
@@ -227,33 +227,6 @@ def _saturation_level(Y: np.ndarray) -> float:
     return float(np.mean(np.log(d))) if d.size else float("nan")
 
 
-def _auto_fit_indices(curve: np.ndarray, band: tuple[float, float]) -> tuple[int, int]:
-    """Indices (start, stop) of the part of the curve between two fractions of its rise."""
-    y0 = curve[0]
-    top = float(np.nanmax(curve))
-    rise = top - y0
-    lo = y0 + band[0] * rise
-    hi = y0 + band[1] * rise
-    i0 = int(np.flatnonzero(curve >= lo)[0])
-    i1 = int(np.flatnonzero(curve >= hi)[0]) + 1
-    if i1 - i0 < 3:
-        i0, i1 = max(0, min(i0, i1 - 3)), max(i1, min(curve.size, i0 + 3))
-    return i0, i1
-
-
-def _linear_fit(t: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    """Least-squares line through the finite points; returns slope, intercept, R²."""
-    ok = np.isfinite(y)
-    t, y = t[ok], y[ok]
-    if t.size < 2:
-        raise DataError("the divergence curve has fewer than 2 finite points in the fit range")
-    slope, icpt = np.polyfit(t, y, 1)
-    res = y - (slope * t + icpt)
-    ss = float(np.sum((y - y.mean()) ** 2))
-    r2 = 1.0 - float(np.sum(res**2)) / ss if ss > 0.0 else 0.0
-    return float(slope), float(icpt), r2
-
-
 def rosenstein(
     x: object,
     dt: float = 1.0,
@@ -335,38 +308,14 @@ def rosenstein(
     dt = positive("dt", dt)
     if float(np.std(arr)) == 0.0:
         raise DataError("`x` is constant: no Lyapunov exponent can be estimated")
-    lo_f = in_open_interval("fit_band[0]", fit_band[0], 0.0, 1.0)
-    hi_f = in_open_interval("fit_band[1]", fit_band[1], 0.0, 1.0)
-    if hi_f <= lo_f:
-        raise ParameterError(f"`fit_band` = {fit_band!r} must be increasing")
-
-    lag = lag_from_autocorrelation(arr) if lag is None else positive_int("lag", lag)
-    if min_tsep is None:
-        min_tsep = _default_min_tsep(arr)
-    else:
-        min_tsep = int(as_float("min_tsep", min_tsep))
-        if min_tsep < 0:
-            raise ParameterError(f"`min_tsep` = {min_tsep!r} must be a whole number >= 0")
-    if emb_dim is None:
-        fnn = false_nearest_neighbours(
-            arr,
-            lag,
-            max_dim=positive_int("max_dim", max_dim),
-            min_tsep=min_tsep,
-            workers=workers,
-        )
-        emb_dim = dimension_from_fnn(fnn)
-    else:
-        emb_dim = positive_int("emb_dim", emb_dim)
-        fnn = None
+    band = check_band(fit_band)
+    # 1. embedding parameters: lag, Theiler window, dimension
+    lag, min_tsep, emb_dim, fnn = _embedding_parameters(
+        arr, lag, min_tsep, emb_dim, max_dim, workers
+    )
     Y = delay_embed(arr, emb_dim, lag)
-    if trajectory_len is None:
-        trajectory_len = min(max(TRAJ_PERIODS * min_tsep, TRAJ_MIN), Y.shape[0] // 3)
-    else:
-        trajectory_len = positive_int("trajectory_len", trajectory_len)
-    if trajectory_len < 3:
-        raise DataError(f"`x` is too short: a divergence curve of {trajectory_len} steps")
-
+    trajectory_len = _trajectory_len(trajectory_len, min_tsep, Y.shape[0])
+    # 2. divergence curve and how far it rises towards the random-pair level
     curve, n_pairs = divergence_curve(arr, emb_dim, lag, min_tsep, trajectory_len, workers=workers)
     if not np.any(np.isfinite(curve)):
         raise DataError("every neighbour pair coincides: the series repeats exactly")
@@ -375,51 +324,12 @@ def rosenstein(
     y0 = float(curve[0])
     top = float(np.nanmax(curve))
     rise = (top - y0) / (saturation - y0) if saturation > y0 else 0.0
-
-    if fit_range is not None:
-        t0 = as_float("fit_range[0]", fit_range[0])
-        t1 = as_float("fit_range[1]", fit_range[1])
-        sel = np.flatnonzero((time >= t0) & (time <= t1))
-        if sel.size < 2:
-            raise DataError(
-                f"`fit_range` = ({t0:g}, {t1:g}) holds {sel.size} point(s) of the divergence "
-                f"curve spanning [0, {time[-1]:g}]; at least 2 are needed"
-            )
-        i0, i1 = int(sel[0]), int(sel[-1]) + 1
-    elif rise >= MIN_RISE:
-        i0, i1 = _auto_fit_indices(curve, (lo_f, hi_f))
-    else:
-        i0, i1 = 0, trajectory_len
-    slope, icpt, r2 = _linear_fit(time[i0:i1], curve[i0:i1])
-
+    # 3. fit of the linear part
+    i0, i1 = fit_indices(curve, time, fit_range, rise, band)
+    slope, icpt, r2 = linear_fit(time[i0:i1], curve[i0:i1])
+    # 4. verdict
     mp = mean_period(arr, dt)
-    growth = slope * mp
-    if rise < MIN_RISE:
-        chaotic, reason = (
-            False,
-            (
-                f"neighbours do not separate: the curve rises {rise:.2f} of the way to the "
-                f"random-pair level (< {MIN_RISE})"
-            ),
-        )
-    elif growth < MIN_GROWTH_PER_PERIOD:
-        chaotic, reason = (
-            False,
-            (
-                f"the exponent grows a separation by {growth:.3f} (ln) per mean period "
-                f"(< {MIN_GROWTH_PER_PERIOD})"
-            ),
-        )
-    elif r2 < MIN_R2:
-        chaotic, reason = False, f"the fitted part is not linear (R² = {r2:.3f} < {MIN_R2})"
-    else:
-        chaotic, reason = (
-            True,
-            (
-                f"neighbours separate exponentially (rise {rise:.2f}, {growth:.2f} ln per mean "
-                f"period, R² = {r2:.3f})"
-            ),
-        )
+    chaotic, reason = verdict(rise, slope * mp, r2)
     return RosensteinResult(
         exponent=slope,
         time=time,
@@ -440,3 +350,44 @@ def rosenstein(
         n_pairs=n_pairs,
         extra={"fnn": fnn},
     )
+
+
+def _embedding_parameters(
+    arr: np.ndarray,
+    lag: int | None,
+    min_tsep: int | None,
+    emb_dim: int | None,
+    max_dim: int,
+    workers: int,
+) -> tuple[int, int, int, Any]:
+    """``(lag, min_tsep, emb_dim, fnn)``: given values validated, missing ones by the rules
+    of :func:`rosenstein` (``fnn`` is the false-neighbour table, ``None`` if not computed)."""
+    lag = lag_from_autocorrelation(arr) if lag is None else positive_int("lag", lag)
+    if min_tsep is None:
+        min_tsep = _default_min_tsep(arr)
+    else:
+        min_tsep = int(as_float("min_tsep", min_tsep))
+        if min_tsep < 0:
+            raise ParameterError(f"`min_tsep` = {min_tsep!r} must be a whole number >= 0")
+    if emb_dim is not None:
+        return lag, min_tsep, positive_int("emb_dim", emb_dim), None
+    fnn = false_nearest_neighbours(
+        arr,
+        lag,
+        max_dim=positive_int("max_dim", max_dim),
+        min_tsep=min_tsep,
+        workers=workers,
+    )
+    return lag, min_tsep, dimension_from_fnn(fnn), fnn
+
+
+def _trajectory_len(trajectory_len: int | None, min_tsep: int, n_points: int) -> int:
+    """Length of the divergence curve (steps): given, or ``max(8 min_tsep, 40)`` capped at a
+    third of the ``n_points`` embedded points; DataError below 3."""
+    if trajectory_len is None:
+        trajectory_len = min(max(TRAJ_PERIODS * min_tsep, TRAJ_MIN), n_points // 3)
+    else:
+        trajectory_len = positive_int("trajectory_len", trajectory_len)
+    if trajectory_len < 3:
+        raise DataError(f"`x` is too short: a divergence curve of {trajectory_len} steps")
+    return trajectory_len
