@@ -3,6 +3,9 @@ difference, and the figures embedded (Markdown)."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 #: The paper's numbers, quoted as printed (Sec. 4.1 and 5).
@@ -77,3 +80,45 @@ def render(title: str, intro: str, ours: dict[str, str], sections: list[tuple[st
         for caption, path in figures:
             out.append(f"**{caption}**\n\n![{caption}]({path})\n")
     return "\n".join(out)
+
+
+@dataclass
+class ReportContext:
+    """What the sections of ``ros-fdsmc reproduce`` add to, and what they share.
+
+    A section is a function ``section(ctx) -> None`` (see
+    :data:`ros_fdsmc.cli.reproduce.SECTIONS`); it writes its files under ``out``, adds its
+    numbers to ``summary`` (→ ``metrics.json``), its values of :data:`PAPER` to ``ours``, its
+    figures to ``figures`` and its report sections to ``sections``, in the order they appear.
+
+    Attributes
+    ----------
+    out : Path
+        Output directory (exists).
+    demo : bool
+        Shorter runs (``--demo``).
+    log : callable
+        ``log(message)``: one progress line on stderr.
+    use_graph : bool
+        Master-slave runs through the node graph (else the reference simulation).
+    summary : dict
+        ``metrics.json``.
+    ours : dict of str to str
+        Our value per key of :data:`PAPER`.
+    figures : list of (caption, relative path)
+        Figures of the report.
+    sections : list of (heading, markdown)
+        Sections of the report after the comparison table.
+    shared : dict
+        Results one section leaves for a later one (e.g. the bifurcation diagram).
+    """
+
+    out: Path
+    demo: bool
+    log: Callable[[str], None]
+    use_graph: bool = True
+    summary: dict[str, Any] = field(default_factory=dict)
+    ours: dict[str, str] = field(default_factory=dict)
+    figures: list[tuple[str, str]] = field(default_factory=list)
+    sections: list[tuple[str, str]] = field(default_factory=list)
+    shared: dict[str, Any] = field(default_factory=dict)

@@ -1,75 +1,95 @@
 """The MCAP storage plugin behind :class:`~ros_fdsmc.bag.writer.BagWriter`: CRCs, bounded chunks.
 
-:class:`McapStorageWriter` implements the storage interface of :class:`rosbags.rosbag2.Writer`
-(``add_msgtype``, ``add_connection``, ``write``, ``close``, ``abort``) on the ``mcap`` package's
-own :class:`mcap.writer.Writer`, so every record layout and every CRC is the mcap package's:
+:class:`McapStorageWriter` is rosbags' MCAP storage writer (its record layout, which Jazzy's
+``ros2 bag``, rosbags and the mcap readers all open, and its fast per-message path) with two
+additions:
 
-- each chunk carries the CRC-32 of its uncompressed records, the DataEnd record the CRC-32 of
-  the whole data section and the footer the CRC-32 of the summary (``zlib.crc32``, as the mcap
-  specification says); ``ros-fdsmc bag info --verify`` checks all three;
+- every CRC the MCAP specification defines is filled in with ``zlib.crc32`` (as the mcap
+  package computes them): each chunk's ``uncompressed_crc``, DataEnd's ``data_section_crc``
+  (magic up to the DataEnd record) and the footer's ``summary_crc`` (summary start up to the
+  footer's CRC field). rosbags writes 0 ("not computed") in all three. rosbags' records are
+  spooled into memory while a chunk or the summary is written, the CRC field is set there and
+  the bytes go to the file in one write; a running CRC of everything written gives the data
+  section's;
 - a chunk is closed once its records reach ``chunk_size`` bytes or its stamps span
-  ``chunk_span_ns``, and the file is unbuffered, so a closed chunk is in the operating system's
-  hands at once and survives a SIGKILL of the recorder (see ``docs/bags.md``).
-
-The layout is rosbags' own MCAP layout (profile ``ros2``, schemas and channels inside the
-chunks and repeated in the summary, one ``rosbag2`` metadata record, log time = publish time),
-which Jazzy's ``ros2 bag``, rosbags and the mcap readers all open.
+  ``chunk_span_ns``, and the file is flushed after each chunk, so a closed chunk is in the
+  operating system's hands and survives a SIGKILL of the recorder (see ``docs/bags.md``).
 """
 
 from __future__ import annotations
 
-from importlib.metadata import version
+import io
+import struct
+import zlib
 from pathlib import Path
-from typing import cast
+from typing import BinaryIO
 
-from mcap.writer import CompressionType
-from mcap.writer import Writer as _McapWriter
-from rosbags.interfaces import Connection, ConnectionExtRosbag2, MessageDefinitionFormat
+from rosbags.interfaces import Connection
 from rosbags.rosbag2.enums import CompressionMode
+from rosbags.rosbag2.storage_mcap import McapWriter
 
-#: rosbags closes a chunk past 1 MiB; the same upper bound applies here.
-MAX_CHUNK_SIZE = 2**20
+#: Offset of ``uncompressed_crc`` in a Chunk record: opcode u8, length u64, start and end
+#: time u64, uncompressed size u64 (MCAP specification).
+_CHUNK_CRC_AT = 1 + 8 + 8 + 8 + 8
+#: Length of the Footer record: opcode, length, summary_start, summary_offset_start, crc.
+_FOOTER_LEN = 1 + 8 + 8 + 8 + 4
+_MAGIC_LEN = 8
 
 
-class _Unbuffered:
-    """A raw file with the three methods mcap's writer uses; every write reaches the OS.
+class _CrcFile:
+    """The bag's file with a running CRC-32 of every byte written (the data section's)."""
 
-    (mcap wraps a ``RawIOBase`` into a ``BufferedWriter``, which would hold closed chunks back.)
-    """
+    def __init__(self, f: BinaryIO, crc: int, pos: int) -> None:
+        self._f = f
+        self.crc = crc
+        self.pos = pos
 
-    def __init__(self, path: Path) -> None:
-        self._f = path.open("xb", buffering=0)
-        self.written = 0
-
-    def write(self, data: bytes) -> int:
-        view = memoryview(data)
-        while view:
-            n = self._f.write(view)
-            view = view[n:]
-        self.written += len(data)
-        return len(data)
+    def write(self, data: bytes | memoryview) -> int:
+        self.crc = zlib.crc32(data, self.crc)
+        self.pos += len(data)
+        return self._f.write(data)
 
     def tell(self) -> int:
-        return self.written
+        return self.pos
 
     def flush(self) -> None:
-        """Nothing is buffered here."""
+        self._f.flush()
 
     def close(self) -> None:
         self._f.close()
 
 
-class McapStorageWriter:
-    """rosbags storage plugin writing one MCAP file with CRCs and bounded, flushed chunks.
+class _Spool(io.BytesIO):
+    """Memory buffer standing in for the file: ``tell()`` is the file offset it will land at,
+    so the offsets rosbags writes into its index records stay right; ``close()`` keeps it."""
+
+    def __init__(self, base: int) -> None:
+        super().__init__()
+        self.base = base
+
+    def tell(self) -> int:
+        return self.base + super().tell()
+
+    def close(self) -> None:
+        """Keep the buffer: the caller writes it to the file."""
+
+
+def _set_u32(buf: bytearray | memoryview, at: int, value: int) -> None:
+    struct.pack_into("<I", buf, at, value)
+
+
+class McapStorageWriter(McapWriter):
+    """rosbags' MCAP storage writer with CRCs and a bounded, flushed chunk.
 
     Parameters
     ----------
     path : Path
         Bag directory (created by rosbags); the file is ``<path>/<path.name>.mcap``.
     compression : rosbags CompressionMode
-        ``STORAGE`` compresses every chunk with zstd; anything else stores them plain.
+        ``STORAGE`` compresses every chunk with zstd.
     chunk_size : int
-        A chunk is closed once its uncompressed records reach this many bytes (at most 1 MiB).
+        A chunk is closed once its uncompressed records reach this many bytes (rosbags also
+        closes it past 1 MiB).
     chunk_span_ns : int
         A chunk is closed once its message stamps span this many nanoseconds.
     """
@@ -77,89 +97,67 @@ class McapStorageWriter:
     def __init__(
         self, path: Path, compression: CompressionMode, *, chunk_size: int, chunk_span_ns: int
     ) -> None:
-        self.path = path / f"{path.name}.mcap"
+        super().__init__(path, compression)  # writes the magic and the header record
         self.chunk_size = chunk_size
         self.chunk_span_ns = chunk_span_ns
         self.flushed_messages = 0
         self._chunk_messages = 0
-        self._chunk_start = 0
-        self._stream = _Unbuffered(self.path)
-        # mcap closes a chunk when its size exceeds the limit: > size - 1 is >= size.
-        self._mcap = _McapWriter(
-            self._stream,  # type: ignore[arg-type]
-            chunk_size=max(0, min(chunk_size, MAX_CHUNK_SIZE) - 1),
-            compression=(
-                CompressionType.ZSTD
-                if compression == CompressionMode.STORAGE
-                else CompressionType.NONE
-            ),
-            enable_crcs=True,
-            enable_data_crcs=True,
-        )
-        self._mcap.start(profile="ros2", library=f"ros_fdsmc (mcap {version('mcap')})")
-        self._schemas: dict[str, int] = {}
-        self._channels: dict[int, int] = {}
-
-    def add_msgtype(self, connection: Connection) -> None:
-        """Register the schema (message definition) of ``connection``'s type."""
-        msgdef = connection.msgdef
-        encoding = "ros2msg" if msgdef.format == MessageDefinitionFormat.MSG else "ros2idl"
-        before = self._stream.written
-        self._schemas[connection.msgtype] = self._mcap.register_schema(
-            connection.msgtype, encoding, msgdef.data.encode()
-        )
-        if self._stream.written != before:  # the chunk in progress was closed (size)
-            self._chunk_closed()
-
-    def add_connection(self, connection: Connection, offered_qos_profiles: str) -> None:
-        """Register a channel for ``connection`` with its offered QoS profiles (YAML)."""
-        before = self._stream.written
-        self._channels[connection.id] = self._mcap.register_channel(
-            connection.topic,
-            cast(ConnectionExtRosbag2, connection.ext).serialization_format,
-            self._schemas[connection.msgtype],
-            {"offered_qos_profiles": offered_qos_profiles},
-        )
-        if self._stream.written != before:  # the chunk in progress was closed (size)
-            self._chunk_closed()
+        self.bio.flush()
+        head = self.path.read_bytes()
+        self._file = _CrcFile(self.bio, zlib.crc32(head), len(head))
+        self.bio = self._file  # type: ignore[assignment]
 
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """Write one message (log time = publish time = ``timestamp``, ns)."""
-        if self._chunk_messages == 0:
-            self._chunk_start = self._chunk_end = timestamp
-        before = self._stream.written
-        self._mcap.add_message(self._channels[connection.id], timestamp, bytes(data), timestamp)
+        """Write one message; close the chunk when it is large or long enough."""
         self._chunk_messages += 1
-        if self._stream.written != before:  # mcap closed the chunk (size), this message in it
-            self._chunk_closed()
-            return
-        self._chunk_start = min(self._chunk_start, timestamp)
-        self._chunk_end = max(self._chunk_end, timestamp)
-        if self._chunk_end - self._chunk_start >= self.chunk_span_ns:
-            self.close_chunk()
+        super().write(connection, timestamp, data)  # closes the chunk itself past 1 MiB
+        if self.chunk.msgs:
+            span = self.chunk.message_end_time - self.chunk.message_start_time
+            if self.chunk.bio.tell() >= self.chunk_size or span >= self.chunk_span_ns:
+                self.close_chunk()
 
-    def _chunk_closed(self) -> None:
+    def close_chunk(self) -> None:
+        """Write the pending chunk (with its CRC) and its message index, then flush."""
+        crc = zlib.crc32(self.chunk.bio.getbuffer())
+        spool = _Spool(self._file.tell())
+        self.bio = spool  # type: ignore[assignment]
+        try:
+            super().close_chunk()
+        finally:
+            self.bio = self._file  # type: ignore[assignment]
+        with spool.getbuffer() as buf:  # no copy: set the CRC in place, write it out
+            _set_u32(buf, _CHUNK_CRC_AT, crc)
+            self._file.write(buf)
+        self._file.flush()
         self.flushed_messages += self._chunk_messages
         self._chunk_messages = 0
 
-    def close_chunk(self) -> None:
-        """Write the chunk in progress and its message index (no-op without messages)."""
-        if self._chunk_messages:
-            self._mcap.flush()
-            self._chunk_closed()
-
     def flush(self) -> None:
         """Close the pending chunk if it holds messages."""
-        self.close_chunk()
+        if self.chunk.msgs:
+            self.close_chunk()
 
     def close(self, version: int, metadata: str) -> None:
-        """Write the last chunk, the ``rosbag2`` metadata record, the summary and the footer."""
-        _ = version
-        self.close_chunk()
-        self._mcap.add_metadata("rosbag2", {"serialized_metadata": metadata})
-        self._mcap.finish()
-        self._stream.close()
+        """Write the last chunk, the metadata record, DataEnd, summary and footer, with CRCs."""
+        if self.chunk.bio.tell():
+            self.close_chunk()
+        base = self._file.tell()
+        spool = _Spool(base)
+        self.bio = spool  # type: ignore[assignment]
+        super().close(version, metadata)  # spools the rest (its close() keeps the buffer)
+        buf = bytearray(spool.getbuffer())
+        # the spool starts with rosbags' rosbag2 Metadata record, then DataEnd (op, len, crc)
+        (meta_len,) = struct.unpack_from("<Q", buf, 1)
+        data_end = 1 + 8 + meta_len
+        _set_u32(buf, data_end + 9, zlib.crc32(buf[:data_end], self._file.crc))
+        footer = len(buf) - _MAGIC_LEN - _FOOTER_LEN
+        (summary_start,) = struct.unpack_from("<Q", buf, footer + 9)
+        begin = summary_start - base if summary_start else footer
+        crc_end = len(buf) - _MAGIC_LEN - 4
+        _set_u32(buf, crc_end, zlib.crc32(buf[begin:crc_end]))
+        self._file.write(buf)
+        self._file.close()
 
     def abort(self) -> None:
         """Close the file without summary and footer."""
-        self._stream.close()
+        self._file.close()

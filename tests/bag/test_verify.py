@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 from bag_samples import JS, joint_state, write_sample
 from mcap.reader import make_reader
+from mcap.records import DataEnd, Footer, Message
+from mcap.stream_reader import StreamReader
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import StoragePlugin
@@ -40,8 +42,9 @@ def _payload_offset(chunk) -> int:
 
 def test_intact_bag_verifies_and_other_readers_check_crcs(sample):
     """Reference: the written rows. Every chunk CRC is non-zero and checked; the mcap
-    package's reader with validate_crcs=True and rosbags' AnyReader (which checks chunk CRCs
-    when decompressing) both read all 601 messages."""
+    package's stream reader with validate_crcs=True (chunk, data-section and summary CRCs,
+    computed by mcap itself), its indexed reader and rosbags' AnyReader (which checks chunk
+    CRCs when decompressing) all read the 601 messages."""
     path, rows = sample
     report = verify(path)
     assert report.ok and report.problems == []
@@ -51,6 +54,11 @@ def test_intact_bag_verifies_and_other_readers_check_crcs(sample):
     with (path / "run.mcap").open("rb") as f:
         reader = make_reader(f, validate_crcs=True)
         assert sum(1 for _ in reader.iter_messages()) == len(rows)
+    with (path / "run.mcap").open("rb") as f:
+        records = list(StreamReader(f, validate_crcs=True).records)
+    assert sum(isinstance(r, Message) for r in records) == len(rows)
+    assert [r.data_section_crc != 0 for r in records if isinstance(r, DataEnd)] == [True]
+    assert [r.summary_crc != 0 for r in records if isinstance(r, Footer)] == [True]
     with AnyReader([path]) as reader:
         assert sum(1 for _ in reader.messages()) == len(rows)
 
