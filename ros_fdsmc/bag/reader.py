@@ -101,6 +101,11 @@ def _indexed_rows(bag: Bag, topics: Iterable[str] | None, known_types=None):
         try:
             for conn, stamp, raw in reader.messages(connections=conns):
                 yield conn.topic, conn.msgtype, stamp, raw
+        except Exception as exc:  # noqa: BLE001 - a chunk CRC mismatch, or zstd failing on it
+            raise BagError(
+                f"{bag.path} is corrupt ({type(exc).__name__}: {exc}); "
+                "`ros-fdsmc bag info --verify` names the chunk"
+            ) from None
         finally:
             reader.close()
 

@@ -14,8 +14,9 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Writer
 from rosbags.rosbag2.enums import StoragePlugin
 
-from ros_fdsmc.bag import info, verify
+from ros_fdsmc.bag import info, read_raw, verify
 from ros_fdsmc.cli import main
+from ros_fdsmc.errors import BagError
 
 N_STEPS = 200  # 3 topics x 200 + /run_config = 601 messages, 2 KiB chunks: ~26 chunks
 
@@ -85,6 +86,8 @@ def test_one_flipped_bit_is_found_and_named(sample, tmp_path, which):
     assert report.first_corrupt_chunk == name
     assert any("data section CRC mismatch" in p for p in report.problems)
     assert main(["bag", "info", "--verify", str(copy)]) == 1
+    with pytest.raises(BagError, match="corrupt.*--verify"):
+        list(read_raw(copy))  # rosbags' indexed reader checks the chunk CRC
     assert verify(path).ok
 
 
