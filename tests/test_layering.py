@@ -1,11 +1,43 @@
-"""Pure cores never import rclpy (house style: only ros_fdsmc.nodes does)."""
+"""Layering of ros_fdsmc: pure cores without rclpy, no import cycles, no upward imports, sizes.
 
+The order (lower layers never import higher ones; a package may import itself and anything
+below):
+
+    errors, ros_fdsmc (root)  <  core  <  fractional  <  control  <  sim
+    <  {analysis, bag, atlas}  <  nodes  <  {launch, testhosts}  <  {cli, bench}  <  __main__
+
+Within the two sibling groups the existing direction is fixed too: ``bag`` < ``analysis``,
+``atlas`` (``analyze BAG`` reads bags, bags never compute metrics) and ``bench`` < ``cli``
+(``ros-fdsmc bench`` is the command line of the bench modules).
+
+The import graph is built from the source with :mod:`ast`, so lazy imports inside functions
+count as much as top-level ones. Packages that do not exist yet (``launch``, ``atlas``) are
+allowed at their level.
+"""
+
+from __future__ import annotations
+
+import ast
 import subprocess
 import sys
+from pathlib import Path
+
+import pytest
 
 PURE = ["ros_fdsmc.core.robot", "ros_fdsmc.core.integrator", "ros_fdsmc.core.delay",
-        "ros_fdsmc.sim", "ros_fdsmc.sim.batch", "ros_fdsmc.control.factory",
+        "ros_fdsmc.sim", "ros_fdsmc.sim.batch", "ros_fdsmc.sim.controllers",
         "ros_fdsmc.analysis", "ros_fdsmc.fractional", "ros_fdsmc.cli"]
+
+ROOT = Path(__file__).resolve().parents[1] / "ros_fdsmc"
+LAYERS: dict[str, float] = {
+    "errors": 0, "": 0,
+    "core": 1, "fractional": 2, "control": 3, "sim": 4,
+    "bag": 5, "analysis": 5.5, "atlas": 5.5,
+    "nodes": 6, "launch": 7, "testhosts": 7,
+    "bench": 8, "cli": 8.5, "__main__": 9,
+}
+MAX_MODULE_LINES = 450
+MAX_FUNCTION_LINES = 80
 
 
 def test_cores_import_without_rclpy():
@@ -15,3 +47,161 @@ def test_cores_import_without_rclpy():
             "print('ok')")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
+
+
+def _module_name(path: Path) -> str:
+    parts = list(path.relative_to(ROOT.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts.pop()
+    return ".".join(parts)
+
+
+def _modules() -> dict[str, Path]:
+    return {_module_name(p): p for p in sorted(ROOT.rglob("*.py"))}
+
+
+def _imports(name: str, path: Path, known: set[str]) -> set[str]:
+    """Project modules ``name`` imports anywhere in its source (top level or lazily)."""
+    is_pkg = path.name == "__init__.py"
+    out: set[str] = set()
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            targets = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = name.split(".")
+                base = base[:len(base) - node.level + (1 if is_pkg else 0)]
+                mod = ".".join(base + ([node.module] if node.module else []))
+            else:
+                mod = node.module or ""
+            # `from pkg import mod` imports the module pkg.mod when there is one
+            targets = [f"{mod}.{a.name}" if f"{mod}.{a.name}" in known else mod
+                       for a in node.names]
+        else:
+            continue
+        for t in targets:
+            while t and t not in known:  # `import ros_fdsmc.x.y` of a name inside a module
+                t = t.rpartition(".")[0]
+            if t.split(".")[0] == "ros_fdsmc" and t != name:
+                out.add(t)
+    return out
+
+
+def _graph() -> dict[str, set[str]]:
+    mods = _modules()
+    known = set(mods)
+    return {m: _imports(m, p, known) for m, p in mods.items()}
+
+
+def _layer(module: str) -> tuple[str, float]:
+    parts = module.split(".")
+    top = parts[1] if len(parts) > 1 else ""
+    if top not in LAYERS:
+        pytest.fail(f"{module}: package {top!r} has no layer in tests/test_layering.py LAYERS")
+    return top, LAYERS[top]
+
+
+def test_import_graph_is_layered():
+    """Every import of a ros_fdsmc module goes to its own package or a lower layer."""
+    bad = []
+    for mod, deps in _graph().items():
+        top, level = _layer(mod)
+        for dep in deps:
+            dtop, dlevel = _layer(dep)
+            if dtop != top and dlevel >= level:
+                bad.append(f"{mod} ({top}, layer {level}) imports {dep} ({dtop}, layer {dlevel})")
+    assert not bad, "imports against the layer order:\n" + "\n".join(sorted(bad))
+
+
+def _find_cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of ``graph`` as a list of modules (first == last), or None (iterative DFS)."""
+    state: dict[str, int] = {}
+    for start in sorted(graph):
+        if state.get(start):
+            continue
+        stack = [(start, iter(sorted(graph[start])))]
+        path = [start]
+        state[start] = 1
+        while stack:
+            node, it = stack[-1]
+            nxt = next(it, None)
+            if nxt is None:
+                state[node] = 2
+                stack.pop()
+                path.pop()
+            elif state.get(nxt) == 1:
+                return path[path.index(nxt):] + [nxt]
+            elif not state.get(nxt):
+                state[nxt] = 1
+                stack.append((nxt, iter(sorted(graph.get(nxt, ())))))
+                path.append(nxt)
+    return None
+
+
+def test_cycle_finder_finds_a_cycle():
+    """The checker itself: a hand-made graph with a -> b -> c -> a is reported, a DAG is not."""
+    assert _find_cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}, "d": set()}) == ["a", "b", "c", "a"]
+    assert _find_cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
+
+
+def test_lazy_imports_are_seen(tmp_path):
+    """An import inside a function body is an edge of the graph (the old factory <-> reference
+    circle was such a lazy import)."""
+    src = tmp_path / "m.py"
+    src.write_text("def f():\n    from ros_fdsmc.sim.reference import simulate\n")
+    assert _imports("ros_fdsmc.control.m", src, set(_modules())) == {"ros_fdsmc.sim.reference"}
+
+
+def test_no_import_cycles():
+    """The module import graph of ros_fdsmc (lazy imports included) has no cycle."""
+    cycle = _find_cycle(_graph())
+    assert cycle is None, "import cycle: " + " -> ".join(cycle or [])
+
+
+def _code_lines(lines: list[str], first: int, last: int, skip: set[int]) -> int:
+    """Non-blank, non-comment lines in [first, last] (1-based) outside ``skip``."""
+    return sum(1 for i in range(first, last + 1) if i not in skip
+               and lines[i - 1].strip() and not lines[i - 1].strip().startswith("#"))
+
+
+def _long_functions(path: Path) -> list[str]:
+    text = path.read_text()
+    lines = text.splitlines()
+    out = []
+    for node in ast.walk(ast.parse(text, str(path))):
+        if not isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        skip: set[int] = set()
+        body = node.body
+        if (body and isinstance(body[0], ast.Expr) and isinstance(body[0].value, ast.Constant)
+                and isinstance(body[0].value.value, str)):
+            skip = set(range(body[0].lineno, body[0].end_lineno + 1))
+        n = _code_lines(lines, node.lineno, node.end_lineno, skip)
+        if n > MAX_FUNCTION_LINES:
+            out.append(f"{path}:{node.lineno} {node.name}: {n} lines")
+    return out
+
+
+def test_function_counter_excludes_docstring(tmp_path):
+    """The size checker: 81 code lines fail, 80 code lines under a long docstring pass."""
+    doc = '    """' + "\n" * 30 + '    """\n'
+    ok = tmp_path / "ok.py"
+    ok.write_text("def f():\n" + doc + "    x = 1\n" * 79 + "    # comment\n\n")
+    bad = tmp_path / "bad.py"
+    bad.write_text("def f():\n" + "    x = 1\n" * 80)
+    assert _long_functions(ok) == []
+    assert len(_long_functions(bad)) == 1
+
+
+def test_modules_are_small():
+    """No module under ros_fdsmc/ has more than 450 lines (MAX_MODULE_LINES)."""
+    big = [f"{p.relative_to(ROOT.parent)}: {n} lines" for p in sorted(ROOT.rglob("*.py"))
+           if (n := len(p.read_text().splitlines())) > MAX_MODULE_LINES]
+    assert not big, f"modules over {MAX_MODULE_LINES} lines:\n" + "\n".join(big)
+
+
+def test_functions_are_short():
+    """No function under ros_fdsmc/ has more than 80 lines of code (docstring,
+    blank and comment-only lines excluded)."""
+    long = [s for p in sorted(ROOT.rglob("*.py")) for s in _long_functions(p)]
+    assert not long, f"functions over {MAX_FUNCTION_LINES} lines:\n" + "\n".join(long)

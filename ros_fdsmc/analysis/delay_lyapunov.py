@@ -119,11 +119,13 @@ def delay_step(L: float, *, control_period: float = 1e-3, params: RobotParams = 
     advances by :func:`~ros_fdsmc.core.integrator.rk4_period` (numpy path). Starting from zeros
     this is robot-for-robot the arithmetic of ``simulate_pd_batch`` (tested bit for bit).
     """
+    from ros_fdsmc.core.delay import ring_exchange
+    from ros_fdsmc.core.reference import pd_torque
+
     h = positive("control_period", control_period)
     d = whole_periods("L", L, h, minimum=0)
     ref = reference or ReferenceTrajectory()
     g = gains or PDGains()
-    kp, kd = g.K_p, g.K_d
     coeffs = params.coeffs
     substeps = positive_int("substeps", substeps)
     counter = [0]
@@ -132,16 +134,10 @@ def delay_step(L: float, *, control_period: float = 1e-3, params: RobotParams = 
         k = counter[0]
         Z = np.array(Z, dtype=float)
         x = (Z[:, 0], Z[:, 1], Z[:, 2], Z[:, 3])
-        qd, dqd, _ = ref.at(k * h)
-        u1 = kp * (qd - x[0]) + kd * (dqd - x[2])
-        u2 = kp * (qd - x[1]) + kd * (dqd - x[3])
-        if d == 0:
-            a1, a2 = u1, u2
-        else:
-            j = 4 + 2 * (k % d)
-            a1, a2 = Z[:, j].copy(), Z[:, j + 1].copy()
-            Z[:, j], Z[:, j + 1] = u1, u2
-        y = rk4_period(x, a1, a2, coeffs, h, substeps, np)
+        u = np.stack(pd_torque(k * h, x, ref, g), axis=1)
+        ring = np.moveaxis(Z[:, 4:].reshape(len(Z), d, 2), 1, 0)  # view: slot, row, joint
+        a = ring_exchange(ring, k, u, d)
+        y = rk4_period(x, a[:, 0], a[:, 1], coeffs, h, substeps, np)
         for i in range(4):
             Z[:, i] = y[i]
         counter[0] = k + 1

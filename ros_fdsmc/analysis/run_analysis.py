@@ -10,8 +10,8 @@ import numpy as np
 
 from ros_fdsmc.analysis.report import fmt, render
 from ros_fdsmc.analysis.rosenstein import rosenstein
+from ros_fdsmc.analysis.sync_metrics import sync_metrics
 from ros_fdsmc.errors import DataError
-from ros_fdsmc.sim.metrics import sync_metrics
 from ros_fdsmc.sim.result import SimResult
 
 #: Sampling of the series given to Rosenstein's method (s): 100 Hz resolves the 0.25 Hz motion

@@ -8,8 +8,8 @@ from statistics import median
 
 def fdsmc_run_20s_s(repeats: int) -> float:
     """Wall seconds of a 20 s sync-nominal run with the project's FDSMC (target <= 3 s)."""
-    from ros_fdsmc.control.factory import controller_config
     from ros_fdsmc.sim import build_scenario, simulate
+    from ros_fdsmc.sim.controllers import controller_config
 
     sc = build_scenario("sync-nominal", duration=20.0, controller=controller_config("fdsmc"))
     walls = []

@@ -20,8 +20,8 @@ CLOCK_STRIDE = 10
 @lru_cache(maxsize=4)
 def _runs(repeats: int) -> tuple[tuple[float, float], ...]:
     """``(rtf, messages per wall second)`` of ``repeats`` runs (shared by both figures)."""
-    from ros_fdsmc.control.factory import CONTROLLERS
     from ros_fdsmc.nodes.launch import GraphOptions, run_graph
+    from ros_fdsmc.sim.controllers import CONTROLLERS
 
     controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
     out = []

@@ -38,8 +38,8 @@ def namespaces_unavailable() -> str:
 
 def _one_run(domain_id: int) -> float:
     from ros_fdsmc.bench.graph import CLOCK_STRIDE
-    from ros_fdsmc.control.factory import CONTROLLERS
     from ros_fdsmc.nodes.launch import read_records
+    from ros_fdsmc.sim.controllers import CONTROLLERS
 
     controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
     work = Path(tempfile.mkdtemp(prefix="ros_fdsmc_bench_mh_"))

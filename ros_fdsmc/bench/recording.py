@@ -262,8 +262,8 @@ def play_msgs_per_s(repeats: int) -> float:
 def graph_rtf_recording(repeats: int) -> float:
     """Median real-time factor of the ``graph_rtf`` run, recorded into a bag."""
     from ros_fdsmc.bench.graph import DURATION_S
-    from ros_fdsmc.control.factory import CONTROLLERS
     from ros_fdsmc.nodes.launch import GraphOptions, run_graph
+    from ros_fdsmc.sim.controllers import CONTROLLERS
 
     controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
     out = []

@@ -15,7 +15,7 @@ from ros_fdsmc.sim.scenario import SCENARIOS, Scenario, build_scenario
 
 def add_scenario_options(p: argparse.ArgumentParser) -> None:
     """Add ``--scenario --controller --delay-placement --L --duration --params``."""
-    from ros_fdsmc.control.factory import CONTROLLERS, DELAY_PLACEMENTS
+    from ros_fdsmc.sim.controllers import CONTROLLERS, DELAY_PLACEMENTS
 
     p.add_argument("--scenario", choices=SCENARIOS, default="sync-nominal",
                    help="chaos: one robot under PD through dead time L (default 15 ms); "
@@ -41,7 +41,7 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
 
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """Build the scenario the options describe."""
-    from ros_fdsmc.control.factory import controller_config
+    from ros_fdsmc.sim.controllers import controller_config
 
     ctrl = controller_config(args.controller, args.delay_placement)
     return build_scenario(args.scenario, param_files=args.params, duration=args.duration,

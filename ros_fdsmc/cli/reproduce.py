@@ -48,11 +48,11 @@ def run(args: argparse.Namespace) -> int:
 
     from ros_fdsmc.analysis import figures as fig
     from ros_fdsmc.analysis.bifurcation import bifurcation_diagram
+    from ros_fdsmc.analysis.compare import VARIANTS, controller_table, table_markdown
     from ros_fdsmc.analysis.delay_lyapunov import max_lyapunov_delay
     from ros_fdsmc.analysis.report import fmt, render
     from ros_fdsmc.analysis.run_analysis import analyze_result
     from ros_fdsmc.sim import build_scenario, simulate
-    from ros_fdsmc.sim.compare import VARIANTS, controller_table, table_markdown
 
     t_start = time.perf_counter()
     out = Path(args.out)
@@ -176,9 +176,9 @@ def _master_slave(scen: str, duration: float, out: Path, use_graph: bool):
     """Run one master-slave scenario through the node graph, recorded as a bag, and load the
     bag back (the analysis then reads exactly what was recorded); else the reference."""
     from ros_fdsmc.cli.common import ProgressLine
-    from ros_fdsmc.control.factory import controller_config
     from ros_fdsmc.errors import FdsmcError
     from ros_fdsmc.sim import build_scenario, simulate
+    from ros_fdsmc.sim.controllers import controller_config
 
     sc = build_scenario(scen, duration=duration, controller=controller_config("fdsmc"))
     if use_graph:

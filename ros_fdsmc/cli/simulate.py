@@ -29,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the scenario, write ``--out``, print metrics."""
-    from ros_fdsmc.sim.metrics import chaos_metrics, sync_metrics
+    from ros_fdsmc.analysis.sync_metrics import chaos_metrics, sync_metrics
     from ros_fdsmc.sim.reference import simulate
 
     sc = scenario_from_args(args)

@@ -22,6 +22,10 @@ class SlaveController(Protocol):
 
     #: Labels of :attr:`diagnostics`, published with the command.
     diagnostic_labels: tuple[str, ...]
+    #: Counters of exceptional steps, name -> count (e.g. ``rejected_samples``: a non-finite
+    #: or malformed sample, answered by holding the last output). Empty when nothing happened
+    #: or the controller has no such cases; reported with the run's result.
+    events: dict[str, int]
 
     def step(self, k: int, t: float, master: JointSample, slave: JointSample
              ) -> tuple[float, float]:

@@ -232,17 +232,20 @@ class FDSMCController:
 
     def _step(self, k: int, t: float, m: JointSample, s: JointSample) -> tuple[float, float]:
         h = self.h
-        # master acceleration from its model and the torque its joints felt (left limit at t)
+        # Eq. 17, 19-22: master acceleration from its model and the torque its joints felt
+        # (left limit at t); its jerk theta_m''' (Eq. 23) by a backward difference
         am = acceleration(m[1], m[2], m[3], m[4], m[5], self.c_m)
         jm = ((am[0] - self._prev_acc_m[0]) / h, (am[1] - self._prev_acc_m[1]) / h
               ) if self._prev_acc_m is not None else (0.0, 0.0)
         self._prev_acc_m = am
+        # slave acceleration dd theta_s (Eq. 23's M^-1 (T - h)): measured or from the model
         if self.cfg.slave_accel == "difference":
             a_s = ((s[2] - self._prev_dq_s[0]) / h, (s[3] - self._prev_dq_s[1]) / h
                    ) if self._prev_dq_s is not None else (0.0, 0.0)
         else:
             a_s = acceleration(s[1], s[2], s[3], s[4], s[5], self.c_hat)
         self._prev_dq_s = (s[2], s[3])
+        # before t_a: the robot's own PD (Fig. 1b); T starts from the torque commanded there
         if not self._active:
             if t + 1e-12 < self.cfg.activation_time:
                 return pd_torque(t, s[:4], self.ref, self.pd)
@@ -250,13 +253,16 @@ class FDSMCController:
             self._T = self._out if k > 0 else (0.0, 0.0)
         xs = (s[0], s[1], s[2], s[3])
         xm = (m[0], m[1], m[2], m[3])
+        # dead-time compensation (not in the paper: it assumes tau(t - L) designed at once)
         if self.cfg.compensation != "none" and self.delay_steps > 0:
             xs, a_s = self._predict_slave(xs, a_s, (s[4], s[5]))
             xm, am = _taylor(xm, am, jm, self.delay_steps * h)
+        # Eq. 8: tracking error e = y - x (slave minus master) and its derivatives
         e = (xs[0] - xm[0], xs[1] - xm[1])
         de = (xs[2] - xm[2], xs[3] - xm[3])
         dde = (a_s[0] - am[0], a_s[1] - am[1])
         c = self.cfg
+        # Eq. 9 / Eq. 24 integrated: the fractional sliding surface S (paper or position form)
         fr = self._op_s.update(np.array([de[0], de[1], dde[0], dde[1]]))
         if c.surface == "position":
             S = (c.K_p * e[0] + c.K_d * fr[0] + c.K_f * fr[2],
@@ -264,10 +270,12 @@ class FDSMCController:
         else:
             S = (c.K_p * de[0] + c.K_d * fr[0] + c.K_f * fr[2],
                  c.K_p * de[1] + c.K_d * fr[1] + c.K_f * fr[3])
+        # Eq. 12-13: the reaching law's switch, sgn(S) or its boundary-layer sat(S / phi)
         if c.switch == "sgn":
             sw = (_sgn(S[0]), _sgn(S[1]))
         else:
             sw = (_sat(S[0] / c.phi), _sat(S[1] / c.phi))
+        # Eq. 10 + 12 via Table 1: the error jerk e3 (Eq. 14's bracket, divided by K_f)
         lw = self._op_law.update(np.array([de[0], de[1], sw[0], sw[1]]))
         if c.surface == "position":
             pterm = (lw[0], lw[1])  # D^-lam de
@@ -275,12 +283,14 @@ class FDSMCController:
             pterm = tuple(self._op_p.update(np.array(de)))  # D^(1-lam) de
         e3 = (-self._kp * pterm[0] - self._kd * dde[0] - self._ks * lw[2],
               -self._kp * pterm[1] - self._kd * dde[1] - self._ks * lw[3])
+        # Eq. 14 / 23: dT/dt = M^ (theta_m''' + e3) + dM^/dt dd theta_s + dh^/dt
         j1, j2 = jm[0] + e3[0], jm[1] + e3[1]
         M11, M12, M22 = mass_matrix(xs[1], self.c_hat)
         dM11, dM12, _ = mass_matrix_rate(xs[1], xs[3], self.c_hat)
         dh = bias_torque_rate(xs[1], xs[2], xs[3], a_s[0], a_s[1], self.c_hat)
         dT1 = M11 * j1 + M12 * j2 + dM11 * a_s[0] + dM12 * a_s[1] + dh[0]
         dT2 = M12 * j1 + M22 * j2 + dM12 * a_s[0] + dh[1]
+        # 'control law is the integral of Eq. (14)': forward Euler from T(t_a)
         self._T = (self._T[0] + h * dT1, self._T[1] + h * dT2)
         self._diag = (S[0], S[1], dT1, dT2)
         return self._T

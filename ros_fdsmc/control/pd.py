@@ -22,6 +22,7 @@ class PDSlaveController:
     def __init__(self, ref: ReferenceTrajectory, gains: PDGains | None = None) -> None:
         self.ref = ref
         self.gains = gains or PDGains()
+        self.events: dict[str, int] = {}
 
     def step(self, k: int, t: float, master: JointSample, slave: JointSample
              ) -> tuple[float, float]:

@@ -16,7 +16,6 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ros_fdsmc.control.factory import make_controller
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.messages import (
@@ -27,6 +26,7 @@ from ros_fdsmc.nodes.messages import (
 )
 from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.sim.controllers import make_controller
 
 
 class SlaveControllerNode(GraphNode):

@@ -22,12 +22,11 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 from std_msgs.msg import UInt64
 
-from ros_fdsmc.control.factory import controller_config
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
 from ros_fdsmc.nodes.qos import history_depth, latest_qos
-from ros_fdsmc.sim.reference import slave_delay_steps
-from ros_fdsmc.sim.scenario import Scenario, build_scenario
+from ros_fdsmc.sim.controllers import controller_config
+from ros_fdsmc.sim.scenario import Scenario, build_scenario, slave_delay_steps
 
 EXECUTORS = ("events", "single")
 

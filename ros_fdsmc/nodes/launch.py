@@ -174,7 +174,7 @@ class GraphOptions:
 
     def build_scenario(self) -> Scenario:
         """The scenario every node will build (validated here first)."""
-        from ros_fdsmc.control.factory import controller_config
+        from ros_fdsmc.sim.controllers import controller_config
 
         return build_scenario(self.scenario, param_files=list(self.params),
                               duration=self.duration, L=self.L,
@@ -381,7 +381,7 @@ def published_topics(sc: Scenario) -> dict[str, list[tuple[str, str]]]:
     header, ``data[0] = k`` of the Float64MultiArrays, the Clock's own time.
     ``/<node>/rejected`` counters are not data and are not recorded.
     """
-    from ros_fdsmc.control.factory import make_controller
+    from ros_fdsmc.sim.controllers import make_controller
 
     js, arr = "sensor_msgs/msg/JointState", "std_msgs/msg/Float64MultiArray"
     out = {"clock": [("/clock", "rosgraph_msgs/msg/Clock")]}

@@ -98,7 +98,7 @@ def run_in_process(params: dict[str, Any], context: Context, *, executor: str = 
 
 
 def _ordered(params: dict[str, Any]):
-    from ros_fdsmc.control.factory import controller_config
+    from ros_fdsmc.sim.controllers import controller_config
     from ros_fdsmc.sim.scenario import build_scenario
 
     L = params.get("L", -1.0)

@@ -1,7 +1,8 @@
 """Batched reference simulation of many single robots under delayed PD (the chaos study).
 
 All robots share the model and the reference; each has its own dead time ``L_b = d_b h``. The
-arithmetic is the scalar path's (:func:`ros_fdsmc.core.integrator.rk4_period` with
+arithmetic is the scalar path's (the same :func:`~ros_fdsmc.core.reference.pd_torque`,
+:class:`~ros_fdsmc.core.delay.DelayLine` and :func:`ros_fdsmc.core.integrator.rk4_period` with
 ``xp=numpy``), so robot ``b`` of a batch equals a single run with ``L = L_b`` to rounding.
 """
 
@@ -12,8 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.integrator import rk4_period
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
+from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.core.validate import positive, positive_int, whole_periods
 from ros_fdsmc.errors import ParameterError
@@ -79,15 +81,13 @@ def simulate_pd_batch(L, duration: float, *, params: RobotParams = NOMINAL,
     gains = gains or PDGains()
     coeffs = params.coeffs
     B = L.size
-    depth = int(d.max()) + 1
-    hist = np.zeros((depth, B, 2))
-    cols = np.arange(B)
+    line = DelayLine(d, 2, batch=B)
+    u = np.empty((B, 2))
     x = (np.zeros(B), np.zeros(B), np.zeros(B), np.zeros(B))
     keep = [k for k in range(n + 1) if k >= k0 and (k - k0) % every == 0]
     out_q = np.empty((len(keep), B, 2))
     out_dq = np.empty((len(keep), B, 2))
     j = 0
-    kp, kd = gains.K_p, gains.K_d
     for k in range(n + 1):
         if j < len(keep) and keep[j] == k:
             out_q[j, :, 0], out_q[j, :, 1] = x[0], x[1]
@@ -95,13 +95,8 @@ def simulate_pd_batch(L, duration: float, *, params: RobotParams = NOMINAL,
             j += 1
         if k == n:
             break
-        qd, dqd, _ = ref.at(k * h)
-        slot = k % depth
-        row = hist[slot]
-        row[:, 0] = kp * (qd - x[0]) + kd * (dqd - x[2])
-        row[:, 1] = kp * (qd - x[1]) + kd * (dqd - x[3])
-        src = (k - d) % depth  # slots not yet written hold zeros: the zero history
-        applied = hist[src, cols]
+        u[:, 0], u[:, 1] = pd_torque(k * h, x, ref, gains)
+        applied = line.push(u)  # zero history before the first command
         x = rk4_period(x, applied[:, 0], applied[:, 1], coeffs, h, substeps, np)
         if progress is not None and k % 1000 == 0:
             progress(k, n)

@@ -22,26 +22,14 @@ from collections.abc import Callable
 import numpy as np
 
 from ros_fdsmc.control.base import SlaveController
-from ros_fdsmc.control.factory import make_controller
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.sim.result import RobotTrace, SimResult
 from ros_fdsmc.sim.scenario import Scenario
 
 Progress = Callable[[int, int], None]
-
-
-def slave_delay_steps(scenario: Scenario) -> int:
-    """Delay-line depth between the slave controller and the slave's joints.
-
-    ``through-relay`` (default): the slave's dead time. ``at-actuator``: zero — the paper's
-    assumption that the torque at the joints, ``T_s``, is what the controller designs.
-    """
-    assert scenario.slave is not None
-    if scenario.controller.get("delay_placement", "through-relay") == "at-actuator":
-        return 0
-    return scenario.slave.delay_steps
 
 
 def simulate(scenario: Scenario, controller: SlaveController | None = None,
@@ -72,7 +60,7 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
     if s is not None:
         ctrl = controller if controller is not None else make_controller(scenario)
         cs = s.params.coeffs
-        line_s = DelayLine(slave_delay_steps(scenario))
+        line_s = DelayLine(scenario.slave_delay_steps)
         xs = (0.0, 0.0, 0.0, 0.0)
         es = (0.0, 0.0)
     for k in range(n + 1):
@@ -102,7 +90,7 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
                      slave=_trace(rec_s) if s is not None else None,
                      diagnostics=diag_arr, diagnostic_labels=labels,
                      scenario=scenario.to_dict(),
-                     events=dict(getattr(ctrl, "events", {})) if s is not None else {})
+                     events=dict(ctrl.events) if s is not None else {})
 
 
 def _trace(rows: list[tuple[float, ...]]) -> RobotTrace:

@@ -19,6 +19,8 @@ from ros_fdsmc.core.validate import choice, non_negative, positive, positive_int
 from ros_fdsmc.errors import ParameterError
 
 SCENARIOS = ("chaos", "sync-nominal", "sync-uncertain")
+#: Where the slave controller's torque enters: through the slave's dead time, or at once.
+DELAY_PLACEMENTS = ("through-relay", "at-actuator")
 #: Default dead time of the single robot of the ``chaos`` scenario (s).
 CHAOS_DEFAULT_L = 0.015
 
@@ -50,7 +52,12 @@ class RobotSetup:
 
 @dataclass(frozen=True)
 class Scenario:
-    """Everything one run depends on (see module docstring)."""
+    """Everything one run depends on (see module docstring).
+
+    ``delay_placement`` (one of :data:`DELAY_PLACEMENTS`) says where the slave controller's
+    torque enters; :attr:`slave_delay_steps` is the resulting controller-to-joint delay. The
+    ``controller`` record keeps the same value under ``"delay_placement"`` (stored runs).
+    """
 
     name: str
     control_period: float
@@ -62,6 +69,21 @@ class Scenario:
     slave: RobotSetup | None
     controller: dict[str, Any] = field(default_factory=dict)
     params: dict[str, dict[str, Any]] = field(default_factory=dict, compare=False)
+    delay_placement: str = "through-relay"
+
+    def __post_init__(self) -> None:
+        choice("delay_placement", self.delay_placement, DELAY_PLACEMENTS)
+
+    @property
+    def slave_delay_steps(self) -> int:
+        """Delay (control periods) between the slave controller and the slave's joints.
+
+        ``through-relay`` (default): the slave's dead time. ``at-actuator``: zero — the paper's
+        assumption that the torque at the joints, ``T_s``, is what the controller designs.
+        """
+        if self.slave is None:
+            raise ParameterError(f"scenario {self.name!r} has no slave")
+        return 0 if self.delay_placement == "at-actuator" else self.slave.delay_steps
 
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able record of the scenario (stored with every run)."""
@@ -159,7 +181,14 @@ def build_scenario(name: str = "sync-nominal", *,
         master = _robot(ps, "master", h, L)
         slave = _robot(ps, "slave", h, None)
     ctrl = {"type": "pd"} if controller is None else dict(controller)
+    placement = choice("delay_placement", ctrl.get("delay_placement", "through-relay"),
+                       DELAY_PLACEMENTS)
     ctrl["params"] = dict(ps.nodes.get("controller", {}))
     return Scenario(name=name, control_period=h, duration=n * h, n_steps=n, reference=ref,
                     master_pd=gains, master=master, slave=slave, controller=ctrl,
-                    params=ps.as_dict())
+                    params=ps.as_dict(), delay_placement=placement)
+
+
+def slave_delay_steps(scenario: Scenario) -> int:
+    """:attr:`Scenario.slave_delay_steps` as a function (for callers holding a scenario)."""
+    return scenario.slave_delay_steps

@@ -6,9 +6,9 @@ from rosbags.typesys import Stores, get_typestore
 
 from ros_fdsmc.analysis.run_data import load_run
 from ros_fdsmc.bag import BagWriter
-from ros_fdsmc.control.factory import controller_config
 from ros_fdsmc.errors import DataError
 from ros_fdsmc.sim import build_scenario, simulate
+from ros_fdsmc.sim.controllers import controller_config
 
 TS = get_typestore(Stores.ROS2_JAZZY)
 JS, FMA = "sensor_msgs/msg/JointState", "std_msgs/msg/Float64MultiArray"
@@ -93,7 +93,7 @@ def test_analyze_command_writes_report(tmp_path):
     m = json.loads((out / "metrics.json").read_text())
     ref = simulate(build_scenario("sync-nominal", duration=6.0,
                                   controller=controller_config("fdsmc")))
-    from ros_fdsmc.sim.metrics import sync_metrics
+    from ros_fdsmc.analysis.sync_metrics import sync_metrics
 
     assert m["rmse"] == sync_metrics(ref)["rmse"]
     report = (out / "report.md").read_text()

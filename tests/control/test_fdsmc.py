@@ -5,11 +5,11 @@ import math
 import numpy as np
 import pytest
 
-from ros_fdsmc.control.factory import controller_config, make_controller
+from ros_fdsmc.analysis.sync_metrics import sync_metrics
 from ros_fdsmc.control.fdsmc import PAPER, PROJECT, FDSMCConfig
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim import build_scenario, simulate
-from ros_fdsmc.sim.metrics import sync_metrics
+from ros_fdsmc.sim.controllers import controller_config, make_controller
 
 #: The paper's link-2 RMSEs (Sec. 5): nominal 7.089e-5 rad, 60 % uncertain 1.675e-2 rad.
 PAPER_RMSE_NOMINAL = 7.089e-5

@@ -10,7 +10,7 @@ from collections.abc import Callable
 from concurrent.futures import ProcessPoolExecutor
 from typing import Any
 
-from ros_fdsmc.control.factory import controller_config
+from ros_fdsmc.sim.controllers import controller_config
 
 #: (label, controller, overrides of the controller block) — the rows of the comparison.
 VARIANTS: tuple[tuple[str, str, dict[str, Any]], ...] = (
@@ -30,9 +30,9 @@ PAPER_RMSE = {"sync-nominal": 7.089e-5, "sync-uncertain": 1.675e-2}
 
 
 def _one(job: tuple[str, str, dict, str, str, float]) -> dict[str, Any]:
-    from ros_fdsmc.control.factory import resolved_config
+    from ros_fdsmc.analysis.sync_metrics import sync_metrics
     from ros_fdsmc.sim import build_scenario, simulate
-    from ros_fdsmc.sim.metrics import sync_metrics
+    from ros_fdsmc.sim.controllers import resolved_config
 
     label, kind, overrides, scen, placement, duration = job
     ctrl = controller_config(kind, placement)

@@ -1,4 +1,4 @@
-"""Build the slave controller a scenario names.
+"""Build the slave controller a scenario names (the sim layer: it reads a typed Scenario).
 
 ``pd``      the slave's own PD on the reference (no synchronisation)
 ``paper``   FDSMC, the literal reading of the paper (its surface and Eq. 25 gains, sgn, 0.1 s)
@@ -21,9 +21,11 @@ from ros_fdsmc.control.smc import SMCConfig, SMCController
 from ros_fdsmc.core.robot import NOMINAL
 from ros_fdsmc.core.validate import choice, whole_periods
 from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.sim.scenario import DELAY_PLACEMENTS, Scenario
 
 CONTROLLERS = ("fdsmc", "paper", "pd", "smc", "smc-bl", "dsmc")
-DELAY_PLACEMENTS = ("through-relay", "at-actuator")
+__all__ = ["CONTROLLERS", "DELAY_PLACEMENTS", "controller_config", "make_controller", "preset",
+           "resolved_config"]
 #: Keys of the controller block handled by the scenario, not by the controller's config.
 _SCENARIO_KEYS = {"type", "delay_placement"}
 
@@ -50,11 +52,11 @@ def controller_config(kind: str, delay_placement: str = "through-relay") -> dict
             "delay_placement": choice("delay_placement", delay_placement, DELAY_PLACEMENTS)}
 
 
-def resolved_config(scenario) -> FDSMCConfig | SMCConfig | None:
+def resolved_config(scenario: Scenario) -> FDSMCConfig | SMCConfig | None:
     """The full configuration the scenario's controller runs with (preset + overrides)."""
     ctrl = scenario.controller
     kind = choice("controller", ctrl.get("type", "pd"), CONTROLLERS)
-    base = preset(kind, ctrl.get("delay_placement", "through-relay"))
+    base = preset(kind, scenario.delay_placement)
     overrides = {k: v for k, v in ctrl.get("params", {}).items() if k not in _SCENARIO_KEYS}
     if base is None:
         if overrides:
@@ -69,16 +71,14 @@ def resolved_config(scenario) -> FDSMCConfig | SMCConfig | None:
     return replace(base, **overrides)
 
 
-def make_controller(scenario) -> SlaveController:
+def make_controller(scenario: Scenario) -> SlaveController:
     """Return a fresh controller for ``scenario.controller``."""
-    from ros_fdsmc.sim.reference import slave_delay_steps
-
     cfg = resolved_config(scenario)
     if cfg is None:
         return PDSlaveController(scenario.reference, scenario.master_pd)
     if isinstance(cfg, SMCConfig):
         return SMCController(cfg, NOMINAL, scenario.master.params)
-    steps = slave_delay_steps(scenario)
+    steps = scenario.slave_delay_steps
     if cfg.assumed_dead_time is not None and steps > 0:
         steps = whole_periods("assumed_dead_time", cfg.assumed_dead_time,
                               scenario.control_period, minimum=0)
