@@ -7,7 +7,8 @@ One control period ``k -> k + 1`` (``t_k = k h``), in this order, exactly as the
 2. the master's PD computes its command ``u_m[k]`` from ``x_m[k]``; the slave controller computes
    ``u_s[k]`` from both samples;
 3. each delay line releases the command of sample ``k - d`` (zero for ``k < d``): that torque is
-   held at the joints over ``[t_k, t_{k+1})``;
+   held at the joints over ``[t_k, t_{k+1})``; with an uncertain slave delay
+   (:mod:`ros_fdsmc.core.delay_model`) the slave's line applies the newest command arrived;
 4. RK4 advances each robot over the period with that held torque.
 
 The same functions (:mod:`ros_fdsmc.core`) run inside the graph's nodes, so graph and reference
@@ -23,6 +24,7 @@ import numpy as np
 
 from ros_fdsmc.control.base import SlaveController
 from ros_fdsmc.core.delay import DelayLine
+from ros_fdsmc.core.delay_model import make_line
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.sim.controllers import make_controller
@@ -60,7 +62,7 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
     if s is not None:
         ctrl = controller if controller is not None else make_controller(scenario)
         cs = s.params.coeffs
-        line_s = DelayLine(scenario.slave_delay_steps)
+        line_s = make_line(scenario.slave_delay, n)
         xs = (0.0, 0.0, 0.0, 0.0)
         es = (0.0, 0.0)
     for k in range(n + 1):

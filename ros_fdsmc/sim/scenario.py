@@ -12,6 +12,7 @@ import os
 from dataclasses import dataclass, field
 from typing import Any
 
+from ros_fdsmc.core.delay_model import DelayModel, delay_model_from
 from ros_fdsmc.core.params_file import ParamSet
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import PRESETS, RobotParams
@@ -41,6 +42,9 @@ class RobotSetup:
         ``L / h``.
     substeps : int
         RK4 steps per control period.
+    delay : DelayModel, optional
+        The relay's delay model (the slave's: ``relay_slave.delay_*``); ``None`` = fixed
+        ``delay_steps``.
     """
 
     name: str
@@ -48,6 +52,7 @@ class RobotSetup:
     dead_time: float
     delay_steps: int
     substeps: int = 1
+    delay: DelayModel | None = None
 
 
 @dataclass(frozen=True)
@@ -85,13 +90,23 @@ class Scenario:
             raise ParameterError(f"scenario {self.name!r} has no slave")
         return 0 if self.delay_placement == "at-actuator" else self.slave.delay_steps
 
+    @property
+    def slave_delay(self) -> DelayModel:
+        """The delay model between the slave controller and the slave's joints (periods)."""
+        d = self.slave_delay_steps
+        model = self.slave.delay if self.slave is not None else None
+        return model if model is not None and d > 0 else DelayModel("fixed", d, d)
+
     def to_dict(self) -> dict[str, Any]:
         """A JSON-able record of the scenario (stored with every run)."""
         def robot(r: RobotSetup | None):
             if r is None:
                 return None
-            return {"params": r.params.as_dict(), "dead_time": r.dead_time,
-                    "delay_steps": r.delay_steps, "substeps": r.substeps}
+            out = {"params": r.params.as_dict(), "dead_time": r.dead_time,
+                   "delay_steps": r.delay_steps, "substeps": r.substeps}
+            if r.delay is not None:
+                out["delay"] = r.delay.to_dict(self.control_period)
+            return out
         return {
             "scenario": self.name, "control_period": self.control_period,
             "duration": self.duration, "n_steps": self.n_steps,
@@ -123,16 +138,19 @@ def _robot(ps: ParamSet, name: str, h: float, dead_time: float | None) -> RobotS
         raise ParameterError(f"`relay_{name}.dead_time` is missing from the parameter files")
     pname = f"relay_{name}.dead_time" if dead_time is None else "L"
     d = whole_periods(pname, L, h, minimum=0)
+    delay = delay_model_from(relay, d, h, f"relay_{name}") if name == "slave" else None
     return RobotSetup(name=name, params=robot_params_from(node, name), dead_time=d * h,
                       delay_steps=d,
-                      substeps=positive_int(f"{name}.substeps", node.get("substeps", 1)))
+                      substeps=positive_int(f"{name}.substeps", node.get("substeps", 1)),
+                      delay=delay)
 
 
 def build_scenario(name: str = "sync-nominal", *,
                    param_files: list[str | os.PathLike] | None = None,
                    duration: float = 20.0, L: float | None = None,
                    controller: dict[str, Any] | None = None,
-                   control_period: float | None = None) -> Scenario:
+                   control_period: float | None = None,
+                   delay: dict[str, Any] | None = None) -> Scenario:
     """Build and validate a scenario.
 
     Parameters
@@ -151,6 +169,10 @@ def build_scenario(name: str = "sync-nominal", *,
         Slave controller configuration (``{"type": "pd"}`` by default).
     control_period : float, optional
         Overrides ``control_period`` of the files (s).
+    delay : dict, optional
+        Overrides of the slave relay's delay model: ``delay_model``, ``delay_min``,
+        ``delay_max``, ``delay_loss``, ``delay_trace``, ``delay_seed`` (s; see
+        :mod:`ros_fdsmc.core.delay_model`); ``None`` values are ignored.
     """
     name = choice("scenario", name, SCENARIOS)
     from ros_fdsmc.core.params_file import config_dir
@@ -160,6 +182,9 @@ def build_scenario(name: str = "sync-nominal", *,
         files.append(config_dir() / "params" / "uncertain.yaml")
     files.extend(param_files or [])
     ps = ParamSet.load(files)
+    overrides = {k: v for k, v in (delay or {}).items() if v is not None}
+    if overrides:
+        ps.set("relay_slave", **overrides)
     g = ps.for_node("master")
     h = positive("control_period", g.get("control_period", 0.001) if control_period is None
                  else control_period)
@@ -184,6 +209,12 @@ def build_scenario(name: str = "sync-nominal", *,
     placement = choice("delay_placement", ctrl.get("delay_placement", "through-relay"),
                        DELAY_PLACEMENTS)
     ctrl["params"] = dict(ps.nodes.get("controller", {}))
+    if slave is None and overrides and overrides.get("delay_model", "fixed") != "fixed":
+        raise ParameterError("`delay_model` applies to the slave's relay: sync scenarios only")
+    if (placement == "at-actuator" and slave is not None and slave.delay is not None
+            and not slave.delay.is_fixed):
+        raise ParameterError(f"`relay_slave.delay_model` = {slave.delay.kind!r} (loss "
+                             f"{slave.delay.loss!r}) needs delay_placement through-relay")
     return Scenario(name=name, control_period=h, duration=n * h, n_steps=n, reference=ref,
                     master_pd=gains, master=master, slave=slave, controller=ctrl,
                     params=ps.as_dict(), delay_placement=placement)
