@@ -27,6 +27,12 @@ slave:                          # slave robot simulator
     preset: nominal             # nominal | uncertain (Eq. 26)
     substeps: 1
 
-relay_slave:                    # the slave's dead time
+relay_slave:                    # the slave's dead time (nominal) and delay model
   ros__parameters:
     dead_time: 0.015
+    delay_model: fixed          # fixed | uniform | trace (docs/semantics.md, uncertain delay)
+    delay_min: -1.0             # s, whole periods; negative = dead_time
+    delay_max: -1.0             # s, whole periods; negative = dead_time
+    delay_loss: 0.0             # probability in [0, 1) that a command is lost
+    delay_trace: ""             # trace CSV (header delay_s; rows: delay in s or lost)
+    delay_seed: 0               # numpy.random.default_rng seed of delays, then losses

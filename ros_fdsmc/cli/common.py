@@ -39,13 +39,42 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
                         "(repeatable; later files win)")
 
 
+#: ``--delay-*`` flags -> relay parameter names (docs/semantics.md, uncertain delay).
+DELAY_FLAGS = ("delay_model", "delay_min", "delay_max", "delay_loss", "delay_trace",
+               "delay_seed")
+
+
+def add_delay_options(p: argparse.ArgumentParser) -> None:
+    """Add ``--delay-model --delay-min --delay-max --delay-loss --delay-trace --delay-seed``
+    (the slave relay's delay model; defaults from the parameter files: fixed 15 ms)."""
+    from ros_fdsmc.core.delay_model import DELAY_MODELS
+
+    g = p.add_argument_group("uncertain delay of the slave's relay (docs/semantics.md)")
+    g.add_argument("--delay-model", choices=DELAY_MODELS, default=None,
+                   help="fixed: every command after dead_time; uniform: each after a seeded "
+                        "delay uniform on [--delay-min, --delay-max]; trace: delays and losses "
+                        "from --delay-trace. The actuator applies the newest command arrived. "
+                        "Default: relay_slave.delay_model of the files (fixed)")
+    g.add_argument("--delay-min", type=float, default=None, metavar="S",
+                   help="smallest delay in s (whole periods; default: the dead time)")
+    g.add_argument("--delay-max", type=float, default=None, metavar="S",
+                   help="largest delay in s (whole periods; default: the dead time)")
+    g.add_argument("--delay-loss", type=float, default=None, metavar="P",
+                   help="probability in [0, 1) that a command is lost (default 0)")
+    g.add_argument("--delay-trace", default=None, metavar="FILE",
+                   help="CSV, header delay_s, one row per command: delay in s or 'lost'")
+    g.add_argument("--delay-seed", type=int, default=None, metavar="N",
+                   help="seed of the delays and losses (default 0)")
+
+
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """Build the scenario the options describe."""
     from ros_fdsmc.sim.controllers import controller_config
 
     ctrl = controller_config(args.controller, args.delay_placement)
+    delay = {k: getattr(args, k, None) for k in DELAY_FLAGS}
     return build_scenario(args.scenario, param_files=args.params, duration=args.duration,
-                          L=args.L, controller=ctrl)
+                          L=args.L, controller=ctrl, delay=delay)
 
 
 class ProgressLine:

@@ -7,7 +7,12 @@ import json
 import sys
 import time
 
-from ros_fdsmc.cli.common import ProgressLine, add_scenario_options, scenario_from_args
+from ros_fdsmc.cli.common import (
+    ProgressLine,
+    add_delay_options,
+    add_scenario_options,
+    scenario_from_args,
+)
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -18,6 +23,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "runs, in one process, as the oracle for the graph and the fast path for "
                     "studies. Writes the trajectories (--out) and prints metrics (--json).")
     add_scenario_options(p)
+    add_delay_options(p)
     p.add_argument("--out", metavar="FILE.csv|FILE.npz",
                    help="write every sample: t, per robot theta1..2, dtheta1..2, applied torque "
                         "tau1..2 (over [t, t+h)), commanded torque tau_cmd1..2, diagnostics; CSV "
@@ -43,7 +49,8 @@ def run(args: argparse.Namespace) -> int:
     if sc.slave is None:
         metrics.update(chaos_metrics(res, sc.reference.period))
     else:
-        metrics.update({"controller": sc.controller, "slave_dead_time": sc.slave.dead_time})
+        metrics.update({"controller": sc.controller, "slave_dead_time": sc.slave.dead_time,
+                        "slave_delay": sc.slave_delay.to_dict(sc.control_period)})
         metrics.update(sync_metrics(res))
         metrics["events"] = res.events
     if args.out:

@@ -29,7 +29,11 @@ forward Euler, ``T_k = T_{k-1} + h dT/dt_k``.
 
 Dead-time compensation (``compensation='predictor'``): the slave state ``L`` ahead is
 predicted by integrating the nominal model over the controller's own commands still in flight,
-and the master's by a Taylor expansion; the law then acts on the predicted error.
+and the master's by a Taylor expansion; the law then acts on the predicted error. When the
+controller is told delay bounds ``d_min < d_max`` (uncertain delay, newest-arrival rule), the
+torques over the horizon are their expectation given which command the slave's ``effort``
+shows applied (:mod:`ros_fdsmc.control.arrival`) and the horizon is the mean age of the
+applied command (:func:`~ros_fdsmc.control.arrival.effective_age`).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ros_fdsmc.control.arrival import arrival_weights, effective_age
 from ros_fdsmc.control.base import JointSample
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
@@ -89,6 +94,10 @@ class FDSMCConfig:
     assumed_dead_time : float or None
         Dead time (s) the predictor assumes; ``None`` = the slave's configured dead time. Set
         it to study a mismatch between the model's and the true delay.
+    delay_min, delay_max : float or None
+        Delay bounds (s) the controller is told (uncertain delay); ``None`` = unknown. With
+        ``delay_min < delay_max`` the predictor works over the newest-arrival rule (module
+        docstring) and ``assumed_dead_time`` is not used.
     integer : bool
         Integer-order DSMC: the fractional order goes to its integer limit, ``S = K_p e +
         K_d de + K_f dde`` and ``e3 = -(K_p/K_f) de - (K_d/K_f) dde - (K_s/K_f) sw(S)`` (in the
@@ -109,6 +118,8 @@ class FDSMCConfig:
     method: str = "fast"
     integer: bool = False
     assumed_dead_time: float | None = None
+    delay_min: float | None = None
+    delay_max: float | None = None
 
     def __post_init__(self) -> None:
         choice("surface", self.surface, SURFACES)
@@ -121,9 +132,13 @@ class FDSMCConfig:
         object.__setattr__(self, "lam", in_open_interval("lam", self.lam, 0.0, 1.0))
         object.__setattr__(self, "activation_time",
                            non_negative("activation_time", self.activation_time))
-        if self.assumed_dead_time is not None:
-            object.__setattr__(self, "assumed_dead_time",
-                               non_negative("assumed_dead_time", self.assumed_dead_time))
+        for name in ("assumed_dead_time", "delay_min", "delay_max"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, non_negative(name, getattr(self, name)))
+        if (self.delay_min is None) != (self.delay_max is None) or (
+                self.delay_min is not None and self.delay_min > self.delay_max):
+            raise ParameterError(f"`delay_min` = {self.delay_min!r}, `delay_max` = "
+                                 f"{self.delay_max!r}: give both, delay_min <= delay_max")
 
     def as_dict(self) -> dict:
         """Plain dict of every field."""
@@ -159,19 +174,32 @@ class FDSMCController:
     delay_steps : int
         Dead time (periods) between this controller's output and the slave's joints (for the
         predictor).
+    delay_bounds : (int, int), optional
+        Delay bounds (periods) the controller is told; with ``d_min < d_max`` the predictor
+        uses the newest-arrival rule over its commands in flight.
     """
 
     diagnostic_labels = ("surface1", "surface2", "dT1", "dT2")
 
     def __init__(self, config: FDSMCConfig, h: float, reference: ReferenceTrajectory,
                  pd: PDGains, model: RobotParams = NOMINAL, master_model: RobotParams = NOMINAL,
-                 delay_steps: int = 0) -> None:
+                 delay_steps: int = 0, delay_bounds: tuple[int, int] | None = None) -> None:
         self.cfg = config
         self.h = positive("control_period", h)
         self.ref, self.pd = reference, pd
         self.c_hat = model.coeffs
         self.c_m = master_model.coeffs
         self.delay_steps = delay_steps
+        self._flight_depth = delay_steps
+        self._weights = None
+        if (delay_bounds is not None and delay_bounds[0] < delay_bounds[1] and delay_steps > 0
+                and config.compensation != "none"):
+            lo, hi = delay_bounds
+            # the horizon: the applied command's mean age, rounded down (measured better than
+            # rounding to nearest: docs/controller.md, uncertain delay)
+            self.delay_steps = max(1, int(effective_age(lo, hi)))
+            self._flight_depth = hi + 10  # also older applied commands (losses)
+            self._weights = arrival_weights(lo, hi, self._flight_depth, self.delay_steps)
         self.events = {"rejected_samples": 0}
         c = config
         if c.integer:
@@ -202,7 +230,7 @@ class FDSMCController:
         self._prev_acc_m: tuple[float, float] | None = None
         self._prev_dq_s: tuple[float, float] | None = None
         self._diag = (0.0, 0.0, 0.0, 0.0)
-        self._flight = DelayLine(self.delay_steps)
+        self._flight = DelayLine(self._flight_depth)
 
     @property
     def diagnostics(self) -> tuple[float, ...]:
@@ -312,6 +340,8 @@ class FDSMCController:
         h = self.h
         q1, q2, v1, v2 = x
         flight = self._flight.pending()
+        if self._weights is not None:
+            flight = self._expected_torques(flight, effort)
         for u in flight:  # semi-implicit Euler, one model call per period
             b1, b2 = acceleration(q2, v1, v2, u[0] + o1, u[1] + o2, self.c_hat)
             v1, v2 = v1 + h * b1, v2 + h * b2
@@ -320,6 +350,17 @@ class FDSMCController:
         last = flight[-1] if flight else self._out
         a = acceleration(x[1], x[2], x[3], last[0], last[1], self.c_hat)
         return x, a
+
+    def _expected_torques(self, flight, effort):
+        """Expected applied torque over the horizon (newest-arrival rule, known bounds)."""
+        D = len(flight)
+        cstar = D + 1  # age of the command applied at k - 1: found by its value
+        for i in range(D - 1, -1, -1):
+            if flight[i] == effort:
+                cstar = D - i
+                break
+        flight.append(effort)
+        return (self._weights[cstar] @ np.array(flight)).tolist()
 
 
 def _taylor(x, a, j, L):

@@ -129,7 +129,7 @@ def delay_model_from(params: dict, dead_time_steps: int, h: float, node: str) ->
         raise ParameterError(f"`{node}.delay_min` = {lo * h!r} s must be <= `{node}.delay_max` "
                              f"= {hi * h!r} s")
     if kind == "fixed":
-        for key, v in zip(("delay_min", "delay_max"), bounds):
+        for key, v in zip(("delay_min", "delay_max"), bounds, strict=True):
             if v is not None and v != dead_time_steps:
                 raise ParameterError(f"`{node}.{key}` = {v * h!r} s: the fixed model's delay is "
                                      f"`{node}.dead_time` = {dead_time_steps * h!r} s (use "
@@ -183,7 +183,7 @@ def read_trace(path: str | os.PathLike, h: float) -> list[int]:
                                  "(a number, or lost)") from None
         if not math.isfinite(v) or v < 0:
             raise ParameterError(f"`delay_trace` {p} line {i}: {cell!r} must be >= 0 s")
-        out.append(whole_periods(f"delay_trace line {i}", v, h, minimum=0))
+        out.append(whole_periods(f"delay_trace {p} line {i}", v, h, minimum=0))
     if not out:
         raise ParameterError(f"`delay_trace` {p}: no rows after the header")
     return out
@@ -194,7 +194,7 @@ def write_trace(path: str | os.PathLike, delays_s, lost) -> Path:
     p = Path(path)
     with p.open("w", newline="") as fh:
         fh.write(TRACE_HEADER + "\n")
-        for d, gone in zip(delays_s, lost):
+        for d, gone in zip(delays_s, lost, strict=True):
             fh.write("lost\n" if gone else f"{float(d)!r}\n")
     return p
 

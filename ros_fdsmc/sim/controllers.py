@@ -82,6 +82,10 @@ def make_controller(scenario: Scenario) -> SlaveController:
     if cfg.assumed_dead_time is not None and steps > 0:
         steps = whole_periods("assumed_dead_time", cfg.assumed_dead_time,
                               scenario.control_period, minimum=0)
+    bounds = None
+    if cfg.delay_min is not None and steps > 0:
+        bounds = (whole_periods("delay_min", cfg.delay_min, scenario.control_period),
+                  whole_periods("delay_max", cfg.delay_max, scenario.control_period))
     return FDSMCController(cfg, scenario.control_period, scenario.reference, scenario.master_pd,
                            model=NOMINAL, master_model=scenario.master.params,
-                           delay_steps=steps)
+                           delay_steps=steps, delay_bounds=bounds)
