@@ -37,3 +37,54 @@ def test_bad_input_exits_2_with_one_line(args, needle):
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], r.stderr
+
+
+@pytest.mark.parametrize("args,needle", [
+    (["--delay-model", "uniform", "--delay-min", "0.02", "--delay-max", "0.01"],
+     "`relay_slave.delay_min` = 0.02 s must be <= `relay_slave.delay_max` = 0.01 s"),
+    (["--delay-model", "uniform", "--delay-min", "0.0105", "--delay-max", "0.02"],
+     "`relay_slave.delay_min` = 0.0105 s must be a whole number"),
+    (["--delay-loss", "1.0"], "`relay_slave.delay_loss` = 1.0 must be a probability in [0, 1)"),
+    (["--delay-loss", "-0.1"], "`relay_slave.delay_loss` = -0.1 must be a probability"),
+    (["--delay-model", "trace"], "`relay_slave.delay_trace` is required"),
+    (["--delay-model", "trace", "--delay-trace", "/no/such.csv"], "cannot read"),
+    (["--delay-model", "fixed", "--delay-max", "0.02"], "the fixed model's delay is"),
+    (["--delay-seed", "-1"], "`relay_slave.delay_seed` = -1 must be a whole number >= 0"),
+])
+def test_bad_delay_model_exits_2_with_one_line(args, needle):
+    """Bad delay-model parameters (issue #12): exit 2, one line naming the parameter."""
+    r = cli("simulate", "--quiet", "--duration", "0.05", *args)
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0], r.stderr
+
+
+@pytest.mark.parametrize("body,needle", [
+    ("delay\n0.01\n", "first line must be the header 'delay_s'"),
+    ("delay_s\n0.01\nabc\n", "line 3: 'abc' is not a delay"),
+    ("delay_s\n0.0105\n", "line 2"),
+    ("delay_s\n-0.01\n", "must be >= 0 s"),
+    ("delay_s\n", "no rows after the header"),
+])
+def test_malformed_trace_exits_2(tmp_path, body, needle):
+    """A malformed trace file: exit 2, one line naming the file and the line."""
+    f = tmp_path / "t.csv"
+    f.write_text(body)
+    r = cli("simulate", "--quiet", "--duration", "0.05", "--delay-model", "trace",
+            "--delay-trace", str(f))
+    assert r.returncode == 2
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and needle in lines[0] and "delay_trace" in lines[0], r.stderr
+
+
+def test_delay_flags_reach_the_run(tmp_path):
+    """--delay-* set the slave relay's model: the JSON reports it, and a uniform run differs
+    from the fixed one (seeded: two identical invocations print identical RMSEs)."""
+    base = ["simulate", "--quiet", "--json", "--duration", "1", "--controller", "pd"]
+    jit = ["--delay-model", "uniform", "--delay-min", "0.010", "--delay-max", "0.020",
+           "--delay-loss", "0.05", "--delay-seed", "3"]
+    a, b, f = (json.loads(cli(*base, *x).stdout) for x in (jit, jit, []))
+    assert a["slave_delay"] == {"delay_model": "uniform", "delay_min": 0.01, "delay_max": 0.02,
+                                "delay_loss": 0.05, "delay_seed": 3, "delay_trace": ""}
+    assert a["rmse"] == b["rmse"] and a["rmse"] != f["rmse"]
+    assert f["slave_delay"]["delay_model"] == "fixed"
