@@ -178,7 +178,8 @@ def _long_functions(path: Path) -> list[str]:
             skip = set(range(body[0].lineno, body[0].end_lineno + 1))
         n = _code_lines(lines, node.lineno, node.end_lineno, skip)
         if n > MAX_FUNCTION_LINES:
-            out.append(f"{path}:{node.lineno} {node.name}: {n} lines")
+            where = path.relative_to(ROOT.parent) if path.is_relative_to(ROOT.parent) else path
+            out.append(f"{where}:{node.lineno} {node.name}: {n} lines")
     return out
 
 

@@ -55,3 +55,31 @@ def test_fdsmc_meets_the_jitter_target():
     sc.controller["params"].update(delay_min=0.010, delay_max=0.020)
     m = sync_metrics(simulate(sc))
     assert not m["diverged"] and m["rmse"]["5-20"]["link2"] <= 1e-4
+
+
+def test_robustness_table_and_section(tmp_path):
+    """The table generator on a 1 s, two-cell grid: rows carry the metrics; the reproduce
+    section writes its files and the Markdown names both cells (values are the runs')."""
+    from types import SimpleNamespace
+
+    from ros_fdsmc.analysis import robustness_report as rr
+    from ros_fdsmc.analysis.robustness import robustness_markdown, robustness_table
+
+    rows = robustness_table(6.0, workers=1, controllers=(("fdsmc", "fdsmc", True),),
+                            scenarios=("sync-nominal",), ranges=((15, 15), (10, 20)),
+                            losses=(0.05,))
+    assert [r["range_ms"] for r in rows] == [[15, 15], [10, 20]]
+    assert all(0 < r["rmse2_5_20"] < 1e-3 and r["tv_per_s"] > 0 for r in rows)
+    md = robustness_markdown(rows)
+    assert "| fdsmc | 15–15 |" in md and "| fdsmc | 10–20 |" in md
+    grid = {"controllers": (("pd", "pd", False),), "scenarios": ("sync-nominal",),
+            "ranges": ((15, 15),), "losses": (0.0,)}
+    old = rr.DEMO_GRID
+    rr.DEMO_GRID = grid
+    try:
+        ctx = SimpleNamespace(out=tmp_path, demo=True, summary={})
+        title, text = rr.robustness_section(ctx)
+    finally:
+        rr.DEMO_GRID = old
+    assert "uncertain delay" in title and "| pd | 15–15 |" in text
+    assert (tmp_path / "robustness.json").exists() and "robustness" in ctx.summary
