@@ -198,8 +198,10 @@ class FDSMCController:
             # the horizon: the applied command's mean age, rounded down (measured better than
             # rounding to nearest: docs/controller.md, uncertain delay)
             self.delay_steps = max(1, int(effective_age(lo, hi)))
-            self._flight_depth = hi + 10  # also older applied commands (losses)
-            self._weights = arrival_weights(lo, hi, self._flight_depth, self.delay_steps)
+            D = self._flight_depth = hi + 4  # also older applied commands (losses)
+            W = arrival_weights(lo, hi, D, self.delay_steps)
+            # only the commands newer than the applied one (age c* .. 1) and the held torque
+            self._weights = [W[c][:, max(D - c, 0):] for c in range(D + 2)]
         self.events = {"rejected_samples": 0}
         c = config
         if c.integer:
@@ -359,8 +361,9 @@ class FDSMCController:
             if flight[i] == effort:
                 cstar = D - i
                 break
-        flight.append(effort)
-        return (self._weights[cstar] @ np.array(flight)).tolist()
+        tail = flight[max(D - cstar, 0):]
+        tail.append(effort)
+        return (self._weights[cstar] @ np.array(tail)).tolist()
 
 
 def _taylor(x, a, j, L):
