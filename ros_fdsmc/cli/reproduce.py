@@ -187,7 +187,7 @@ def master_slave(ctx: ReportContext) -> None:
 
 def controller_comparison(ctx: ReportContext) -> None:
     """3. The controller comparison table (reference simulation; docs/controller.md)."""
-    from ros_fdsmc.sim.compare import VARIANTS, controller_table, table_markdown
+    from ros_fdsmc.analysis.compare import VARIANTS, controller_table, table_markdown
 
     variants = VARIANTS if not ctx.demo else tuple(v for v in VARIANTS
                                                    if v[1] in ("pd", "paper", "fdsmc", "smc")
@@ -222,12 +222,20 @@ def chaos_summary(ctx: ReportContext) -> None:
 
 #: The sections of the reproduction, in order; a feature adds its section by appending a
 #: function ``section(ctx: ReportContext) -> None`` here.
+def delay_robustness(ctx: ReportContext) -> None:
+    """Uncertain delay: jitter and loss on the slave's relay, per controller (issue #12)."""
+    from ros_fdsmc.analysis.robustness_report import robustness_section
+
+    ctx.sections.append(robustness_section(ctx))
+
+
 SECTIONS: list[Callable[[ReportContext], None]] = [
     chaos_one_robot,
     chaos_bifurcation,
     chaos_benettin,
     master_slave,
     controller_comparison,
+    delay_robustness,
     chaos_summary,
 ]
 
@@ -236,9 +244,9 @@ def _master_slave(scen: str, duration: float, out: Path, use_graph: bool):
     """Run one master-slave scenario through the node graph, recorded as a bag, and load the
     bag back (the analysis then reads exactly what was recorded); else the reference."""
     from ros_fdsmc.cli.common import ProgressLine
-    from ros_fdsmc.control.factory import controller_config
     from ros_fdsmc.errors import FdsmcError
     from ros_fdsmc.sim import build_scenario, simulate
+    from ros_fdsmc.sim.controllers import controller_config
 
     sc = build_scenario(scen, duration=duration, controller=controller_config("fdsmc"))
     if use_graph:

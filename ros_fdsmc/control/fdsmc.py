@@ -29,7 +29,11 @@ forward Euler, ``T_k = T_{k-1} + h dT/dt_k``.
 
 Dead-time compensation (``compensation='predictor'``): the slave state ``L`` ahead is
 predicted by integrating the nominal model over the controller's own commands still in flight,
-and the master's by a Taylor expansion; the law then acts on the predicted error.
+and the master's by a Taylor expansion; the law then acts on the predicted error. When the
+controller is told delay bounds ``d_min < d_max`` (uncertain delay, newest-arrival rule), the
+torques over the horizon are their expectation given which command the slave's ``effort``
+shows applied (:mod:`ros_fdsmc.control.arrival`) and the horizon is the mean age of the
+applied command (:func:`~ros_fdsmc.control.arrival.effective_age`).
 """
 
 from __future__ import annotations
@@ -39,6 +43,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from ros_fdsmc.control.arrival import arrival_weights, effective_age
 from ros_fdsmc.control.base import JointSample
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
@@ -89,6 +94,10 @@ class FDSMCConfig:
     assumed_dead_time : float or None
         Dead time (s) the predictor assumes; ``None`` = the slave's configured dead time. Set
         it to study a mismatch between the model's and the true delay.
+    delay_min, delay_max : float or None
+        Delay bounds (s) the controller is told (uncertain delay); ``None`` = unknown. With
+        ``delay_min < delay_max`` the predictor works over the newest-arrival rule (module
+        docstring) and ``assumed_dead_time`` is not used.
     integer : bool
         Integer-order DSMC: the fractional order goes to its integer limit, ``S = K_p e +
         K_d de + K_f dde`` and ``e3 = -(K_p/K_f) de - (K_d/K_f) dde - (K_s/K_f) sw(S)`` (in the
@@ -109,6 +118,8 @@ class FDSMCConfig:
     method: str = "fast"
     integer: bool = False
     assumed_dead_time: float | None = None
+    delay_min: float | None = None
+    delay_max: float | None = None
 
     def __post_init__(self) -> None:
         choice("surface", self.surface, SURFACES)
@@ -121,9 +132,13 @@ class FDSMCConfig:
         object.__setattr__(self, "lam", in_open_interval("lam", self.lam, 0.0, 1.0))
         object.__setattr__(self, "activation_time",
                            non_negative("activation_time", self.activation_time))
-        if self.assumed_dead_time is not None:
-            object.__setattr__(self, "assumed_dead_time",
-                               non_negative("assumed_dead_time", self.assumed_dead_time))
+        for name in ("assumed_dead_time", "delay_min", "delay_max"):
+            if getattr(self, name) is not None:
+                object.__setattr__(self, name, non_negative(name, getattr(self, name)))
+        if (self.delay_min is None) != (self.delay_max is None) or (
+                self.delay_min is not None and self.delay_min > self.delay_max):
+            raise ParameterError(f"`delay_min` = {self.delay_min!r}, `delay_max` = "
+                                 f"{self.delay_max!r}: give both, delay_min <= delay_max")
 
     def as_dict(self) -> dict:
         """Plain dict of every field."""
@@ -159,19 +174,34 @@ class FDSMCController:
     delay_steps : int
         Dead time (periods) between this controller's output and the slave's joints (for the
         predictor).
+    delay_bounds : (int, int), optional
+        Delay bounds (periods) the controller is told; with ``d_min < d_max`` the predictor
+        uses the newest-arrival rule over its commands in flight.
     """
 
     diagnostic_labels = ("surface1", "surface2", "dT1", "dT2")
 
     def __init__(self, config: FDSMCConfig, h: float, reference: ReferenceTrajectory,
                  pd: PDGains, model: RobotParams = NOMINAL, master_model: RobotParams = NOMINAL,
-                 delay_steps: int = 0) -> None:
+                 delay_steps: int = 0, delay_bounds: tuple[int, int] | None = None) -> None:
         self.cfg = config
         self.h = positive("control_period", h)
         self.ref, self.pd = reference, pd
         self.c_hat = model.coeffs
         self.c_m = master_model.coeffs
         self.delay_steps = delay_steps
+        self._flight_depth = delay_steps
+        self._weights = None
+        if (delay_bounds is not None and delay_bounds[0] < delay_bounds[1] and delay_steps > 0
+                and config.compensation != "none"):
+            lo, hi = delay_bounds
+            # the horizon: the applied command's mean age, rounded down (measured better than
+            # rounding to nearest: docs/controller.md, uncertain delay)
+            self.delay_steps = max(1, int(effective_age(lo, hi)))
+            D = self._flight_depth = hi + 4  # also older applied commands (losses)
+            W = arrival_weights(lo, hi, D, self.delay_steps)
+            # only the commands newer than the applied one (age c* .. 1) and the held torque
+            self._weights = [W[c][:, max(D - c, 0):] for c in range(D + 2)]
         self.events = {"rejected_samples": 0}
         c = config
         if c.integer:
@@ -202,7 +232,7 @@ class FDSMCController:
         self._prev_acc_m: tuple[float, float] | None = None
         self._prev_dq_s: tuple[float, float] | None = None
         self._diag = (0.0, 0.0, 0.0, 0.0)
-        self._flight = DelayLine(self.delay_steps)
+        self._flight = DelayLine(self._flight_depth)
 
     @property
     def diagnostics(self) -> tuple[float, ...]:
@@ -232,17 +262,20 @@ class FDSMCController:
 
     def _step(self, k: int, t: float, m: JointSample, s: JointSample) -> tuple[float, float]:
         h = self.h
-        # master acceleration from its model and the torque its joints felt (left limit at t)
+        # Eq. 17, 19-22: master acceleration from its model and the torque its joints felt
+        # (left limit at t); its jerk theta_m''' (Eq. 23) by a backward difference
         am = acceleration(m[1], m[2], m[3], m[4], m[5], self.c_m)
         jm = ((am[0] - self._prev_acc_m[0]) / h, (am[1] - self._prev_acc_m[1]) / h
               ) if self._prev_acc_m is not None else (0.0, 0.0)
         self._prev_acc_m = am
+        # slave acceleration dd theta_s (Eq. 23's M^-1 (T - h)): measured or from the model
         if self.cfg.slave_accel == "difference":
             a_s = ((s[2] - self._prev_dq_s[0]) / h, (s[3] - self._prev_dq_s[1]) / h
                    ) if self._prev_dq_s is not None else (0.0, 0.0)
         else:
             a_s = acceleration(s[1], s[2], s[3], s[4], s[5], self.c_hat)
         self._prev_dq_s = (s[2], s[3])
+        # before t_a: the robot's own PD (Fig. 1b); T starts from the torque commanded there
         if not self._active:
             if t + 1e-12 < self.cfg.activation_time:
                 return pd_torque(t, s[:4], self.ref, self.pd)
@@ -250,13 +283,16 @@ class FDSMCController:
             self._T = self._out if k > 0 else (0.0, 0.0)
         xs = (s[0], s[1], s[2], s[3])
         xm = (m[0], m[1], m[2], m[3])
+        # dead-time compensation (not in the paper: it assumes tau(t - L) designed at once)
         if self.cfg.compensation != "none" and self.delay_steps > 0:
             xs, a_s = self._predict_slave(xs, a_s, (s[4], s[5]))
             xm, am = _taylor(xm, am, jm, self.delay_steps * h)
+        # Eq. 8: tracking error e = y - x (slave minus master) and its derivatives
         e = (xs[0] - xm[0], xs[1] - xm[1])
         de = (xs[2] - xm[2], xs[3] - xm[3])
         dde = (a_s[0] - am[0], a_s[1] - am[1])
         c = self.cfg
+        # Eq. 9 / Eq. 24 integrated: the fractional sliding surface S (paper or position form)
         fr = self._op_s.update(np.array([de[0], de[1], dde[0], dde[1]]))
         if c.surface == "position":
             S = (c.K_p * e[0] + c.K_d * fr[0] + c.K_f * fr[2],
@@ -264,10 +300,12 @@ class FDSMCController:
         else:
             S = (c.K_p * de[0] + c.K_d * fr[0] + c.K_f * fr[2],
                  c.K_p * de[1] + c.K_d * fr[1] + c.K_f * fr[3])
+        # Eq. 12-13: the reaching law's switch, sgn(S) or its boundary-layer sat(S / phi)
         if c.switch == "sgn":
             sw = (_sgn(S[0]), _sgn(S[1]))
         else:
             sw = (_sat(S[0] / c.phi), _sat(S[1] / c.phi))
+        # Eq. 10 + 12 via Table 1: the error jerk e3 (Eq. 14's bracket, divided by K_f)
         lw = self._op_law.update(np.array([de[0], de[1], sw[0], sw[1]]))
         if c.surface == "position":
             pterm = (lw[0], lw[1])  # D^-lam de
@@ -275,12 +313,14 @@ class FDSMCController:
             pterm = tuple(self._op_p.update(np.array(de)))  # D^(1-lam) de
         e3 = (-self._kp * pterm[0] - self._kd * dde[0] - self._ks * lw[2],
               -self._kp * pterm[1] - self._kd * dde[1] - self._ks * lw[3])
+        # Eq. 14 / 23: dT/dt = M^ (theta_m''' + e3) + dM^/dt dd theta_s + dh^/dt
         j1, j2 = jm[0] + e3[0], jm[1] + e3[1]
         M11, M12, M22 = mass_matrix(xs[1], self.c_hat)
         dM11, dM12, _ = mass_matrix_rate(xs[1], xs[3], self.c_hat)
         dh = bias_torque_rate(xs[1], xs[2], xs[3], a_s[0], a_s[1], self.c_hat)
         dT1 = M11 * j1 + M12 * j2 + dM11 * a_s[0] + dM12 * a_s[1] + dh[0]
         dT2 = M12 * j1 + M22 * j2 + dM12 * a_s[0] + dh[1]
+        # 'control law is the integral of Eq. (14)': forward Euler from T(t_a)
         self._T = (self._T[0] + h * dT1, self._T[1] + h * dT2)
         self._diag = (S[0], S[1], dT1, dT2)
         return self._T
@@ -302,6 +342,8 @@ class FDSMCController:
         h = self.h
         q1, q2, v1, v2 = x
         flight = self._flight.pending()
+        if self._weights is not None:
+            flight = self._expected_torques(flight, effort)
         for u in flight:  # semi-implicit Euler, one model call per period
             b1, b2 = acceleration(q2, v1, v2, u[0] + o1, u[1] + o2, self.c_hat)
             v1, v2 = v1 + h * b1, v2 + h * b2
@@ -310,6 +352,18 @@ class FDSMCController:
         last = flight[-1] if flight else self._out
         a = acceleration(x[1], x[2], x[3], last[0], last[1], self.c_hat)
         return x, a
+
+    def _expected_torques(self, flight, effort):
+        """Expected applied torque over the horizon (newest-arrival rule, known bounds)."""
+        D = len(flight)
+        cstar = D + 1  # age of the command applied at k - 1: found by its value
+        for i in range(D - 1, -1, -1):
+            if flight[i] == effort:
+                cstar = D - i
+                break
+        tail = flight[max(D - cstar, 0):]
+        tail.append(effort)
+        return (self._weights[cstar] @ np.array(tail)).tolist()
 
 
 def _taylor(x, a, j, L):

@@ -136,7 +136,7 @@ class GraphOptions:
 
     def build_scenario(self) -> Scenario:
         """The scenario every node will build (validated here first)."""
-        from ros_fdsmc.control.factory import controller_config
+        from ros_fdsmc.sim.controllers import controller_config
 
         return build_scenario(self.scenario, param_files=list(self.params),
                               duration=self.duration, L=self.L,

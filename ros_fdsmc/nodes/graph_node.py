@@ -22,14 +22,13 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 from std_msgs.msg import UInt64
 
-from ros_fdsmc.control.factory import controller_config
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.lockstep import history_depth
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
 from ros_fdsmc.nodes.qos import latest_qos
 from ros_fdsmc.nodes.topology import DEFAULT_WINDOW
-from ros_fdsmc.sim.reference import slave_delay_steps
-from ros_fdsmc.sim.scenario import Scenario, build_scenario
+from ros_fdsmc.sim.controllers import controller_config
+from ros_fdsmc.sim.scenario import Scenario, build_scenario, slave_delay_steps
 
 EXECUTORS = ("events", "single")
 

@@ -93,7 +93,7 @@ def published_topics(sc: Scenario) -> dict[str, list[tuple[str, str]]]:
     header, ``data[0] = k`` of the Float64MultiArrays, the Clock's own time.
     ``/<node>/rejected`` counters are not data and are not recorded.
     """
-    from ros_fdsmc.control.factory import make_controller
+    from ros_fdsmc.sim.controllers import make_controller
 
     nodes = {spec.name for spec in nodes_for(sc)}
     with_diag = sc.slave is not None and bool(tuple(make_controller(sc).diagnostic_labels))

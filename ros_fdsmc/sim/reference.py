@@ -7,7 +7,8 @@ One control period ``k -> k + 1`` (``t_k = k h``), in this order, exactly as the
 2. the master's PD computes its command ``u_m[k]`` from ``x_m[k]``; the slave controller computes
    ``u_s[k]`` from both samples;
 3. each delay line releases the command of sample ``k - d`` (zero for ``k < d``): that torque is
-   held at the joints over ``[t_k, t_{k+1})``;
+   held at the joints over ``[t_k, t_{k+1})``; with an uncertain slave delay
+   (:mod:`ros_fdsmc.core.delay_model`) the slave's line applies the newest command arrived;
 4. RK4 advances each robot over the period with that held torque.
 
 The same functions (:mod:`ros_fdsmc.core`) run inside the graph's nodes, so graph and reference
@@ -22,26 +23,15 @@ from collections.abc import Callable
 import numpy as np
 
 from ros_fdsmc.control.base import SlaveController
-from ros_fdsmc.control.factory import make_controller
 from ros_fdsmc.core.delay import DelayLine
+from ros_fdsmc.core.delay_model import make_line
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.sim.result import RobotTrace, SimResult
 from ros_fdsmc.sim.scenario import Scenario
 
 Progress = Callable[[int, int], None]
-
-
-def slave_delay_steps(scenario: Scenario) -> int:
-    """Delay-line depth between the slave controller and the slave's joints.
-
-    ``through-relay`` (default): the slave's dead time. ``at-actuator``: zero — the paper's
-    assumption that the torque at the joints, ``T_s``, is what the controller designs.
-    """
-    assert scenario.slave is not None
-    if scenario.controller.get("delay_placement", "through-relay") == "at-actuator":
-        return 0
-    return scenario.slave.delay_steps
 
 
 def simulate(scenario: Scenario, controller: SlaveController | None = None,
@@ -72,7 +62,7 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
     if s is not None:
         ctrl = controller if controller is not None else make_controller(scenario)
         cs = s.params.coeffs
-        line_s = DelayLine(slave_delay_steps(scenario))
+        line_s = make_line(scenario.slave_delay, n)
         xs = (0.0, 0.0, 0.0, 0.0)
         es = (0.0, 0.0)
     for k in range(n + 1):
@@ -102,7 +92,7 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
                      slave=_trace(rec_s) if s is not None else None,
                      diagnostics=diag_arr, diagnostic_labels=labels,
                      scenario=scenario.to_dict(),
-                     events=dict(getattr(ctrl, "events", {})) if s is not None else {})
+                     events=dict(ctrl.events) if s is not None else {})
 
 
 def _trace(rows: list[tuple[float, ...]]) -> RobotTrace:
