@@ -10,15 +10,12 @@ import dataclasses
 import json
 from collections.abc import Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import yaml
 
 from ros_fdsmc.bag.typestore import jazzy_typestore
 from ros_fdsmc.errors import ParameterError
-
-if TYPE_CHECKING:
-    from ros_fdsmc.bag.writer import BagWriter
 
 #: Topic, type and ``custom_data`` key of the stored run configuration.
 RUN_CONFIG_TOPIC = "/run_config"
@@ -49,7 +46,7 @@ def run_config_json(config: Mapping[str, Any]) -> str:
 
 
 def write_run_config(
-    writer: BagWriter,
+    writer: Any,
     config: Mapping[str, Any],
     stamp_ns: int = 0,
     *,
@@ -63,8 +60,8 @@ def write_run_config(
 
     Parameters
     ----------
-    writer : BagWriter
-        An open writer.
+    writer : ros_fdsmc.bag.writer.BagWriter
+        An open writer (not imported here: the writer module imports this one).
     config : mapping
         JSON-serialisable configuration (dataclasses, tuples and numpy values are converted).
     stamp_ns : int
