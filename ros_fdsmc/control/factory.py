@@ -5,6 +5,7 @@
 ``fdsmc``   FDSMC, the project's configuration (position surface, documented gains)
 ``smc``     classic SMC with sgn; ``smc-bl`` the same with a boundary layer
 ``dsmc``    integer-order dynamic SMC (the ``fdsmc`` law at integer order)
+``afdsmc``  adaptive FDSMC: the model of the law and the predictor identified online
 
 Gains can be overridden from the ``controller`` block of a parameter file
 (``controller: ros__parameters: {K_p: ..., lam: ...}``).
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ros_fdsmc.control.afdsmc import AFDSMC, AFDSMCConfig, AFDSMCController, afdsmc_config_from
 from ros_fdsmc.control.base import SlaveController
 from ros_fdsmc.control.fdsmc import PAPER, PROJECT, FDSMCConfig, FDSMCController, config_from
 from ros_fdsmc.control.pd import PDSlaveController
@@ -22,7 +24,7 @@ from ros_fdsmc.core.robot import NOMINAL
 from ros_fdsmc.core.validate import choice, whole_periods
 from ros_fdsmc.errors import ParameterError
 
-CONTROLLERS = ("fdsmc", "paper", "pd", "smc", "smc-bl", "dsmc")
+CONTROLLERS = ("fdsmc", "paper", "pd", "smc", "smc-bl", "dsmc", "afdsmc")
 DELAY_PLACEMENTS = ("through-relay", "at-actuator")
 #: Keys of the controller block handled by the scenario, not by the controller's config.
 _SCENARIO_KEYS = {"type", "delay_placement"}
@@ -34,6 +36,8 @@ def preset(kind: str, delay_placement: str) -> FDSMCConfig | SMCConfig | None:
         return PAPER
     if kind == "fdsmc":
         return PROJECT
+    if kind == "afdsmc":
+        return AFDSMC
     if kind == "dsmc":
         return replace(PROJECT, integer=True)
     if kind == "smc":
@@ -60,6 +64,8 @@ def resolved_config(scenario) -> FDSMCConfig | SMCConfig | None:
         if overrides:
             raise ParameterError(f"controller 'pd' takes no parameters; got {sorted(overrides)}")
         return None
+    if isinstance(base, AFDSMCConfig):
+        return afdsmc_config_from(base, overrides)
     if isinstance(base, FDSMCConfig):
         return config_from(base, overrides)
     known = set(base.__dataclass_fields__)
@@ -82,6 +88,6 @@ def make_controller(scenario) -> SlaveController:
     if cfg.assumed_dead_time is not None and steps > 0:
         steps = whole_periods("assumed_dead_time", cfg.assumed_dead_time,
                               scenario.control_period, minimum=0)
-    return FDSMCController(cfg, scenario.control_period, scenario.reference, scenario.master_pd,
-                           model=NOMINAL, master_model=scenario.master.params,
-                           delay_steps=steps)
+    cls = AFDSMCController if isinstance(cfg, AFDSMCConfig) else FDSMCController
+    return cls(cfg, scenario.control_period, scenario.reference, scenario.master_pd,
+               model=NOMINAL, master_model=scenario.master.params, delay_steps=steps)

@@ -18,7 +18,8 @@ time derivative of a momentum-like term plus a velocity term, ``Y pi = d/dt (W p
 
 (``W pi = M dtheta``, the generalised momentum). Integrated over one control period with the
 torque held (zero-order hold), ``W(x_{k+1}) pi - W(x_k) pi + int N pi dt = h tau_k``: exact
-in ``W``, the integral of ``N`` by the trapezoidal rule (error ``O(h^3)`` per period).
+in ``W`` and in the friction terms (``int dtheta dt`` is the change of ``theta``), the one
+Coriolis term of ``N`` by the trapezoidal rule (error ``O(h^3)`` per period).
 
 Every function takes Python floats or numpy arrays (any common shape); rows are returned as
 tuples of five entries each.
@@ -81,20 +82,25 @@ def period_regressor(x0: tuple, x1: tuple, h: float, xp: ModuleType = math
                      ) -> tuple[Row, Row]:
     """Regressor of one control period: ``Phi pi = int_{t_k}^{t_k + h} tau dt`` (N*m*s).
 
-    ``Phi = W(x1) - W(x0) + h/2 (N(x0) + N(x1))`` for the states ``x0``, ``x1`` =
-    ``(theta1, theta2, dtheta1, dtheta2)`` at the period's ends (trapezoidal rule on ``N``).
-    With the torque held over the period the right-hand side is ``h tau_k``.
+    ``Phi = W(x1) - W(x0) + int N dt`` for the states ``x0``, ``x1`` =
+    ``(theta1, theta2, dtheta1, dtheta2)`` at the period's ends. The friction columns of
+    ``int N dt`` are exact (``int dtheta_i dt = theta_i(x1) - theta_i(x0)``); the one
+    remaining term, ``int sin th2 dth1 (dth1 + dth2) dt`` (beta, row 2), uses the trapezoidal
+    rule (error ``O(h^3)``). With the torque held over the period the right-hand side is
+    ``h tau_k``.
     """
     w0 = momentum_regressor(x0[1], x0[2], x0[3], xp)
     w1 = momentum_regressor(x1[1], x1[2], x1[3], xp)
-    n0 = velocity_regressor(x0[1], x0[2], x0[3], xp)
-    n1 = velocity_regressor(x1[1], x1[2], x1[3], xp)
-    hh = 0.5 * h
-    return tuple(tuple(w1[i][j] - w0[i][j] + hh * (n0[i][j] + n1[i][j]) for j in range(5))
-                 for i in range(2))  # type: ignore[return-value]
+    q0 = xp.sin(x0[1]) * x0[2] * (x0[2] + x0[3])
+    q1 = xp.sin(x1[1]) * x1[2] * (x1[2] + x1[3])
+    r1 = tuple(w1[0][j] - w0[0][j] for j in range(5))
+    r2 = tuple(w1[1][j] - w0[1][j] for j in range(5))
+    z = r1[4]
+    return ((r1[0], r1[1], r1[2], x1[0] - x0[0] + z, z),
+            (r2[0], r2[1], r2[2] + 0.5 * h * (q0 + q1), z, x1[1] - x0[1] + z))
 
 
 def apply(rows: tuple[Row, Row], pi: tuple) -> tuple[Num, Num]:
     """``rows @ pi`` for a (2, 5) regressor of floats or arrays."""
-    return (sum(r * p for r, p in zip(rows[0], pi)),
-            sum(r * p for r, p in zip(rows[1], pi)))
+    return (sum(r * p for r, p in zip(rows[0], pi, strict=True)),
+            sum(r * p for r, p in zip(rows[1], pi, strict=True)))

@@ -1,0 +1,319 @@
+"""Adaptive FDSMC (``afdsmc``): the FDSMC whose model is identified online.
+
+The law and the dead-time predictor of :class:`~ros_fdsmc.control.fdsmc.FDSMCController` use
+the model's five base parameters ``pi = (J1, J2, beta, D1, D2)``
+(:mod:`ros_fdsmc.core.regressor`). Here they are the current estimate ``pi^``, updated every
+sample from what a real controller knows:
+
+* the slave's measured state ``x_k = (theta, dtheta)`` at every sample (never differentiated);
+* its own commands, and the torque applied over ``[t_{k-1}, t_k)`` = the command it sent
+  ``d`` samples before (``d`` = the dead time it assumes).
+
+Estimator (filtered integral form, recursive least squares with forgetting)
+---------------------------------------------------------------------------
+Over one period the model integrates exactly to ``Phi_k pi = h tau_{k-1-d}`` with
+``Phi_k = W(x_k) - W(x_{k-1}) + h/2 (N(x_{k-1}) + N(x_k))`` (generalised momentum ``W pi =
+M dtheta`` and velocity terms ``N``; :func:`~ros_fdsmc.core.regressor.period_regressor`). Both
+sides are low-pass filtered, ``z_k = a z_{k-1} + (Phi_k, h tau)`` with ``a = exp(-h / T_f)``
+(any linear combination of exact equations is exact; the filter turns a one-period equation,
+whose signal ``h tau`` is 1000x below its velocity noise, into one over ~``T_f``). The
+filtered pair feeds a two-output RLS in parameters normalised by the nominal ones, with
+exponential forgetting ``lam_f`` and a covariance bounded by ``p_max`` (no wind-up); the update
+is frozen while the filtered regressor is below ``excitation`` (robot at rest: no
+information). The model the law and the predictor use is the RLS estimate projected on
+physical values: each parameter in ``[bound_low, bound_high] x nominal`` and ``beta^2 <= 3/4
+J1 J2`` (true of every robot of Eq. 22, and keeps ``M^`` positive definite: ``det M^ >= J1 J2
+/ 4``). The RLS itself runs unprojected: clipping its state during the first violent
+transient biased it by 1.5 % for seconds (measured), since its covariance does not know
+the clip; the unconstrained RLS estimate is the least-squares solution of exact equations.
+Both start at the nominal model.
+
+Prediction through the dead time
+--------------------------------
+The slave state ``d`` periods ahead is the estimated model integrated (explicit midpoint or
+RK4, one step per period) over the commands in flight, plus a torque offset: the
+filtered equation residual ``(y_f - Phi_f pi^) / (h / (1 - a))`` (N*m), the part of the
+applied torque the current model does not explain (``disturbance=True``). With ``pi^ = pi``
+the prediction is exact, and the remaining error is the law's own tracking error of the
+predicted error, set by the gains (the ``AFDSMC`` preset is retuned for it; see
+docs/controller.md, "Adaptive FDSMC").
+
+Measurement noise (``noise_theta``, ``noise_dtheta``, rad and rad/s, seeded by
+``noise_seed``) can be added to the slave's sample as the controller sees it, to study
+sensor noise; the draw order is one 4-vector per sample, so graph and reference agree.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ros_fdsmc.control.fdsmc import FDSMCConfig, FDSMCController
+from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
+from ros_fdsmc.core.regressor import BASE_NAMES, period_regressor
+from ros_fdsmc.core.robot import NOMINAL, RobotParams, acceleration
+from ros_fdsmc.core.validate import choice, in_open_interval, non_negative, positive, positive_int
+from ros_fdsmc.errors import ParameterError
+
+
+@dataclass(frozen=True)
+class AFDSMCConfig(FDSMCConfig):
+    """The FDSMC's options (:class:`FDSMCConfig`) and the estimator's.
+
+    Parameters
+    ----------
+    filter_time : float
+        ``T_f`` (s) of the regressor/torque low-pass filter (> 0).
+    forgetting : float
+        RLS forgetting factor per sample, in (0, 1]; memory ``~h / (1 - forgetting)``.
+    p0 : float
+        Initial covariance of the normalised parameters (> 0).
+    p_max : float
+        Bound on the trace of the covariance (no wind-up).
+    excitation : float
+        Freeze threshold (N*m) on the Frobenius norm of the filtered regressor (normalised
+        parameters, scaled by the filter's DC gain ``(1 - a) / h`` to N*m).
+    bound_low, bound_high : float
+        Physical box of each parameter, as multiples of the nominal one.
+    adapt : bool
+        ``False`` keeps the nominal model (the retuned FDSMC with the RK4 predictor).
+    disturbance : bool
+        Add the filtered torque residual to the predictor.
+    predictor : {'rk2', 'rk4'}
+        Integrator of the predictor, one step per period: explicit midpoint (default; as
+        accurate here, measured, at half the cost) or RK4 (the slave simulator's own
+        arithmetic: with ``pi^ = pi`` the prediction is then exact to the last bit).
+    update_every : int
+        RLS update every this many samples (the filters run every sample).
+    noise_theta, noise_dtheta : float
+        Standard deviation of the measurement noise on the slave's theta (rad) and dtheta
+        (rad/s) as the controller sees them (0 = none).
+    noise_seed : int
+        Seed of that noise.
+    """
+
+    K_p: float = 100.0
+    K_d: float = 2.0
+    K_f: float = 0.05
+    filter_time: float = 0.02
+    forgetting: float = 0.9995
+    p0: float = 1.0
+    p_max: float = 10.0
+    excitation: float = 0.01
+    bound_low: float = 0.02
+    bound_high: float = 10.0
+    adapt: bool = True
+    disturbance: bool = True
+    predictor: str = "rk2"
+    update_every: int = 5
+    noise_theta: float = 0.0
+    noise_dtheta: float = 0.0
+    noise_seed: int = 0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        for name in ("filter_time", "p0", "p_max", "bound_low", "bound_high"):
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
+        for name in ("excitation", "noise_theta", "noise_dtheta"):
+            object.__setattr__(self, name, non_negative(name, getattr(self, name)))
+        f = self.forgetting
+        if f != 1.0:
+            f = in_open_interval("forgetting", f, 0.0, 1.0)
+        object.__setattr__(self, "forgetting", f)
+        object.__setattr__(self, "update_every", positive_int("update_every",
+                                                               self.update_every))
+        choice("predictor", self.predictor, ("rk2", "rk4"))
+        if self.bound_low >= 1.0 or self.bound_high <= 1.0:
+            raise ParameterError(f"`bound_low` = {self.bound_low} must be < 1 and "
+                                 f"`bound_high` = {self.bound_high} > 1 (the nominal model "
+                                 "is the start)")
+        if self.noise_seed != int(self.noise_seed) or self.noise_seed < 0:
+            raise ParameterError(f"`noise_seed` = {self.noise_seed!r} must be an integer >= 0")
+        object.__setattr__(self, "noise_seed", int(self.noise_seed))
+
+
+#: The project's adaptive FDSMC (gains retuned for the exact predictor, docs/controller.md).
+AFDSMC = AFDSMCConfig()
+
+
+class AFDSMCController(FDSMCController):
+    """The adaptive FDSMC as a :class:`~ros_fdsmc.control.base.SlaveController`.
+
+    Same arguments as :class:`FDSMCController`; ``model`` is the starting estimate (the
+    nominal robot) and the scale of the physical bounds.
+    """
+
+    diagnostic_labels = (*FDSMCController.diagnostic_labels,
+                         *(f"{n}_hat" for n in BASE_NAMES), "dist1", "dist2")
+
+    def __init__(self, config: AFDSMCConfig, h: float, reference: ReferenceTrajectory,
+                 pd: PDGains, model: RobotParams = NOMINAL, master_model: RobotParams = NOMINAL,
+                 delay_steps: int = 0) -> None:
+        self._nominal = np.asarray(model.coeffs, dtype=float)
+        super().__init__(config, h, reference, pd, model=model, master_model=master_model,
+                         delay_steps=delay_steps)
+
+    def _reset_state(self) -> None:
+        super()._reset_state()
+        c = self.cfg
+        self._pn = np.ones(5)  # normalised estimate pi^ / pi_nominal
+        self._P = np.eye(5) * c.p0
+        self._phi_f = [0.0] * 10
+        self._y_f = (0.0, 0.0)
+        self._nominal_t = tuple(self._nominal.tolist())
+        self._alpha = math.exp(-self.h / c.filter_time)
+        self._dist = (0.0, 0.0)
+        self._n_id = 0
+        self._x_prev: tuple[float, float, float, float] | None = None
+        self._u_applied = (0.0, 0.0)  # torque over [t_k, t_{k+1}) (the oldest in flight)
+        self._rng = np.random.default_rng(c.noise_seed)
+        self.c_hat = tuple(self._nominal)
+
+    @property
+    def estimate(self) -> tuple[float, float, float, float, float]:
+        """``pi^ = (J1, J2, beta, D1, D2)`` now."""
+        return self.c_hat
+
+    @property
+    def diagnostics(self) -> tuple[float, ...]:
+        """``(S1, S2, dT1, dT2, J1^, J2^, beta^, D1^, D2^, dist1, dist2)`` of the last step."""
+        return (*self._diag, *self.c_hat, *self._dist)
+
+    def _step(self, k, t, m, s):
+        c = self.cfg
+        if c.noise_theta > 0.0 or c.noise_dtheta > 0.0:
+            n = self._rng.standard_normal(4)
+            s = (s[0] + c.noise_theta * n[0], s[1] + c.noise_theta * n[1],
+                 s[2] + c.noise_dtheta * n[2], s[3] + c.noise_dtheta * n[3], s[4], s[5])
+        x = (s[0], s[1], s[2], s[3])
+        if self._x_prev is not None:
+            self._identify(self._x_prev, x, self._u_applied)
+        self._x_prev = x
+        self._u_applied = self._flight.pending()[0] if self.delay_steps > 0 else None
+        out = super()._step(k, t, m, s)
+        if self._u_applied is None:  # no dead time: the command acts at once
+            self._u_applied = out
+        return out
+
+    def _identify(self, x0, x1, u) -> None:
+        """One filtered RLS step on the period ``[t_{k-1}, t_k)`` (``u`` applied over it)."""
+        c, h, a, nom = self.cfg, self.h, self._alpha, self._nominal_t
+        r1, r2 = period_regressor(x0, x1, h)
+        f = self._phi_f  # 10 floats: the two filtered rows, normalised parameters
+        self._phi_f = [a * f[j] + r1[j] * nom[j] for j in range(5)] + [
+            a * f[5 + j] + r2[j] * nom[j] for j in range(5)]
+        self._y_f = (a * self._y_f[0] + h * u[0], a * self._y_f[1] + h * u[1])
+        self._n_id += 1
+        if not (c.adapt or c.disturbance) or self._n_id % c.update_every:
+            return
+        g = (1.0 - a) / h  # filter DC gain: the filtered equation in N*m
+        F = np.array(self._phi_f).reshape(2, 5) * g
+        y = np.array(self._y_f) * g
+        if c.adapt and math.sqrt(float(np.sum(F * F))) > c.excitation:
+            P = self._P
+            PF = P @ F.T
+            S = np.eye(2) * c.forgetting + F @ PF
+            K = np.linalg.solve(S, PF.T).T
+            self._pn = self._pn + K @ (y - F @ self._pn)
+            P = P - K @ PF.T
+            if np.trace(P) < c.p_max * c.forgetting:
+                P = P / c.forgetting
+            self._P = 0.5 * (P + P.T)
+            used = _project(self._pn.copy(), c, self._nominal)
+            self.c_hat = tuple((used * self._nominal).tolist())
+        if c.disturbance:
+            r = y - F @ self._pn
+            self._dist = (float(r[0]), float(r[1]))
+
+    def _predict_slave(self, xs, a_s, effort):
+        """RK4 of the estimated model over the commands in flight, with the torque offset."""
+        o1, o2 = self._dist
+        cf = self.c_hat
+        flight = self._flight.pending()
+        integrate = _rk4_flight if self.cfg.predictor == "rk4" else _rk2_flight
+        x = integrate(xs, flight, o1, o2, cf, self.h)
+        last = flight[-1] if flight else self._out
+        return x, acceleration(x[1], x[2], x[3], last[0] + o1, last[1] + o2, cf)
+
+
+def _rk2_flight(x, flight, o1, o2, coeffs, h):
+    """Explicit midpoint rule (RK2), one step per period over ``flight`` (held torques plus
+    the offset ``o``); :func:`ros_fdsmc.core.robot.acceleration` inlined for speed."""
+    J1, J2, beta, D1, D2 = coeffs
+    JJ = J1 + J2
+    cos, sin = math.cos, math.sin
+    h2 = 0.5 * h
+    a, b, u, v = x
+    for w in flight:
+        t1, t2 = w[0] + o1, w[1] + o2
+        c, s = cos(b), sin(b)
+        M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
+        r1 = t1 + beta * (2.0 * u * v + v * v) * s - D1 * u
+        r2 = t2 - beta * u * u * s - D2 * v
+        det = M11 * J2 - M12 * M12
+        bm = b + h2 * v
+        um = u + h2 * (J2 * r1 - M12 * r2) / det
+        vm = v + h2 * (M11 * r2 - M12 * r1) / det
+        c, s = cos(bm), sin(bm)
+        M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
+        r1 = t1 + beta * (2.0 * um * vm + vm * vm) * s - D1 * um
+        r2 = t2 - beta * um * um * s - D2 * vm
+        det = M11 * J2 - M12 * M12
+        a, b = a + h * um, b + h * vm
+        u, v = u + h * (J2 * r1 - M12 * r2) / det, v + h * (M11 * r2 - M12 * r1) / det
+    return a, b, u, v
+
+
+def _rk4_flight(x, flight, o1, o2, coeffs, h):
+    """``rk4_period(..., substeps=1)`` chained over ``flight`` (the same arithmetic, inlined
+    for speed: the predictor is the controller's inner loop)."""
+    J1, J2, beta, D1, D2 = coeffs
+    JJ = J1 + J2
+    cos, sin = math.cos, math.sin
+    h2, h6 = 0.5 * h, h / 6.0
+
+    def acc(b, u, v, t1, t2):
+        c, s = cos(b), sin(b)
+        M11 = JJ + 2.0 * beta * c
+        M12 = J2 + beta * c
+        r1 = t1 + beta * (2.0 * u * v + v * v) * s - D1 * u
+        r2 = t2 - beta * u * u * s - D2 * v
+        det = M11 * J2 - M12 * M12
+        return (J2 * r1 - M12 * r2) / det, (M11 * r2 - M12 * r1) / det
+
+    a, b, u, v = x
+    for w in flight:
+        t1, t2 = w[0] + o1, w[1] + o2
+        p1, q1 = acc(b, u, v, t1, t2)
+        u2, v2 = u + h2 * p1, v + h2 * q1
+        p2, q2 = acc(b + h2 * v, u2, v2, t1, t2)
+        u3, v3 = u + h2 * p2, v + h2 * q2
+        p3, q3 = acc(b + h2 * v2, u3, v3, t1, t2)
+        u4, v4 = u + h * p3, v + h * q3
+        p4, q4 = acc(b + h * v3, u4, v4, t1, t2)
+        a = a + h6 * (u + 2.0 * u2 + 2.0 * u3 + u4)
+        b = b + h6 * (v + 2.0 * v2 + 2.0 * v3 + v4)
+        u = u + h6 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
+        v = v + h6 * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
+    return a, b, u, v
+
+
+def _project(pn: np.ndarray, c: AFDSMCConfig, nominal: np.ndarray) -> np.ndarray:
+    """Normalised estimate onto the physical set (box, then ``beta^2 <= 3/4 J1 J2``)."""
+    pn = np.clip(pn, c.bound_low, c.bound_high)
+    beta_max = math.sqrt(0.75 * pn[0] * nominal[0] * pn[1] * nominal[1]) / nominal[2]
+    if pn[2] > beta_max:
+        pn[2] = beta_max
+    return pn
+
+
+def afdsmc_config_from(base: AFDSMCConfig, overrides: dict) -> AFDSMCConfig:
+    """``base`` with ``overrides`` (unknown names raise ParameterError listing the known)."""
+    known = set(base.as_dict())
+    unknown = set(overrides) - known
+    if unknown:
+        raise ParameterError(f"unknown AFDSMC parameter(s) {sorted(unknown)}; known: "
+                             f"{sorted(known)}")
+    return AFDSMCConfig(**{**base.as_dict(), **overrides})
