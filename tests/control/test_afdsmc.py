@@ -62,7 +62,7 @@ def test_frozen_at_rest():
     sc = scenario_for("eq26", duration=0.01)
     c = make_controller(sc)
     z = (0.0,) * 6
-    for k in range(300):
+    for _ in range(300):
         c._identify((0.0,) * 4, (0.0,) * 4, (0.0, 0.0))
     assert c.estimate == NOMINAL.coeffs and np.array_equal(c._P, np.eye(5) * c.cfg.p0)
     c.step(0, 0.0, z, z)
