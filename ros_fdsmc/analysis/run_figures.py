@@ -56,6 +56,12 @@ def run_figures(res: SimResult, out: Path, lyap=None) -> list[tuple[str, str]]:
             i = labels.index("surface1")
             add("sliding surfaces (Figs. 6, 9)", "sliding_surfaces.png", fig.sliding_surfaces,
                 t, res.diagnostics[:, i:i + 2])
+        if "J1_hat" in labels and np.isfinite(res.diagnostics).all():  # afdsmc: pi^(t)
+            from ros_fdsmc.analysis.adaptive_figure import base_parameters
+            i = labels.index("J1_hat")
+            add("adaptive FDSMC: identified base parameters vs the slave's true ones",
+                "base_parameters.png", base_parameters, t, res.diagnostics[:, i:i + 5],
+                _params(res, "slave").coeffs)
     if lyap is not None:
         add("Rosenstein divergence curve and fit", "rosenstein.png", fig.rosenstein_curve,
             lyap.time, lyap.divergence, lyap.fit, lyap.fit_range)
