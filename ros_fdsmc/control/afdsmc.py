@@ -2,8 +2,8 @@
 
 The law and the dead-time predictor of :class:`~ros_fdsmc.control.fdsmc.FDSMCController` use
 the model's five base parameters ``pi = (J1, J2, beta, D1, D2)``
-(:mod:`ros_fdsmc.core.regressor`). Here they are the current estimate ``pi^``, updated every
-sample from what a real controller knows:
+(:mod:`ros_fdsmc.core.regressor`). Here they are the current estimate ``pi^``, identified
+from what a real controller knows:
 
 * the slave's measured state ``x_k = (theta, dtheta)`` at every sample (never differentiated);
 * its own commands, and the torque applied over ``[t_{k-1}, t_k)`` = the command it sent
@@ -11,22 +11,23 @@ sample from what a real controller knows:
 
 Estimator (filtered integral form, recursive least squares with forgetting)
 ---------------------------------------------------------------------------
-Over one period the model integrates exactly to ``Phi_k pi = h tau_{k-1-d}`` with
-``Phi_k = W(x_k) - W(x_{k-1}) + h/2 (N(x_{k-1}) + N(x_k))`` (generalised momentum ``W pi =
-M dtheta`` and velocity terms ``N``; :func:`~ros_fdsmc.core.regressor.period_regressor`). Both
-sides are low-pass filtered, ``z_k = a z_{k-1} + (Phi_k, h tau)`` with ``a = exp(-h / T_f)``
-(any linear combination of exact equations is exact; the filter turns a one-period equation,
-whose signal ``h tau`` is 1000x below its velocity noise, into one over ~``T_f``). The
-filtered pair feeds a two-output RLS in parameters normalised by the nominal ones, with
-exponential forgetting ``lam_f`` and a covariance bounded by ``p_max`` (no wind-up); the update
-is frozen while the filtered regressor is below ``excitation`` (robot at rest: no
-information). The model the law and the predictor use is the RLS estimate projected on
-physical values: each parameter in ``[bound_low, bound_high] x nominal`` and ``beta^2 <= 3/4
-J1 J2`` (true of every robot of Eq. 22, and keeps ``M^`` positive definite: ``det M^ >= J1 J2
-/ 4``). The RLS itself runs unprojected: clipping its state during the first violent
-transient biased it by 1.5 % for seconds (measured), since its covariance does not know
-the clip; the unconstrained RLS estimate is the least-squares solution of exact equations.
-Both start at the nominal model.
+Over one period the model integrates to ``Phi_k pi = h tau_{k-1-d}`` with ``Phi_k = W(x_k) -
+W(x_{k-1}) + int N dt`` (generalised momentum ``W pi = M dtheta``, velocity terms ``N``; exact
+but for the trapezoidal rule on one Coriolis term,
+:func:`~ros_fdsmc.core.regressor.period_regressor`). Both sides are low-pass filtered, ``z_k =
+a z_{k-1} + (Phi_k, h tau)`` with ``a = exp(-h / T_f)`` (any linear combination of exact
+equations is exact; the filter turns a one-period equation, whose signal ``h tau`` is 1000x
+below its velocity noise, into one over ~``T_f``). The filtered pair feeds a two-output RLS in
+parameters normalised by the nominal ones, with exponential forgetting and a covariance bounded
+by ``p_max`` (no wind-up), updated every ``update_every`` samples (the filters run every
+sample); the update is frozen while the filtered regressor is below ``excitation`` (robot at
+rest: no information). The model the law and the predictor use is the RLS estimate projected on
+physical values: each parameter in ``[bound_low, bound_high] x nominal`` and ``beta^2 <= 3/4 J1
+J2`` (true of every robot of Eq. 22, and keeps ``M^`` positive definite: ``det M^ >= J1 J2 /
+4``). The RLS itself runs unprojected: clipping its state during the first violent transient
+biased it by 1.5 % for seconds (measured), since its covariance does not know the clip; the
+unconstrained RLS estimate is the least-squares solution of exact equations. Both start at the
+nominal model.
 
 Prediction through the dead time
 --------------------------------
@@ -169,7 +170,7 @@ class AFDSMCController(FDSMCController):
         self._x_prev: tuple[float, float, float, float] | None = None
         self._u_applied = (0.0, 0.0)  # torque over [t_k, t_{k+1}) (the oldest in flight)
         self._rng = np.random.default_rng(c.noise_seed)
-        self.c_hat = tuple(self._nominal)
+        self.c_hat = tuple(self._nominal.tolist())
 
     @property
     def estimate(self) -> tuple[float, float, float, float, float]:
