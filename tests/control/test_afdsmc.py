@@ -217,3 +217,13 @@ def test_graph_equals_reference_with_afdsmc(context, tmp_path):
     i = list(ref.diagnostic_labels).index("J1_hat")
     assert np.abs(ref.diagnostics[-1, i] - NOMINAL.J1) > 0.1  # it adapted: not vacuous
     assert all(sum(nd.rejected.values()) == 0 for nd in nodes.values())
+
+
+@pytest.mark.slow
+def test_worst_box_draw():
+    """The worst of the 64 seeded u = 0.6 box draws (seed 31, found by
+    analysis.adaptive.box_study: 95th percentile 7.7e-5, none diverged): not diverged and
+    link-2 RMSE below the required 95th percentile 3e-4 (measured 1.12e-4)."""
+    r = run_case({"case": "nominal", "seed": 31})
+    assert not r["diverged"] and r["rmse_link2"] <= 3e-4
+    assert r["param_error_5s"] <= 0.01
