@@ -22,7 +22,7 @@ import numpy as np
 
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.sim import build_scenario, simulate
-from ros_fdsmc.sim.metrics import sync_metrics
+from ros_fdsmc.sim.metrics import sync_metrics, window_key
 
 #: Relative half-width of the uncertainty box.
 BOX_U = 0.6
@@ -85,8 +85,8 @@ def run_case(spec: dict[str, Any]) -> dict[str, Any]:
                       spec.get("duration", 20.0), slave, spec.get("params"))
     res = simulate(sc)
     m = sync_metrics(res)
-    out = {**spec, "rmse_link2": m["rmse"].get("5-20", {}).get("link2"),
-           "rmse_link1": m["rmse"].get("5-20", {}).get("link1"),
+    win = m["rmse"].get(window_key(5.0, min(20.0, sc.duration)), {})  # [5, 20] s, clipped
+    out = {**spec, "rmse_link2": win.get("link2"), "rmse_link1": win.get("link1"),
            "tv_per_s": m["chattering"]["tv_per_s"], "diverged": m["diverged"]}
     labels = list(res.diagnostic_labels)
     if "J1_hat" in labels:

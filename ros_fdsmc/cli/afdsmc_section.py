@@ -18,7 +18,7 @@ def _g(v) -> str:
 
 def target_table(rows: dict[str, dict], box: dict, fdsmc_tv: float | None) -> str:
     """Markdown table: case, afdsmc RMSE, required, goal, TV, base-parameter error."""
-    out = ["| case | link-2 RMSE 5–20 s (rad) | required | goal | TV (N·m/s) | "
+    out = ["| case | link-2 RMSE from 5 s to the end (rad) | required | goal | TV (N·m/s) | "
            "max base-parameter error at 5 s | diverged |", "|---|---|---|---|---|---|---|"]
     for name, r in rows.items():
         req, goal = TARGETS.get(name, (None, None))
@@ -39,7 +39,8 @@ def afdsmc_section(out: Path, demo: bool, log: Callable[[str], None]) -> dict:
     """Run the target cases and the box study, write ``afdsmc/`` under ``out``.
 
     Returns ``{"summary", "ours", "figures": [(caption, relpath)], "sections": [(title,
-    markdown)]}`` for the report. ``demo`` runs 8 box draws instead of 64.
+    markdown)]}`` for the report. ``demo``: 10 s runs (RMSE over [5, 10] s) and 4 box draws
+    instead of 20 s and 64.
     """
     from ros_fdsmc.analysis.adaptive import TARGET_CASES, box_study, run_cases, scenario_for
     from ros_fdsmc.analysis.adaptive_figure import PI_LABELS, base_parameters
@@ -47,18 +48,19 @@ def afdsmc_section(out: Path, demo: bool, log: Callable[[str], None]) -> dict:
 
     d = out / "afdsmc"
     d.mkdir(parents=True, exist_ok=True)
-    specs = [dict(v, name=k) for k, v in TARGET_CASES.items()]
-    specs.append({"case": "eq26", "controller": "fdsmc", "name": "fdsmc eq26"})
+    T = 10.0 if demo else 20.0
+    specs = [dict(v, name=k, duration=T) for k, v in TARGET_CASES.items()]
+    specs.append({"case": "eq26", "controller": "fdsmc", "name": "fdsmc eq26", "duration": T})
     done = {r["name"]: r for r in run_cases(specs, processes=2)}
     fd = done.pop("fdsmc eq26")
     log("afdsmc: target cases done")
-    box = box_study(8 if demo else 64, processes=2)
+    box = box_study(4 if demo else 64, processes=2, duration=T)
     log(f"afdsmc: {len(box['rows'])} box draws, 95th percentile {box['p95']:.3g} rad")
     table = target_table(done, box, fd["tv_per_s"])
     (d / "targets.md").write_text(table)
     (d / "targets.json").write_text(json.dumps({"cases": done, "fdsmc_eq26": fd, "box": box},
                                                indent=1, default=str))
-    res = simulate(scenario_for("eq26"))
+    res = simulate(scenario_for("eq26", duration=T))
     i = list(res.diagnostic_labels).index(PI_LABELS[0])
     base_parameters(res.t, res.diagnostics[:, i:i + 5],
                     _coeffs(res.scenario["slave"]["params"]), d / "base_parameters.png")
@@ -66,11 +68,12 @@ def afdsmc_section(out: Path, demo: bool, log: Callable[[str], None]) -> dict:
                                          "param_error_5s")} for k, r in done.items()}
     summary["box"] = {k: box[k] for k in ("p95", "median", "max", "n_diverged")}
     return {"summary": summary,
-            "ours": {"rmse_uncertain_afdsmc": f"{done['eq26']['rmse_link2']:.3g} rad over 5-20 s"
-                                              " (afdsmc, through-relay; reference simulation)"},
+            "ours": {"rmse_uncertain_afdsmc": f"{done['eq26']['rmse_link2']:.3g} rad over "
+                                              f"5-{T:g} s (afdsmc, through-relay; reference "
+                                              "simulation)"},
             "figures": [("adaptive FDSMC, Eq. 26 slave: identified base parameters vs true",
                          "afdsmc/base_parameters.png")],
-            "sections": [("Adaptive FDSMC (issue 14; reference simulation, 20 s)", table +
+            "sections": [(f"Adaptive FDSMC (issue 14; reference simulation, {T:g} s)", table +
                           "\nEstimator, predictor and what limits each case: "
                           "docs/controller.md, \"Adaptive FDSMC\".")]}
 

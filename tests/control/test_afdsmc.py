@@ -113,7 +113,7 @@ def test_identifies_eq26_within_1_percent_by_5_s():
 
 
 def test_nominal_is_not_disturbed():
-    """Nominal slave: the estimate stays at the (true) nominal values (measured 1.3e-5
+    """Nominal slave: the estimate stays at the (true) nominal values (measured 1.3e-7
     relative at 5 s) and link-2 RMSE [5, 10] s below the goal 1e-5 (measured 20 s: 5.8e-6)."""
     sc = scenario_for("nominal", duration=10.0)
     res = simulate(sc)
