@@ -220,8 +220,6 @@ def chaos_summary(ctx: ReportContext) -> None:
         f"{lyap[0.005].exponent:.3f} ± {lyap[0.005].stderr:.3f} 1/s at 5 ms.")))
 
 
-#: The sections of the reproduction, in order; a feature adds its section by appending a
-#: function ``section(ctx: ReportContext) -> None`` here.
 def delay_robustness(ctx: ReportContext) -> None:
     """Uncertain delay: jitter and loss on the slave's relay, per controller (issue #12)."""
     from ros_fdsmc.analysis.robustness_report import robustness_section
@@ -229,6 +227,19 @@ def delay_robustness(ctx: ReportContext) -> None:
     ctx.sections.append(robustness_section(ctx))
 
 
+def adaptive_fdsmc(ctx: ReportContext) -> None:
+    """The adaptive FDSMC's cases and its parameter estimates (issue #14)."""
+    from ros_fdsmc.cli.afdsmc_section import afdsmc_section
+
+    a = afdsmc_section(ctx.out, ctx.demo, ctx.log)
+    ctx.summary["afdsmc"] = a["summary"]
+    ctx.ours.update(a["ours"])
+    ctx.figures.extend(a["figures"])
+    ctx.sections.extend(a["sections"])
+
+
+#: The sections of the reproduction, in order; a feature adds its section by appending a
+#: function ``section(ctx: ReportContext) -> None`` here.
 SECTIONS: list[Callable[[ReportContext], None]] = [
     chaos_one_robot,
     chaos_bifurcation,
@@ -236,6 +247,7 @@ SECTIONS: list[Callable[[ReportContext], None]] = [
     master_slave,
     controller_comparison,
     delay_robustness,
+    adaptive_fdsmc,
     chaos_summary,
 ]
 

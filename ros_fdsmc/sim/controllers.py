@@ -5,6 +5,7 @@
 ``fdsmc``   FDSMC, the project's configuration (position surface, documented gains)
 ``smc``     classic SMC with sgn; ``smc-bl`` the same with a boundary layer
 ``dsmc``    integer-order dynamic SMC (the ``fdsmc`` law at integer order)
+``afdsmc``  adaptive FDSMC: the model of the law and the predictor identified online
 
 Gains can be overridden from the ``controller`` block of a parameter file
 (``controller: ros__parameters: {K_p: ..., lam: ...}``).
@@ -14,6 +15,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+from ros_fdsmc.control.afdsmc import AFDSMC, AFDSMCConfig, AFDSMCController, afdsmc_config_from
 from ros_fdsmc.control.base import SlaveController
 from ros_fdsmc.control.fdsmc import PAPER, PROJECT, FDSMCConfig, FDSMCController, config_from
 from ros_fdsmc.control.pd import PDSlaveController
@@ -23,7 +25,7 @@ from ros_fdsmc.core.validate import choice, whole_periods
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.scenario import DELAY_PLACEMENTS, Scenario
 
-CONTROLLERS = ("fdsmc", "paper", "pd", "smc", "smc-bl", "dsmc")
+CONTROLLERS = ("fdsmc", "paper", "pd", "smc", "smc-bl", "dsmc", "afdsmc")
 __all__ = ["CONTROLLERS", "DELAY_PLACEMENTS", "controller_config", "make_controller", "preset",
            "resolved_config"]
 #: Keys of the controller block handled by the scenario, not by the controller's config.
@@ -36,6 +38,8 @@ def preset(kind: str, delay_placement: str) -> FDSMCConfig | SMCConfig | None:
         return PAPER
     if kind == "fdsmc":
         return PROJECT
+    if kind == "afdsmc":
+        return AFDSMC
     if kind == "dsmc":
         return replace(PROJECT, integer=True)
     if kind == "smc":
@@ -62,6 +66,8 @@ def resolved_config(scenario: Scenario) -> FDSMCConfig | SMCConfig | None:
         if overrides:
             raise ParameterError(f"controller 'pd' takes no parameters; got {sorted(overrides)}")
         return None
+    if isinstance(base, AFDSMCConfig):
+        return afdsmc_config_from(base, overrides)
     if isinstance(base, FDSMCConfig):
         return config_from(base, overrides)
     known = set(base.__dataclass_fields__)
@@ -86,6 +92,13 @@ def make_controller(scenario: Scenario) -> SlaveController:
     if cfg.delay_min is not None and steps > 0:
         bounds = (whole_periods("delay_min", cfg.delay_min, scenario.control_period),
                   whole_periods("delay_max", cfg.delay_max, scenario.control_period))
+    if isinstance(cfg, AFDSMCConfig):
+        if bounds is not None:
+            raise ParameterError("controller 'afdsmc' assumes a fixed dead time: it takes no "
+                                 "`delay_min`/`delay_max` (use 'fdsmc' or 'dsmc' with bounds)")
+        return AFDSMCController(cfg, scenario.control_period, scenario.reference,
+                                scenario.master_pd, model=NOMINAL,
+                                master_model=scenario.master.params, delay_steps=steps)
     return FDSMCController(cfg, scenario.control_period, scenario.reference, scenario.master_pd,
                            model=NOMINAL, master_model=scenario.master.params,
                            delay_steps=steps, delay_bounds=bounds)
