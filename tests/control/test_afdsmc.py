@@ -14,10 +14,10 @@ import pytest
 
 from ros_fdsmc.analysis.adaptive import box_draw, run_case, scenario_for
 from ros_fdsmc.control.afdsmc import AFDSMC, AFDSMCConfig, AFDSMCController, _project
-from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.core.robot import NOMINAL, mass_matrix
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim import simulate
+from ros_fdsmc.sim.controllers import make_controller
 
 _ids = itertools.count()
 
