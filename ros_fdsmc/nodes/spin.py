@@ -33,7 +33,8 @@ def make_executor(kind: str, context: Context | None = None):
 def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
     """Create ``cls``, spin it until its part of the run is done, finish it; return the status.
 
-    An invalid parameter is logged as one line naming it and gives :data:`EXIT_PARAMETER`.
+    An invalid parameter is reported as one line on stderr naming it (not also through the
+    rclpy logger, which would print it a second time) and gives :data:`EXIT_PARAMETER`.
     """
     rclpy.init(args=args)
     node = None
@@ -41,7 +42,6 @@ def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
         node = cls()
     except PARAMETER_EXCEPTIONS as exc:
         msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
-        rclpy.logging.get_logger(cls.__name__).fatal(f"invalid parameter: {msg}")
         print(f"invalid parameter: {msg}", file=sys.stderr, flush=True)
         rclpy.try_shutdown()
         return EXIT_PARAMETER

@@ -2,8 +2,13 @@
 
 References: Lorenz 0.9056 per unit time, Hénon 0.4192 per iteration (Sprott 2003, Appendix A);
 logistic r = 4: ln 2. Rosenstein, Collins & De Luca (1993) report their method within a few
-per cent on clean series of this length and ±10–20 % on short or noisy ones; the tolerances
-below (10 % maps, 15 % Lorenz) sit in that band, and the measured errors are in the docstrings.
+per cent on clean series of this length and ±10–20 % on short or noisy ones. The series here
+are deterministic (fixed initial conditions, no noise), so each estimate is one fixed number
+(measured: Lorenz −1.48 %, Hénon −0.68 %, logistic −0.26 %); the bounds are about 3–4 times
+that error (5 %, 2.5 %, 1 %), so a change to the method's defaults (lag, dimension, Theiler
+window, fit range) that moves the estimate by more than a couple of per cent fails, while a
+different BLAS/scipy neighbour search or integrator rounding (which moves it by far less than
+the measured error) does not.
 """
 
 import numpy as np
@@ -21,10 +26,11 @@ LORENZ_DT = 0.01  # as in conftest.lorenz_x
 
 
 def test_lorenz_x(lorenz_x):
-    """Lorenz x, 20 000 samples at dt = 0.01, defaults: 0.9056 within 15 % (measured −1.5 %);
-    defaults pick lag 19 (ACF 1 − 1/e), dimension 3 (FNN), Theiler window ≈ 1.6 time units."""
+    """Lorenz x, 20 000 samples at dt = 0.01, defaults: 0.9056 within 5 % (measured −1.48 %,
+    was 15 %); defaults pick lag 19 (ACF 1 − 1/e), dimension 3 (FNN), Theiler window ≈ 1.6
+    time units."""
     r = rosenstein(lorenz_x, LORENZ_DT)
-    assert r.exponent == pytest.approx(LORENZ_EXPONENT, rel=0.15)
+    assert r.exponent == pytest.approx(LORENZ_EXPONENT, rel=0.05)
     assert r.is_chaotic, r.reason
     assert r.emb_dim == 3
     assert r.rise > 0.9
@@ -32,16 +38,17 @@ def test_lorenz_x(lorenz_x):
 
 
 def test_henon_x(henon_x):
-    """Hénon x, 10 000 iterations, defaults: 0.4192 per iteration within 10 % (measured −1 %)."""
+    """Hénon x, 10 000 iterations, defaults: 0.4192 per iteration within 2.5 % (measured −0.68 %,
+    was 10 %)."""
     r = rosenstein(henon_x, 1.0)
-    assert r.exponent == pytest.approx(HENON_EXPONENT, rel=0.10)
+    assert r.exponent == pytest.approx(HENON_EXPONENT, rel=0.025)
     assert r.is_chaotic and r.emb_dim == 2 and r.lag == 1
 
 
 def test_logistic(logistic_x):
-    """Logistic r = 4, 10 000 iterations, defaults: ln 2 within 10 % (measured −0.3 %)."""
+    """Logistic r = 4, 10 000 iterations, defaults: ln 2 within 1 % (measured −0.26 %, was 10 %)."""
     r = rosenstein(logistic_x, 1.0)
-    assert r.exponent == pytest.approx(LOGISTIC_EXPONENT, rel=0.10)
+    assert r.exponent == pytest.approx(LOGISTIC_EXPONENT, rel=0.01)
     assert r.is_chaotic and r.emb_dim == 1
 
 

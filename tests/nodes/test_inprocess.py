@@ -28,8 +28,8 @@ def _max_diff(graph, ref) -> float:
 ])
 def test_graph_equals_reference(context, params, node_params):
     """Reference: ros_fdsmc.sim.simulate on the same Scenario. The nodes call the same core
-    functions on the same floats in the same order, so the contract's 1e-12 rad holds (in
-    practice the difference is exactly 0)."""
+    functions on the same floats in the same order, so the difference is exactly 0.0
+    (bit for bit, the project's contract; was <= 1e-12, measured 0.0)."""
     from ros_fdsmc.nodes.local import run_in_process
 
     graph, nodes = run_in_process(params, context, timeout_s=60.0, node_params=node_params)
@@ -41,17 +41,17 @@ def test_graph_equals_reference(context, params, node_params):
     assert graph.diagnostic_labels == ref.diagnostic_labels
     assert np.array_equal(graph.diagnostics, ref.diagnostics)
     assert graph.t.shape == ref.t.shape == (sc.n_steps + 1,)
-    assert _max_diff(graph, ref) <= 1e-12
+    assert _max_diff(graph, ref) == 0.0
     assert np.abs(graph.master.theta).max() > 0.1  # it moved: the comparison is not vacuous
     assert all(sum(nd.rejected.values()) == 0 for nd in nodes.values())
 
 
 def test_single_threaded_executor_fallback(context):
-    """The fallback executor gives the same trajectory (reference: simulate)."""
+    """The fallback executor gives the same trajectory, bit for bit (reference: simulate)."""
     from ros_fdsmc.nodes.local import run_in_process
 
     params = {"scenario": "sync-nominal", "duration": 0.2, "executor": "single"}
     graph, _ = run_in_process(params, context, executor="single")
     ref = simulate(build_scenario("sync-nominal", duration=0.2,
                                   controller={"type": "pd", "delay_placement": "through-relay"}))
-    assert _max_diff(graph, ref) <= 1e-12
+    assert _max_diff(graph, ref) == 0.0

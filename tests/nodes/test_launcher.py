@@ -49,7 +49,7 @@ def _alive(pid: int) -> bool:
 
 def test_launcher_run_equals_reference(tmp_path, domain_id):
     """Reference: `simulate` of the same scenario. Seven processes, 2 s at h = 1 ms: every
-    column of --out equals the reference's to 1e-12 (in practice bit for bit)."""
+    column of --out equals the reference's bit for bit (was <= 1e-12, measured 0.0)."""
     out = tmp_path / "graph.npz"
     proc = subprocess.run(_run_cmd("--duration", "2", "--controller", "pd", "--out", str(out),
                                    "--domain-id", str(domain_id), "--no-bag"),
@@ -61,7 +61,7 @@ def test_launcher_run_equals_reference(tmp_path, domain_id):
     with np.load(out) as z:
         assert set(cols) <= set(z.files)
         worst = max(float(np.abs(z[c] - cols[c]).max()) for c in cols)
-    assert worst <= 1e-12
+    assert worst == 0.0
     assert "0 rejected" in proc.stdout
     assert not (tmp_path / "bags").exists()  # --no-bag: no recorder, no bag
 
@@ -94,7 +94,13 @@ def test_killed_node_stops_the_graph(tmp_path, domain_id):
 
 def test_sigterm_stops_all_nodes_within_5_s(tmp_path, domain_id):
     """SIGTERM to the launcher: every node, the recorder included, is gone within 5 s, and
-    the bag is closed properly."""
+    the bag is closed properly.
+
+    The 5 s are measured from the moment the signal is sent (``t0`` is taken right before
+    ``send_signal``), not from the start of the run, so a slow start-up on a loaded machine does
+    not count against the promise. The launcher SIGINTs every node at once and SIGKILLs one
+    not gone after its grace of 3 s (``STOP_GRACE_S``), so 5 s is that grace plus 2 s for
+    scheduling on a busy 2-core machine."""
     logs, bag = tmp_path / "logs", tmp_path / "bag"
     proc = subprocess.Popen(_run_cmd("--duration", "60", "--controller", "pd", "--log-dir",
                                      str(logs), "--domain-id", str(domain_id),
@@ -107,7 +113,8 @@ def test_sigterm_stops_all_nodes_within_5_s(tmp_path, domain_id):
         t0 = time.monotonic()
         proc.send_signal(signal.SIGTERM)
         proc.wait(timeout=10)
-        _wait_for(lambda: not any(_alive(p) for p in pids.values()), 5, "every node to exit")
+        _wait_for(lambda: not any(_alive(p) for p in pids.values()),
+                  5.0 - (time.monotonic() - t0), "every node to exit")
         assert time.monotonic() - t0 < 5.0
     finally:
         if proc.poll() is None:
@@ -117,13 +124,15 @@ def test_sigterm_stops_all_nodes_within_5_s(tmp_path, domain_id):
     assert not info(bag).recovered
 
 
-def test_domain_id_out_of_range():
-    """--domain-id outside 0..101: exit 2 with one line naming the option."""
+def test_domain_id_out_of_range(tmp_path):
+    """--domain-id outside 0..101: exit 2 with one line naming the option (run in tmp_path, so
+    nothing it might create lands in the working directory)."""
     proc = subprocess.run(_run_cmd("--domain-id", "150", "--duration", "0.1"),
-                          capture_output=True, text=True, timeout=30)
+                          capture_output=True, text=True, timeout=30, cwd=tmp_path)
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and "--domain-id" in lines[0]
+    assert len(lines) == 1 and "--domain-id" in lines[0] and "[0, 101]" in lines[0]
+    assert not any(tmp_path.iterdir())
 
 
 @pytest.mark.parametrize(("ros_args", "needle"), [
@@ -136,7 +145,10 @@ def test_invalid_parameter_exits_nonzero(domain_id, ros_args, needle):
     proc = subprocess.run([sys.executable, "-m", f"ros_fdsmc.nodes.{module}", "--ros-args",
                            *ros_args], capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
-    assert needle in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("invalid parameter: ") and needle in lines[0]
+    assert "must be a whole number >= 1" in lines[0]  # the allowed range
 
 
 def test_invalid_file_parameter_names_it(tmp_path, domain_id):
@@ -147,4 +159,7 @@ def test_invalid_file_parameter_names_it(tmp_path, domain_id):
                            "-r", "__node:=slave", "-p", f"param_files:=['{bad}']"],
                           capture_output=True, text=True, timeout=60)
     assert proc.returncode == 2
-    assert "`l1`" in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("invalid parameter: ") and "`l1`" in lines[0]
+    assert "-0.1" in lines[0]

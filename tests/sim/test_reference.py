@@ -44,20 +44,22 @@ def test_first_torque_reaches_joints_at_L():
 
 
 def test_batch_equals_single_runs():
-    """The batched path is the scalar path's arithmetic on arrays: identical to rounding."""
+    """The batched path is the scalar path's arithmetic on arrays, element for element in the
+    same order: bit-identical (was atol 1e-12, measured 0.0)."""
     L = [0.0, 0.004, 0.015]
     b = simulate_pd_batch(L, 3.0)
     for i, Li in enumerate(L):
         s = simulate(build_scenario("chaos", duration=3.0, L=Li))
-        np.testing.assert_allclose(b.theta[:, i], s.master.theta, rtol=0, atol=1e-12)
+        np.testing.assert_array_equal(b.theta[:, i], s.master.theta)
 
 
 def test_master_slave_with_pd_slave_is_two_independent_robots():
-    """With the PD slave the slave is a chaos robot with L = 15 ms and the master one with 5 ms."""
+    """With the PD slave the slave is a chaos robot with L = 15 ms and the master one with 5 ms,
+    bit for bit (was atol 1e-12, measured 0.0)."""
     r = simulate(build_scenario("sync-nominal", duration=2.0, controller={"type": "pd"}))
     b = simulate_pd_batch([0.005, 0.015], 2.0)
-    np.testing.assert_allclose(r.master.theta, b.theta[:, 0], atol=1e-12)
-    np.testing.assert_allclose(r.slave.theta, b.theta[:, 1], atol=1e-12)
+    np.testing.assert_array_equal(r.master.theta, b.theta[:, 0])
+    np.testing.assert_array_equal(r.slave.theta, b.theta[:, 1])
 
 
 def test_csv_reads_back_bit_for_bit(tmp_path):
