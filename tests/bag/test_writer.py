@@ -42,7 +42,8 @@ def test_anyreader_reads_bytes_stamps_and_fields(sample, store):
 
 
 def test_mcap_reader_with_ros2_decoder(sample):
-    """The ``mcap`` package (seeking reader + mcap_ros2 DecoderFactory) decodes the bag."""
+    """The ``mcap`` package (seeking reader + mcap_ros2 DecoderFactory) decodes the bag: every
+    message's bytes and log time, and every decoded field equal to what was written."""
     path, rows = sample
     by_topic: dict[str, list] = {}
     with (path / "run1.mcap").open("rb") as f:
@@ -62,6 +63,17 @@ def test_mcap_reader_with_ros2_decoder(sample):
     assert by_topic["/slave/torque"][9][0] == FMA
     assert by_topic["/clock"][1500 // 1000][2].clock.sec == 0
     assert by_topic["/joint_states"][42][2].velocity == [42.0, 0.5]
+    # every decoded value, not one sample: sample i was written as i ms (bag_samples)
+    n = len(by_topic["/clock"])
+    assert n == len(by_topic["/joint_states"]) == len(by_topic["/slave/torque"]) > 1
+    for i in range(n):
+        c = by_topic["/clock"][i][2].clock
+        assert (c.sec, c.nanosec) == (i // 1000, (i % 1000) * 1_000_000), i
+        js = by_topic["/joint_states"][i][2]
+        assert (js.header.stamp.sec, js.header.stamp.nanosec) == (c.sec, c.nanosec)
+        assert list(js.name) == ["joint1", "joint2"] and js.header.frame_id == "robot"
+        assert list(js.position) == [0.001 * i, -0.002 * i] and list(js.velocity) == [i, 0.5]
+        assert list(by_topic["/slave/torque"][i][2].data) == [i, 2.0 * i, 3.0 * i]
     assert by_topic["/run_config"][0][2].data.startswith("{")
 
 

@@ -7,13 +7,24 @@ import sys
 import pytest
 
 
-def cli(*args):
+def cli(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "ros_fdsmc", *args], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=120, cwd=cwd)
 
 
 def test_json_metrics_and_csv(tmp_path):
-    """--json prints one object; --out writes the CSV with the documented header."""
+    """--json prints one object; --out writes the CSV with the documented header.
+
+    Reference: ``sync_metrics(simulate(...))`` of the same scenario in this process. JSON
+    writes floats with repr(), so every metric must come back equal, not approximately; the
+    CSV's columns likewise (repr-formatted doubles)."""
+    import csv
+
+    import numpy as np
+
+    from ros_fdsmc.sim import build_scenario, simulate
+    from ros_fdsmc.sim.metrics import sync_metrics
+
     out = tmp_path / "r.csv"
     r = cli("simulate", "--scenario", "sync-nominal", "--controller", "pd", "--duration", "6",
             "--out", str(out), "--json", "--quiet")
@@ -22,6 +33,17 @@ def test_json_metrics_and_csv(tmp_path):
     assert set(m["rmse"]) == {"0.1-6", "5-6"}
     assert m["rmse"]["0.1-6"]["link2"] > 0
     assert out.read_text().startswith("t,master_theta1,master_theta2,master_dtheta1")
+    ref = simulate(build_scenario("sync-nominal", duration=6.0,
+                                  controller={"type": "pd", "delay_placement": "through-relay"}))
+    want = sync_metrics(ref)
+    for key in ("rmse", "chattering", "max_abs_error", "diverged"):
+        assert m[key] == want[key], key
+    with out.open() as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], np.array(rows[1:], dtype=float)
+    cols = ref.columns()
+    for name, values in cols.items():
+        assert np.array_equal(body[:, header.index(name)], values), name
 
 
 @pytest.mark.parametrize("args,needle", [
@@ -31,9 +53,11 @@ def test_json_metrics_and_csv(tmp_path):
     (["--params", "/no/such/file.yaml"], "parameter file '/no/such/file.yaml' does not exist"),
     (["--out", "x.txt", "--duration", "0.01"], "must end in .csv or .npz"),
 ])
-def test_bad_input_exits_2_with_one_line(args, needle):
-    """User errors: exit 2, one line on stderr naming the parameter, no traceback."""
-    r = cli("simulate", "--quiet", *args)
+def test_bad_input_exits_2_with_one_line(args, needle, tmp_path):
+    """User errors: exit 2, one line on stderr naming the parameter, no traceback (run in
+    tmp_path: nothing lands in the working directory, e.g. the `x.txt` case)."""
+    r = cli("simulate", "--quiet", *args, cwd=tmp_path)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and needle in lines[0], r.stderr
+    assert not any(tmp_path.iterdir())

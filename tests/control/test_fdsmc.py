@@ -76,9 +76,25 @@ def test_paper_literal_reading_fails_through_relay():
 
 def test_torque_is_continuous_at_activation():
     """Activation at t_a = 0.1 s starts the integral from the torque commanded there: the
-    command's jump at t_a is one Euler increment h*dT/dt, not a switch."""
+    command's jump at t_a is one Euler increment h*dT/dt, not a switch.
+
+    Derived bound (the underived ``jump < 5 * pd_steps + 1e-3`` stays as a coarse check): the
+    integral form is
+    ``T_k = T_(k-1) + h dT_k`` with ``T_(k-1)`` the PD command of the last inactive sample and
+    ``dT_k`` the controller's own diagnostic (``dT1``, ``dT2``). So ``T_k - T_(k-1) - h dT_k`` is
+    the rounding of one addition and one subtraction, at most ``eps |T|`` each: 2 eps max|T|
+    (measured: 0 to 4e-16; the jump itself 0.026 N m against a torque of 3.7 N m). A switch to
+    an independently computed torque would miss this by the size of the torque."""
     sc, r = run("sync-nominal", "paper", "at-actuator", duration=0.2)
+    h = sc.control_period
     k = int(round(PAPER.activation_time / sc.control_period))
+    dT = r.diagnostics[:, [r.diagnostic_labels.index("dT1"), r.diagnostic_labels.index("dT2")]]
+    tau = r.slave.tau_cmd
+    assert np.all(dT[:k] == 0.0) and np.all(dT[k] != 0.0)  # inactive before t_a, active at it
+    eps = np.finfo(float).eps
+    for j in (k, k + 1, k + 2):
+        bound = 2 * eps * np.abs(tau[j - 1:j + 1]).max()
+        assert np.abs(tau[j] - tau[j - 1] - h * dT[j]).max() <= bound, j
     jump = np.abs(np.diff(r.slave.tau_cmd[k - 1:k + 2], axis=0)).max()
     pd_steps = np.abs(np.diff(r.slave.tau_cmd[k - 20:k], axis=0)).max()
     assert jump < 5 * pd_steps + 1e-3

@@ -3,7 +3,7 @@
 import pytest
 
 from ros_fdsmc.core.params_file import ParamSet, read_param_file
-from ros_fdsmc.errors import ParameterFileError
+from ros_fdsmc.errors import ParameterError, ParameterFileError
 from ros_fdsmc.sim import build_scenario
 
 
@@ -50,11 +50,18 @@ def test_malformed_files(tmp_path, text, match):
 
 
 def test_bad_values_name_parameter_and_range(tmp_path):
-    """A non-positive mass or a dead time off the 1 ms grid names the parameter and range."""
+    """A non-positive mass or a dead time off the 1 ms grid raises ParameterError (exactly:
+    it is a value error, not a malformed file) naming the parameter and the allowed range."""
     f = tmp_path / "u.yaml"
     f.write_text("slave:\n  ros__parameters:\n    m1: -1\n")
-    with pytest.raises(ParameterFileError.__mro__[1], match=r"slave: `m1` = -1 must be"):
+    with pytest.raises(ParameterError, match=r"slave: `m1` = -1 must be") as exc:
         build_scenario("sync-nominal", param_files=[f])
+    assert type(exc.value) is ParameterError
+    assert str(exc.value) == "slave: `m1` = -1 must be a finite number > 0"
     f.write_text("relay_slave:\n  ros__parameters:\n    dead_time: 0.0155\n")
-    with pytest.raises(Exception, match=r"`relay_slave.dead_time` = 0.0155 s must be a whole"):
+    with pytest.raises(ParameterError, match=r"`relay_slave.dead_time` = 0.0155 s must be a whole"
+                       ) as exc:
         build_scenario("sync-nominal", param_files=[f])
+    assert type(exc.value) is ParameterError
+    assert str(exc.value) == ("`relay_slave.dead_time` = 0.0155 s must be a whole number >= 0 "
+                              "of control periods of 0.001 s")

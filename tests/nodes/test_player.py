@@ -52,7 +52,12 @@ def source_bag(tmp_path_factory):
         pub.destroy()
         rclpy.shutdown(context=ctx)
         proc.terminate()
-        proc.wait(15)
+        try:
+            proc.wait(15)
+        except subprocess.TimeoutExpired:  # never leave a process behind
+            proc.kill()
+            proc.wait(10)
+            raise
     return bag
 
 
@@ -71,7 +76,12 @@ def test_round_trip_rate0(source_bag, tmp_path):
         # the player waited for acknowledgements: everything reached the recorder's queue
     finally:
         rec.terminate()
-        rec.wait(15)
+        try:
+            rec.wait(15)
+        except subprocess.TimeoutExpired:  # never leave a process behind
+            rec.kill()
+            rec.wait(10)
+            raise
     assert rec.returncode == 0
     assert by_topic(copy) == by_topic(source_bag)
 

@@ -162,5 +162,7 @@ def test_refuses_to_overwrite(tmp_path):
     proc = start_recorder(tmp_path / "bag", DOMAIN)
     _, err = proc.communicate(timeout=30)
     assert proc.returncode == 2
-    assert "exists already" in err.strip().splitlines()[-1]
+    lines = err.strip().splitlines()
+    assert len(lines) == 1, err
+    assert "exists already" in lines[0] and str(tmp_path / "bag") in lines[0]
     assert (tmp_path / "bag" / "keep.mcap").read_bytes() == b"x"

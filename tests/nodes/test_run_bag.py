@@ -127,7 +127,12 @@ def test_play_round_trip(recorded, tmp_path):
         assert play.returncode == 0, play.stderr
     finally:
         rec.terminate()
-        rec.wait(30)
+        try:
+            rec.wait(30)
+        except subprocess.TimeoutExpired:  # never leave a process behind
+            rec.kill()
+            rec.wait(10)
+            raise
     assert rec.returncode == 0, rec.stderr
     assert by_topic(Path(params["bag"])) == by_topic(bag)
 
