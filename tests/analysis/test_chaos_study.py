@@ -149,7 +149,19 @@ def test_cli_errors_exit_2(argv, capsys):
 
 
 def test_cli_bifurcation_writes_files(tmp_path, capsys):
-    """``bifurcation`` writes the PNG and the npz (a 2 s, 2-robot run)."""
+    """``bifurcation`` writes the PNG and the npz (a 2 s, 2-robot run), and their contents are
+    the maxima of θ2 after the transient.
+
+    Reference: the same two robots through ``simulate_pd_batch`` and scipy.signal.find_peaks
+    on the raw samples (independent of ``local_maxima``). On [1, 2] s the L = 5 ms robot has one
+    peak (sample 1.085 s, 0.742163 rad) and the L = 15 ms one none. The npz refines the peak
+    with a parabola: its time within half a sample (0.5 ms) of the raw one and its value at or
+    above the raw sample by at most h² max|θ2''| / 8 = 2.3e-7 rad (max|θ2''| = 1.8 rad/s² here;
+    bound 1e-6)."""
+    import json
+
+    from scipy.signal import find_peaks
+
     rc = main(["bifurcation", "--L-min", "0.005", "--L-max", "0.015", "--n", "2",
                "--duration", "2", "--transient", "1", "--workers", "1", "--out",
                str(tmp_path), "--json", "--quiet"])
@@ -157,7 +169,18 @@ def test_cli_bifurcation_writes_files(tmp_path, capsys):
     assert (tmp_path / "bifurcation.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     data = np.load(tmp_path / "bifurcation.npz")
     np.testing.assert_allclose(data["L"], [5e-3, 15e-3])
-    assert '"n_maxima"' in capsys.readouterr().out
+    report = json.loads(capsys.readouterr().out)
+    ref = simulate_pd_batch([0.005, 0.015], 2.0, record_every=1)
+    after = ref.t >= 1.0
+    t = ref.t[after]
+    peaks = [find_peaks(ref.theta[after, i, 1])[0] for i in range(2)]
+    assert [p.size for p in peaks] == [1, 0]
+    assert [row["n_maxima"] for row in report["L"]] == [1, 0]
+    assert list(data["index"]) == [0] and not data["diverged"].any()
+    raw_t, raw_v = t[peaks[0][0]], ref.theta[after, 0, 1][peaks[0][0]]
+    assert abs(float(data["times"][0]) - raw_t) <= 0.5e-3
+    assert 0.0 <= float(data["maxima"][0]) - raw_v < 1e-6
+    assert report["L"][0]["min"] == report["L"][0]["max"] == float(data["maxima"][0])
 
 
 def test_no_rclpy_no_matplotlib_at_import():

@@ -77,8 +77,9 @@ def test_bag_without_master_states_is_a_clear_error(tmp_path):
 
 
 def test_analyze_command_writes_report(tmp_path):
-    """`ros-fdsmc analyze BAG`: metrics.json, report.md with the paper's numbers, figures;
-    a directory that is not a bag exits 2 with one line."""
+    """`ros-fdsmc analyze BAG`: metrics.json equal to the reference's metrics, report.md with
+    the paper's numbers and ours (the reference's, as printed to 4 digits), every listed
+    figure a PNG; a directory that is not a bag exits 2 with one line."""
     import json
     import subprocess
     import sys
@@ -95,10 +96,26 @@ def test_analyze_command_writes_report(tmp_path):
                                   controller=controller_config("fdsmc")))
     from ros_fdsmc.sim.metrics import sync_metrics
 
-    assert m["rmse"] == sync_metrics(ref)["rmse"]
+    want = sync_metrics(ref)
+    assert m["rmse"] == want["rmse"]
+    assert m["chattering"] == want["chattering"]
+    assert m["max_abs_error"] == want["max_abs_error"]
+    assert m["samples"] == 6001 and m["duration_s"] == 6.0
     report = (out / "report.md").read_text()
     for printed in ("0.041", "0.0032", "7.089e-5", "1.675e-2"):
         assert printed in report
+    # the report's numbers are the reference's metrics (4 significant digits), row by row
+    for window, links in want["rmse"].items():
+        row = f"| {window} | {links['link1']:.4g} | {links['link2']:.4g} |"
+        assert row in report, row
+    paper_row = next(line for line in report.splitlines() if "nominal slave" in line)
+    assert f"{want['rmse']['5-6']['link2']:.4g} rad over 5-6 s" in paper_row
+    ch = want["chattering"]
+    assert f"total variation {ch['tv_per_s']:.4g} N·m/s, {ch['hf_fraction']:.4g}" in report
+    assert "6001 samples" in report
+    for fig in m["figures"]:
+        assert f"]({fig})" in report
+        assert (out / fig).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (out / "tracking_error.png").stat().st_size > 10_000
     (tmp_path / "empty").mkdir()
     r = subprocess.run([sys.executable, "-m", "ros_fdsmc", "analyze", str(tmp_path / "empty")],
