@@ -24,8 +24,8 @@ from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.messages import (
     RawJointStateReader,
     RejectedMessage,
-    clock_ns,
     raw_clock,
+    raw_clock_ns,
 )
 from ros_fdsmc.nodes.qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.spin import run_node
@@ -68,7 +68,7 @@ class ClockNode(GraphNode):
         for topic in self._param("ack_topics") or []:
             self.last[topic] = -1
             self.create_subscription(Clock, topic, lambda msg, t=topic: self.on_ack(t, msg),
-                                     latest_qos())
+                                     latest_qos(self.depth), raw=True)
         # every published /clock must reach the recorder: the stream is deterministic (all
         # multiples of the stride, and the last sample), at most window/stride + 1 in flight
         self.pub = self.publisher(Clock, "/clock", stream_qos(self.depth))
@@ -90,9 +90,16 @@ class ClockNode(GraphNode):
         self.last[robot] = k
         self._publish()
 
-    def on_ack(self, topic: str, msg: Clock) -> None:
-        """An extra consumer's acknowledgement (monotone)."""
-        k = clock_ns(msg) // self.h_ns
+    def on_ack(self, topic: str, msg: bytes) -> None:
+        """An extra consumer's (serialised) acknowledgement (monotone); malformed CDR or an
+        acknowledgement older than the newest one is rejected and counted."""
+        try:
+            k = raw_clock_ns(msg) // self.h_ns
+            if k < self.last[topic]:
+                raise RejectedMessage(f"acknowledgement of sample {k} after {self.last[topic]}")
+        except RejectedMessage as exc:
+            self.reject(topic, exc)
+            return
         if k > self.last[topic]:
             self.last[topic] = k
             self._publish()

@@ -24,6 +24,7 @@ from std_msgs.msg import UInt64
 
 from ros_fdsmc.control.factory import controller_config
 from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
 from ros_fdsmc.nodes.qos import history_depth, latest_qos
 from ros_fdsmc.sim.reference import slave_delay_steps

@@ -412,7 +412,8 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
     """ROS parameters of the recorder of ``sc``'s graph (bag ``bag``).
 
     Every data topic, TRANSIENT_LOCAL (a late-matched recorder still gets the history) and
-    KEEP_ALL; ``index:h_ns`` stamps for the arrays; the acknowledgement on
+    KEEP_ALL; ``index:h_ns`` stamps for the arrays; strict stamps (only the next sample of
+    each stream is written, see ``strict_stamps`` of the recorder); the acknowledgement on
     :data:`RECORDER_ACK` covers every topic but ``/clock`` (``/clock`` waits for it) every
     ``window // 8`` samples' worth of messages (so ≥ 8 acknowledgements per window).
     """
@@ -425,6 +426,11 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
         "bag": str(bag), "force": bool(opts.force), "compression": opts.compression,
         "topics": [f"{n}:{t}" for n, t in topics],
         "stamp_policy": [f"{n}=index:{h_ns}" for n in arrays],
+        # the graph's streams are 0, h, 2h, ... (/clock: 0, then steps of at most the
+        # stride): anything else on them (a foreign publisher's garbage, stale or future
+        # samples) is dropped and counted
+        "strict_stamps": [f"{n}=max:{opts.clock_stride * h_ns}" if n == "/clock" else
+                          f"{n}={h_ns}" for n, _ in topics],
         "durability": "transient_local", "queue_depth": 0,
         "ack_topic": RECORDER_ACK,
         "ack_topics": [n for n, _ in topics if n != "/clock"],

@@ -48,6 +48,15 @@ class RejectedMessage(Exception):  # noqa: N818 - a verdict, not an error
     """An incoming message is malformed (wrong length, non-finite, off-grid, out of order)."""
 
 
+def _deserialize(raw: bytes, cls: Any) -> Any:
+    """``deserialize_message`` that turns malformed CDR (garbage, truncated) into a rejection."""
+    try:
+        return deserialize_message(raw, cls)
+    except Exception as exc:  # rclpy raises RMWError / RuntimeError / ValueError
+        raise RejectedMessage(f"malformed {cls.__name__} CDR ({len(raw)} bytes): "
+                              f"{str(exc).splitlines()[0][:80] if str(exc) else exc!r}") from None
+
+
 def period_ns(h: float) -> int:
     """The control period ``h`` (s) as integer nanoseconds; ``h`` must be a whole number of ns."""
     h_ns = round(h * _NS)
@@ -325,7 +334,7 @@ class RawJointStateReader:
         """``(k, (theta1, theta2, dtheta1, dtheta2, e1, e2))``; raises :class:`RejectedMessage`."""
         v = self._decode(raw)
         if v is None:
-            return check_joint_state(deserialize_message(raw, JointState), self.h_ns)
+            return check_joint_state(_deserialize(raw, JointState), self.h_ns)
         sample = v[2:]
         for value in sample:
             if not _isfinite(value):
@@ -347,7 +356,7 @@ class RawArrayReader:
         """``(k, values)``; raises :class:`RejectedMessage`."""
         d = self._decode(raw)
         if d is None:
-            return check_array(deserialize_message(raw, Float64MultiArray), self.width)
+            return check_array(_deserialize(raw, Float64MultiArray), self.width)
         values = d[1:]
         for value in values:
             if not _isfinite(value):
@@ -367,5 +376,5 @@ def raw_clock_ns(raw: bytes) -> int:
     """Nanoseconds of a serialised ``Clock``."""
     v = clock_layout().decode(raw)
     if v is None:
-        return clock_ns(deserialize_message(raw, Clock))
+        return clock_ns(_deserialize(raw, Clock))
     return v[0] * _NS + v[1]

@@ -34,9 +34,14 @@ def stream_qos(depth: int) -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def latest_qos() -> QoSProfile:
-    """RELIABLE, KEEP_LAST(1), TRANSIENT_LOCAL: monotone values where only the newest matters
-    (``/clock`` as the progress acknowledgement, rejection counters)."""
-    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+def latest_qos(depth: int = 1) -> QoSProfile:
+    """RELIABLE, KEEP_LAST(``depth``, default 1), TRANSIENT_LOCAL: monotone values where only
+    the newest matters (``/clock`` as the progress acknowledgement, rejection counters).
+
+    A subscriber that must see every message, a foreign one included (so that it can reject
+    and count it rather than have it superseded unread), asks for a deeper history; the
+    publisher's depth 1 still gives a late subscriber only the newest.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -74,6 +74,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ros_fdsmc.bag.writer import BagWriter, TopicHandle, jazzy_typestore, write_run_config
 from ros_fdsmc.errors import FdsmcError, ParameterError
+from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 
 #: Topic of the recorder's progress messages.
 PROGRESS_TOPIC = "/recorder/progress"
@@ -223,6 +224,24 @@ STAMP_POLICIES: dict[str, StampFunction | None] = {
     "data0": stamp_from_data0,
     "receive": None,
 }
+
+
+def _parse_strict(entries: Sequence[str]) -> dict[str, tuple[int, bool]]:
+    """``strict_stamps`` entries as ``{topic: (step_ns, exact)}``.
+
+    ``'/topic=STEP_NS'``: stamps 0, STEP, 2 STEP, ... exactly (``exact``);
+    ``'/topic=max:STEP_NS'``: 0 first, then each newer than the last by at most STEP.
+    """
+    out = {}
+    for entry in entries:
+        topic, _, step = entry.partition("=")
+        exact = not step.startswith("max:")
+        step = step.removeprefix("max:")
+        if not topic.startswith("/") or not step.isdigit() or int(step) < 1:
+            raise ParameterError(f"`strict_stamps` entry {entry!r}; allowed: '/topic=STEP_NS' "
+                                 "or '/topic=max:STEP_NS' with STEP_NS a whole number >= 1")
+        out[topic] = (int(step), exact)
+    return out
 
 
 def auto_stamp_function(msgtype: str) -> StampFunction | None:
@@ -385,6 +404,10 @@ class Recorder(Node):
         force = p("force", False, _descr("overwrite an existing bag")).value
         run_config = p("run_config", "", _descr("the run's parameters, JSON")).value
         policies = p("stamp_policy", [""], _descr("'/topic=header|data0|receive|auto'")).value
+        strict = p("strict_stamps", [""], _descr(
+            "'/topic=STEP_NS': write only the next stamp (0, STEP, 2 STEP, ...); "
+            "'/topic=max:STEP_NS': 0 first, then newer by at most STEP; drop and count the "
+            "rest")).value
         depth = p("queue_depth", 0, _descr("0 = KEEP_ALL, else KEEP_LAST depth")).value
         reliability = p("reliability", "reliable", _descr("reliable | best_effort")).value
         self.progress_every = int(p("progress_every", 64, _descr("messages per progress")).value)
@@ -428,6 +451,9 @@ class Recorder(Node):
             else ReliabilityPolicy.BEST_EFFORT
         )
         self._exclude = set(exclude) - {""}
+        self._strict = _parse_strict([x for x in strict if x])
+        #: Messages dropped per topic by ``strict_stamps`` (garbage, stale, out of sequence).
+        self.rejected: dict[str, int] = {}
         self._policies = parse_stamp_policies([x for x in policies if x])
         self._policies.update(stamp_functions or {})
         config = None
@@ -526,9 +552,21 @@ class Recorder(Node):
         every = self.progress_every or 2**62
         handle: TopicHandle | None = None
 
+        step = self._strict.get(name)
+        rejected = self.rejected
+
         def on_message(raw: bytes) -> None:
             nonlocal handle
-            stamp = stamp_fn(raw) if stamp_fn is not None else None
+            try:
+                stamp = stamp_fn(raw) if stamp_fn is not None else None
+            except (struct.error, IndexError):  # malformed CDR: no stamp in it
+                stamp = None
+            if step is not None:  # strict: only the stream's next stamp is data
+                t = newest[name]
+                if stamp is None or (stamp != t + step[0] if t >= 0 and step[1] else
+                                     not t < stamp <= t + step[0] if t >= 0 else stamp != 0):
+                    rejected[name] = rejected.get(name, 0) + 1
+                    return
             if stamp is None:
                 stamp = max(clock.now().nanoseconds, 0)
             if handle is None:  # the topic's first message
@@ -632,7 +670,7 @@ class Recorder(Node):
         tmp = f"{self._status_path}.tmp"
         with open(tmp, "w") as fh:
             json.dump({"counts": self.counts, "newest_ns": self.newest,
-                       "acked_ns": self._acked}, fh)
+                       "acked_ns": self._acked, "rejected": self.rejected}, fh)
         os.replace(tmp, self._status_path)
 
     def _on_progress_timer(self) -> None:
@@ -658,6 +696,8 @@ class Recorder(Node):
                 except Exception:  # noqa: BLE001 - the context may be shut down already
                     self._handles[name] = self.writer.add_topic(name, self._types[name])
         self.writer.close()
+        if self.rejected:
+            self.get_logger().warning(f"rejected messages: {self.rejected}")
 
     def destroy_node(self) -> None:
         """Close the bag, then destroy the node."""

@@ -59,7 +59,8 @@ class RobotSimNode(GraphNode):
         self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))
         self.create_subscription(Float64MultiArray, "~/tau_applied", self.on_applied,
                                  stream_qos(self.depth), raw=True)
-        self.create_subscription(Clock, "/clock", self.on_clock, latest_qos(), raw=True)
+        self.create_subscription(Clock, "/clock", self.on_clock, latest_qos(self.depth),
+                                 raw=True)
         self.pub.publish(self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
         self.n_published += 1
 
@@ -78,8 +79,21 @@ class RobotSimNode(GraphNode):
         self._advance()
 
     def on_clock(self, msg: bytes) -> None:
-        """The graph's progress acknowledgement (monotone: only the newest matters)."""
-        k = raw_clock_ns(msg) // self.h_ns
+        """The graph's progress acknowledgement (monotone: only the newest matters).
+
+        Rejected and counted: malformed CDR, a time off the sample grid, an acknowledgement
+        older than one already received, or one of a sample this simulator has not published
+        (the clock node acknowledges only samples every robot published).
+        """
+        try:
+            ns = raw_clock_ns(msg)
+            k, r = divmod(ns, self.h_ns)
+            if r or k < self.ack_k or k > self.k:
+                raise RejectedMessage(f"/clock at {ns} ns: off the grid, older than sample "
+                                      f"{self.ack_k} or ahead of sample {self.k}")
+        except RejectedMessage as exc:
+            self.reject("/clock", exc)
+            return
         if k > self.ack_k:
             self.ack_k = k
             self._advance()
