@@ -52,6 +52,31 @@ def test_mass_matrix_symmetric_positive_definite(p):
     assert np.linalg.eigvalsh(M).min() > 0
 
 
+def test_coriolis_centrifugal_by_hand():
+    """H at non-trivial states, by hand from Eq. 19 through Lagrange's equations (not from the
+    code): with M11 = J1 + J2 + 2 beta cos th2, M12 = J2 + beta cos th2, M22 = J2 only
+    dM11/dth2 = -2 beta sin th2 and dM12/dth2 = -beta sin th2 are non-zero, so
+    H1 = dM11/dth2 dth1 dth2 + dM12/dth2 dth2^2 = -beta (2 dth1 dth2 + dth2^2) sin th2 and
+    H2 = dM12/dth2 dth1 dth2 - (1/2) dth' dM/dth2 dth = beta dth1^2 sin th2 (Eq. 20).
+    ``bias_torque`` returns h = H + D dth (D1 = D2 = 0.5 N m s).
+
+    Nominal (beta = 1/8), th2 = pi/6 (sin = 1/2), dth = (2, 3): H = (-(1/8)(12 + 9)/2,
+    (1/8)(4)/2) = (-21/16, 1/4), h = (-21/16 + 1, 1/4 + 3/2) = (-5/16, 7/4).
+    Uncertain (beta = 0.018), th2 = 2 pi/3 (sin = sqrt(3)/2), dth = (-1, 0.5):
+    H = (-0.018 (-1 + 0.25) sqrt(3)/2, 0.018 sqrt(3)/2) = (0.00675 sqrt(3), 0.009 sqrt(3)),
+    h = H + (-0.5, 0.25). Then the accelerations at tau = 0 solve M(th2) a = -h (numpy's
+    solver on the hand matrix M(pi/6) = [[5/12 + sqrt(3)/8, 1/12 + sqrt(3)/16],
+    [1/12 + sqrt(3)/16, 1/12]])."""
+    r3 = math.sqrt(3.0)
+    h = bias_torque(math.pi / 6, 2.0, 3.0, NOMINAL.coeffs)
+    assert h == pytest.approx((-5 / 16, 7 / 4), rel=1e-14)
+    h = bias_torque(2 * math.pi / 3, -1.0, 0.5, UNCERTAIN.coeffs)
+    assert h == pytest.approx((0.00675 * r3 - 0.5, 0.009 * r3 + 0.25), rel=1e-14)
+    M = np.array([[5 / 12 + r3 / 8, 1 / 12 + r3 / 16], [1 / 12 + r3 / 16, 1 / 12]])
+    a = acceleration(math.pi / 6, 2.0, 3.0, 0.0, 0.0, NOMINAL.coeffs)
+    np.testing.assert_allclose(a, np.linalg.solve(M, [5 / 16, -7 / 4]), rtol=1e-12)
+
+
 def test_acceleration_solves_the_equation_of_motion():
     """M a + H + D dtheta = tau at random states (Eq. 17 with the torque at the joints)."""
     rng = np.random.default_rng(1)
