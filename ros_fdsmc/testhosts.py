@@ -6,14 +6,64 @@ Used by the multi-host tests and the ``graph_rtf_two_hosts`` bench; never import
 the test and used only inside those namespaces, with a multicast route so that DDS SUBNET
 discovery works between them. The machine's own namespace is never touched (its DDS stays on
 loopback), and everything is torn down on exit, even on failure.
+
+Names are unique per instance and carry the owner's pid (``fdsmc<pid>x<token>_a``): two runs
+side by side never collide, and namespaces left by a run that crashed or was killed (its pid
+gone) are removed by :func:`cleanup_stale`, which every :class:`TestHosts` calls on entry.
 """
 
 from __future__ import annotations
 
 import os
+import re
+import secrets
 import shutil
 import subprocess
 from dataclasses import dataclass, field
+
+#: Namespace names this module creates: owner pid, a random token, the host letter.
+NAME_RE = re.compile(r"^fdsmc(\d+)x([0-9a-f]{6})_[ab]$")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # exists, owned by someone else
+        return True
+    return True
+
+
+def list_namespaces() -> list[str]:
+    """Names of the machine's network namespaces (``ip netns list``)."""
+    r = subprocess.run(["ip", "netns", "list"], capture_output=True, text=True)
+    return [line.split()[0] for line in r.stdout.splitlines() if line.strip()]
+
+
+def _delete(ns: str) -> None:
+    r = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True)
+    for pid in r.stdout.split():
+        subprocess.run(["kill", "-9", pid], capture_output=True)
+    subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+
+
+def cleanup_stale() -> list[str]:
+    """Delete this module's namespaces whose owner process is gone; return their names.
+
+    Namespaces of a live owner (another run beside this one) are left alone.
+    """
+    removed = []
+    for ns in list_namespaces():
+        m = NAME_RE.match(ns)
+        if m and not _alive(int(m.group(1))):
+            _delete(ns)
+            removed.append(ns)
+    return removed
+
+
+def _unique_prefix() -> str:
+    return f"fdsmc{os.getpid()}x{secrets.token_hex(3)}_"
 
 
 def can_make_namespaces() -> tuple[bool, str]:
@@ -41,15 +91,17 @@ class TestHosts:
 
     __test__ = False  # not a test class (pytest collects names starting with Test)
 
-    prefix: str = field(default_factory=lambda: f"fdsmc{os.getpid() % 10000}_")
-    subnet: str = field(default_factory=lambda: f"10.213.{os.getpid() % 250}")
+    prefix: str = field(default_factory=_unique_prefix)
+    subnet: str = field(default_factory=lambda: f"10.213.{secrets.randbelow(250) + 1}")
     names: tuple[str, str] = ()
     addrs: tuple[str, str] = ()
 
     def __enter__(self) -> TestHosts:
+        cleanup_stale()
         self.names = (self.prefix + "a", self.prefix + "b")
         self.addrs = (f"{self.subnet}.1", f"{self.subnet}.2")
-        self._veth = (self.prefix[:8] + "va", self.prefix[:8] + "vb")
+        token = self.prefix.rstrip("_")[-6:]  # interface names: at most 15 characters
+        self._veth = (f"fv{token}a", f"fv{token}b")
         try:
             for ns in self.names:
                 _ip("netns", "add", ns)
@@ -80,7 +132,4 @@ class TestHosts:
 
     def __exit__(self, *exc) -> None:
         for ns in self.names:
-            r = subprocess.run(["ip", "netns", "pids", ns], capture_output=True, text=True)
-            for pid in r.stdout.split():
-                subprocess.run(["kill", "-9", pid], capture_output=True)
-            subprocess.run(["ip", "netns", "del", ns], capture_output=True)
+            _delete(ns)

@@ -124,7 +124,17 @@ def test_split_run_equals_one_host_run(tmp_path, discovery):
 def test_link_cut_stalls_and_resumes(tmp_path):
     """veth down for 1.5 s mid-run: sim time stops on both hosts while the link is down,
     resumes after, and the run still equals the reference bit for bit with nothing rejected
-    (nothing lost, duplicated or reordered)."""
+    (nothing lost, duplicated or reordered). The stall check reads real progress on both
+    hosts (a missing or half-written progress file is re-read, never taken as -1 = -1), so it
+    cannot pass vacuously."""
+
+    def progress(d: Path) -> int:
+        deadline = time.monotonic() + 5.0
+        while (k := _progress(d)) < 0:
+            assert time.monotonic() < deadline, f"no readable progress in {d}"
+            time.sleep(0.01)
+        return k
+
     dir_a, dir_b = tmp_path / "a", tmp_path / "b"
     common = ("--duration", "5", "--domain-id", str(DOMAIN + 2), "--no-bag",
               "--discovery", "subnet")
@@ -135,22 +145,28 @@ def test_link_cut_stalls_and_resumes(tmp_path):
             _wait_for(lambda: _progress(dir_a) > 500, 60, "the split graph to step")
             hosts.link(False)
             time.sleep(0.5)  # let the progress files catch up with the stall
-            stalled = _progress(dir_a), _progress(dir_b)
+            stalled = progress(dir_a), progress(dir_b)
             time.sleep(1.0)  # the link stays down for this long
-            assert (_progress(dir_a), _progress(dir_b)) == stalled
+            assert (progress(dir_a), progress(dir_b)) == stalled
             hosts.link(True)
         finally:
             (rc_a, _, err_a), (rc_b, _, err_b) = _finish(a, b)
     assert rc_a == 0, err_a
     assert rc_b == 0, err_b
-    assert stalled[0] < 5000
+    assert 500 < stalled[0] < 5000 and 0 < stalled[1] < 5000  # stopped mid-run, on both
     _assert_equals_reference(5.0, dir_a, dir_b)
 
 
 @needs_netns
 def test_link_cut_longer_than_stall_timeout_fails_clearly(tmp_path):
     """The link stays down: both parts stop after --stall-timeout 3 s with one clear error
-    ("no progress") and a non-zero exit, never a silently different result."""
+    ("no progress") and a non-zero exit, never a silently different result.
+
+    Timing, measured from the moment the link is cut (not from the start, so a slow start-up
+    on a busy machine does not count): no part gives up before the 3 s (lower bound 2.5 s:
+    the last progress may predate the cut by a progress-file period), and both are gone
+    within 3 s + the launcher's 3 s stop grace + 9 s of scheduling margin on a loaded 2-core
+    machine (15 s)."""
     dir_a, dir_b = tmp_path / "a", tmp_path / "b"
     common = ("--duration", "30", "--domain-id", str(DOMAIN + 3), "--no-bag",
               "--discovery", "subnet", "--stall-timeout", "3", "--peer-timeout", "10")
@@ -161,8 +177,11 @@ def test_link_cut_longer_than_stall_timeout_fails_clearly(tmp_path):
             _wait_for(lambda: _progress(dir_a) > 200 and _progress(dir_b) > 0, 60,
                       "the split graph to step on both hosts")
             hosts.link(False)
+            t_cut = time.monotonic()
         finally:
             results = _finish(a, b, timeout=40)
+        elapsed = time.monotonic() - t_cut
+    assert 2.5 <= elapsed < 15.0, elapsed
     for rc, _out, err in results:
         assert rc == 1, err
         assert "no progress for 3 s" in err

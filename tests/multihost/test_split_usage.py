@@ -9,6 +9,7 @@ from __future__ import annotations
 import os
 import subprocess
 import sys
+import time
 
 import pytest
 
@@ -45,11 +46,16 @@ def test_usage_errors_exit_2_with_one_line(args, needle, tmp_path):
 @pytest.mark.graph
 def test_peers_that_never_appear_exit_3(tmp_path):
     """The slave side alone on loopback, --peer-timeout 3: exit 3 with one line naming the
-    missing nodes, every process stopped."""
+    missing nodes, every process stopped. It waits the full 3 s (measured from the start,
+    the earliest the wait can begin, so the lower bound holds however slow the start-up) and
+    exits within 3 s + 30 s of start-up and stop margin for a loaded 2-core machine."""
+    t0 = time.monotonic()
     proc = _run("--only", "slave,relay-slave,controller", "--no-bag", "--duration", "1",
                 "--peer-timeout", "3", "--domain-id", str(36 + os.getpid() % 4),
                 "--log-dir", str(tmp_path))
+    elapsed = time.monotonic() - t0
     assert proc.returncode == 3, proc.stderr
+    assert 3.0 <= elapsed < 33.0, elapsed
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1
     assert "peers never appeared within 3 s" in lines[0]
