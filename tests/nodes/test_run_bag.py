@@ -146,3 +146,52 @@ def test_existing_bag_is_refused(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "exists already" in lines[0] and "--force" in lines[0]
+
+
+def test_graph_bag_read_by_independent_decoders(recorded):
+    """The graph's own bag through two decoders that share no code with the project: the
+    ``mcap`` reader with mcap-ros2-support's DecoderFactory, and rosbags' AnyReader (rosbag2
+    metadata + MCAP storage). Both see every message of every data topic, with the log times
+    the project's reader reports, and decode the joint states, the torques and the clock to
+    the reference simulation's values bit for bit."""
+    from mcap.reader import make_reader
+    from mcap_ros2.decoder import DecoderFactory
+    from rosbags.highlevel import AnyReader
+
+    bag, _logs, _ = recorded
+    ref = simulate(build_scenario("sync-nominal", duration=DURATION, controller=CONTROLLER))
+    ours = by_topic(bag)
+    h_ns = round(ref.t[1] * 1e9)
+
+    def check(decoded: dict[str, list]) -> None:
+        assert {t: [s for s, _ in v] for t, v in decoded.items() if t != "/run_config"} == {
+            t: [s for s, _ in v] for t, v in ours.items()}
+        for robot in ("master", "slave"):
+            js = decoded[f"/{robot}/joint_states"]
+            trace = getattr(ref, robot)
+            assert np.array_equal(np.array([m.position for _, m in js]), trace.theta)
+            assert np.array_equal(np.array([m.velocity for _, m in js]), trace.dtheta)
+            assert all(list(m.name) == ["joint1", "joint2"] for _, m in js)
+            cmd = decoded[f"/{robot}/tau_cmd"]
+            assert np.array_equal(np.array([m.data[0] for _, m in cmd]), np.arange(len(cmd)))
+            assert np.array_equal(np.array([m.data[1:] for _, m in cmd]),
+                                  trace.tau_cmd[:len(cmd)])
+        for stamp, m in decoded["/clock"]:
+            assert m.clock.sec * 1_000_000_000 + m.clock.nanosec == stamp
+            assert stamp % h_ns == 0
+
+    mcap_rows: dict[str, list] = {}
+    for path in sorted(Path(bag).glob("*.mcap")):
+        with path.open("rb") as f:
+            reader = make_reader(f, decoder_factories=[DecoderFactory()])
+            for _s, channel, message, decoded in reader.iter_decoded_messages(
+                    log_time_order=True):
+                mcap_rows.setdefault(channel.topic, []).append((message.log_time, decoded))
+    check(mcap_rows)
+
+    any_rows: dict[str, list] = {}
+    with AnyReader([Path(bag)]) as reader:
+        for conn, stamp, raw in reader.messages():
+            any_rows.setdefault(conn.topic, []).append(
+                (stamp, reader.deserialize(raw, conn.msgtype)))
+    check(any_rows)
