@@ -47,3 +47,52 @@ def test_lyapunov_cli_equals_the_library(tmp_path):
                                f"+- {row['stderr_per_s']:.4f} 1/s (2 seeds, 2 s)"), line
         assert line.endswith(f"per 0.05 s sample: {row['per_sample']:+.4f}"), line
     assert not any(tmp_path.iterdir())  # it writes nothing
+
+
+@pytest.mark.slow
+@pytest.mark.graph
+def test_reproduce_demo_writes_the_report(tmp_path, domain_id):
+    """``reproduce --demo`` (about 90 s on an idle 2-core machine; minutes under load): the
+    report and metrics.json hold every entry, with values checked against references:
+
+    * the master-slave runs come from the node graph, and since the graph ≡ the reference bit
+      for bit, their RMSEs equal ``sync_metrics(simulate(...))`` of the same 20 s scenario
+      exactly (JSON keeps every digit of a float), nominal link 2 over 5–20 s at or below the
+      paper's 7.089e-5 rad (Sec. 5);
+    * Benettin's exponent is positive at L = 15 ms and negative at 5 ms (chaos study, Figs.
+      2–4), and the bifurcation scan (22 values of L, 1–22 ms) finds the onset of irregular
+      motion at 9–11 ms (prototype: abrupt near 9.5–10 ms, docs/paper-reading);
+    * report.md prints the paper's four numbers and links only figures that exist."""
+    from ros_fdsmc.sim import build_scenario, simulate
+    from ros_fdsmc.sim.metrics import sync_metrics
+
+    out = tmp_path / "out"
+    r = _cli("reproduce", "--demo", "--out", str(out), cwd=tmp_path, timeout=1500)
+    assert r.returncode == 0, r.stderr[-3000:]
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["demo"] is True
+    assert {"chaos-L15ms", "chaos-L5ms", "bifurcation", "lyapunov_benettin", "sync-nominal",
+            "sync-uncertain", "wall_s"} <= set(m)
+    for scen in ("sync-nominal", "sync-uncertain"):
+        assert "graph" in m[scen]["source"], m[scen]["source"]
+        ref = simulate(build_scenario(scen, duration=20.0, controller={
+            "type": "fdsmc", "delay_placement": "through-relay"}))
+        assert m[scen]["rmse"] == sync_metrics(ref)["rmse"], scen
+        assert m[scen]["diverged"] is False
+    assert m["sync-nominal"]["rmse"]["5-20"]["link2"] <= 7.089e-5
+    ben = m["lyapunov_benettin"]
+    assert ben["L15ms"]["exponent"] > 0 > ben["L5ms"]["exponent"]
+    bif = m["bifurcation"]
+    assert (bif["n"], bif["L_min"], bif["L_max"]) == (22, 0.001, 0.022)
+    assert 0.009 <= bif["onset_L_s"] <= 0.011
+    report = (out / "report.md").read_text()
+    for printed in ("0.041", "0.0032", "7.089e-5", "1.675e-2"):
+        assert printed in report
+    links = [part.split(")", 1)[0] for part in report.split("](")[1:]]
+    assert len(links) >= 10
+    for link in links:
+        assert (out / link).is_file(), link
+    table = (out / "controllers.md").read_text()
+    assert all(name in table for name in ("pd", "paper", "fdsmc", "smc"))
+    for sub in ("chaos-L15ms", "chaos-L5ms", "sync-nominal", "sync-uncertain"):
+        assert (out / sub / "report.md").is_file() and (out / sub / "metrics.json").is_file()
