@@ -51,7 +51,7 @@ def test_lyapunov_cli_equals_the_library(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.graph
-def test_reproduce_demo_writes_the_report(tmp_path, domain_id):
+def test_reproduce_demo_writes_the_report(tmp_path):
     """``reproduce --demo`` (about 90 s on an idle 2-core machine; minutes under load): the
     report and metrics.json hold every entry, with values checked against references:
 

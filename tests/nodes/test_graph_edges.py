@@ -34,7 +34,12 @@ def _reference(scenario: str, controller: str, placement: str, L: float | None):
                                                "delay_placement": placement}))
 
 
-CASES = [("sync-uncertain", c, "through-relay", None) for c in CONTROLLERS] + [
+#: pd and paper do not hold the 60 % uncertain slave: its state is non-finite after ~0.22 s,
+#: the nodes reject it and the graph stalls (the reference has NaN there), so they run on the
+#: nominal slave; every other controller on the uncertain one.
+UNSTABLE_ON_UNCERTAIN = ("pd", "paper")
+CASES = [("sync-nominal" if c in UNSTABLE_ON_UNCERTAIN else "sync-uncertain", c,
+          "through-relay", None) for c in CONTROLLERS] + [
     ("sync-uncertain", "fdsmc", "at-actuator", None),
     ("sync-nominal", "smc", "at-actuator", None),
     ("chaos", "pd", "through-relay", None),
@@ -47,10 +52,11 @@ CASES = [("sync-uncertain", c, "through-relay", None) for c in CONTROLLERS] + [
 @pytest.mark.parametrize(("scenario", "controller", "placement", "L"), CASES)
 def test_multiprocess_graph_equals_reference(tmp_path, domain_id, scenario, controller,
                                              placement, L):
-    """Every column of ``run --out`` equals the reference's, bit for bit (== 0.0), for
-    sync-uncertain with every controller, at-actuator, chaos (default and given L) and a
-    master dead time given by --L (the last three caught the launcher's relay_master
-    ``dead_time`` override losing to the parameter file's node block)."""
+    """Every column of ``run --out`` equals the reference's, bit for bit (== 0.0), for every
+    controller (sync-uncertain, or sync-nominal for the two that diverge on it), at-actuator,
+    chaos (default and given L) and a master dead time given by --L (the last three caught
+    the launcher's relay_master ``dead_time`` override losing to the parameter file's node
+    block)."""
     out = tmp_path / "graph.npz"
     extra = [] if L is None else ["--L", repr(L)]
     proc = subprocess.run(
