@@ -83,7 +83,8 @@ def test_torque_is_continuous_at_activation():
     ``T_k = T_(k-1) + h dT_k`` with ``T_(k-1)`` the PD command of the last inactive sample and
     ``dT_k`` the controller's own diagnostic (``dT1``, ``dT2``). So ``T_k - T_(k-1) - h dT_k`` is
     the rounding of one addition and one subtraction, at most ``eps |T|`` each: 2 eps max|T|
-    (measured: 0 to 4e-16; the jump itself 0.026 N m against a torque of 3.7 N m). A switch to
+    (measured: 1e-16 to 2.2e-16 against a bound of 1.6e-15; the jump itself at most 0.037 N m
+    against a torque of 3.7 N m). A switch to
     an independently computed torque would miss this by the size of the torque."""
     sc, r = run("sync-nominal", "paper", "at-actuator", duration=0.2)
     h = sc.control_period
