@@ -81,7 +81,7 @@ def test_reproduce_demo_writes_the_report(tmp_path):
         assert m[scen]["diverged"] is False
     assert m["sync-nominal"]["rmse"]["5-20"]["link2"] <= 7.089e-5
     ben = m["lyapunov_benettin"]
-    assert ben["L15ms"]["exponent"] > 0 > ben["L5ms"]["exponent"]
+    assert ben["L15ms"]["exponent_per_s"] > 0 > ben["L5ms"]["exponent_per_s"]
     bif = m["bifurcation"]
     assert (bif["n"], bif["L_min"], bif["L_max"]) == (22, 0.001, 0.022)
     assert 0.009 <= bif["onset_L_s"] <= 0.011
