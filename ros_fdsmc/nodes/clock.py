@@ -24,8 +24,8 @@ from ros_fdsmc.nodes.lockstep import ClockMerger, NextIndex, validate_stride
 from ros_fdsmc.nodes.messages import (
     RawJointStateReader,
     RejectedMessage,
-    clock_ns,
     raw_clock,
+    raw_clock_ns,
 )
 from ros_fdsmc.nodes.qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.spin import run_node
@@ -68,7 +68,7 @@ class ClockNode(GraphNode):
                                      lambda msg, r=r: self.on_state(r, msg), q, raw=True)
         for topic in acks:
             self.create_subscription(Clock, topic, lambda msg, t=topic: self.on_ack(t, msg),
-                                     latest_qos())
+                                     latest_qos(self.depth), raw=True)
         # every published /clock must reach the recorder: the stream is deterministic (all
         # multiples of the stride, and the last sample), at most window/stride + 1 in flight
         self.pub = self.publisher(Clock, CLOCK, stream_qos(self.depth))
@@ -87,9 +87,18 @@ class ClockNode(GraphNode):
             return
         self._publish(robot, k)
 
-    def on_ack(self, topic: str, msg: Clock) -> None:
-        """An extra consumer's acknowledgement (monotone)."""
-        self._publish(topic, clock_ns(msg) // self.h_ns)
+    def on_ack(self, topic: str, msg: bytes) -> None:
+        """An extra consumer's (serialised) acknowledgement (monotone); malformed CDR or an
+        acknowledgement older than the newest one is rejected and counted."""
+        try:
+            k = raw_clock_ns(msg) // self.h_ns
+            if k < self.merger.last[topic]:
+                raise RejectedMessage(f"acknowledgement of sample {k} after "
+                                      f"{self.merger.last[topic]}")
+        except RejectedMessage as exc:
+            self.reject(topic, exc)
+            return
+        self._publish(topic, k)
 
     def _publish(self, source: str, k: int) -> None:
         """Publish what the merger says is due now that ``source`` reached ``k``."""

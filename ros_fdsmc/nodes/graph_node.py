@@ -23,6 +23,7 @@ from rclpy.task import Future
 from std_msgs.msg import UInt64
 
 from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 from ros_fdsmc.nodes.lockstep import history_depth
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
 from ros_fdsmc.nodes.qos import latest_qos

@@ -48,6 +48,7 @@ The parameters are :class:`ros_fdsmc.nodes.recorder_params.RecorderParams`. Run 
 from __future__ import annotations
 
 import math
+import struct
 import sys
 from collections.abc import Callable, Mapping
 from typing import Any
@@ -65,6 +66,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 from ros_fdsmc.bag.stamps import StampFunction, auto_stamp_function, parse_stamp_policies
 from ros_fdsmc.bag.writer import BagWriter, TopicHandle, write_run_config
 from ros_fdsmc.errors import FdsmcError, ParameterError
+from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 from ros_fdsmc.nodes.lockstep import AckTracker
 from ros_fdsmc.nodes.messages import import_message
 from ros_fdsmc.nodes.qos import latest_qos, qos_to_dict, subscription_qos
@@ -129,6 +131,9 @@ class Recorder(Node):
         self.progress_every = prm.progress_every
         self._status_path = prm.status_path
         self._exclude = set(prm.exclude)
+        self._strict = prm.strict()
+        #: Messages dropped per topic by ``strict_stamps`` (garbage, stale, out of sequence).
+        self.rejected: dict[str, int] = {}
         self._policies = parse_stamp_policies(prm.stamp_policy)
         self._policies.update(stamp_functions or {})
         explicit = parse_topics(prm.topics)
@@ -206,9 +211,21 @@ class Recorder(Node):
         every = self.progress_every or 2**62
         handle: TopicHandle | None = None
 
+        step = self._strict.get(name)
+        rejected = self.rejected
+
         def on_message(raw: bytes) -> None:
             nonlocal handle
-            stamp = stamp_fn(raw) if stamp_fn is not None else None
+            try:
+                stamp = stamp_fn(raw) if stamp_fn is not None else None
+            except (struct.error, IndexError):  # malformed CDR: no stamp in it
+                stamp = None
+            if step is not None:  # strict: only the stream's next stamp is data
+                t = newest[name]
+                if stamp is None or (stamp != t + step[0] if t >= 0 and step[1] else
+                                     not t < stamp <= t + step[0] if t >= 0 else stamp != 0):
+                    rejected[name] = rejected.get(name, 0) + 1
+                    return
             if stamp is None:
                 stamp = max(clock.now().nanoseconds, 0)
             if handle is None:  # the topic's first message
@@ -289,7 +306,8 @@ class Recorder(Node):
 
     def _write_status(self) -> None:
         write_status(self._status_path, {"counts": self.counts, "newest_ns": self.newest,
-                                         "acked_ns": self._ack.acked})
+                                         "acked_ns": self._ack.acked,
+                                         "rejected": self.rejected})
 
     def _on_progress_timer(self) -> None:
         if self.writer.is_open and (
@@ -314,6 +332,8 @@ class Recorder(Node):
                 except Exception:  # noqa: BLE001 - the context may be shut down already
                     self._handles[name] = self.writer.add_topic(name, self._types[name])
         self.writer.close()
+        if self.rejected:
+            self.get_logger().warning(f"rejected messages: {self.rejected}")
 
     def destroy_node(self) -> None:
         """Close the bag, then destroy the node."""

@@ -41,6 +41,10 @@ class RecorderParams:
     run_config: str = field(default="", metadata={"doc": "the run's parameters, JSON"})
     stamp_policy: tuple[str, ...] = field(default=(), metadata={
         "doc": "'/topic=header|data0|receive|auto|index:H_NS'"})
+    strict_stamps: tuple[str, ...] = field(default=(), metadata={
+        "doc": "'/topic=STEP_NS': write only the next stamp (0, STEP, 2 STEP, ...); "
+               "'/topic=max:STEP_NS': 0 first, then newer by at most STEP; drop and count the "
+               "rest"})
     queue_depth: int = field(default=0, metadata={"doc": "0 = KEEP_ALL, else KEEP_LAST depth"})
     reliability: str = field(default="reliable", metadata={"doc": "reliable | best_effort"})
     progress_every: int = field(default=64, metadata={"doc": "messages per progress"})
@@ -77,6 +81,25 @@ class RecorderParams:
             raise ParameterError(f"`flush_period` = {self.flush_period}, `discovery_period` = "
                                  f"{self.discovery_period} s; allowed: > 0")
         self.config()  # validate the JSON now
+        self.strict()
+
+    def strict(self) -> dict[str, tuple[int, bool]]:
+        """``strict_stamps`` as ``{topic: (step_ns, exact)}``.
+
+        ``'/topic=STEP_NS'``: stamps 0, STEP, 2 STEP, ... exactly (``exact``);
+        ``'/topic=max:STEP_NS'``: 0 first, then each newer than the last by at most STEP.
+        """
+        out = {}
+        for entry in self.strict_stamps:
+            topic, _, step = entry.partition("=")
+            exact = not step.startswith("max:")
+            step = step.removeprefix("max:")
+            if not topic.startswith("/") or not step.isdigit() or int(step) < 1:
+                raise ParameterError(f"`strict_stamps` entry {entry!r}; allowed: "
+                                     "'/topic=STEP_NS' or '/topic=max:STEP_NS' with STEP_NS a "
+                                     "whole number >= 1")
+            out[topic] = (int(step), exact)
+        return out
 
     def config(self) -> dict | None:
         """``run_config`` parsed (None if empty).

@@ -57,7 +57,8 @@ class RobotSimNode(GraphNode):
         self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))
         self.create_subscription(Float64MultiArray, "~/tau_applied", self.on_applied,
                                  stream_qos(self.depth), raw=True)
-        self.create_subscription(Clock, "/clock", self.on_clock, latest_qos(), raw=True)
+        self.create_subscription(Clock, "/clock", self.on_clock, latest_qos(self.depth),
+                                 raw=True)
         self.publish(self.pub, self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
 
     def on_applied(self, msg: bytes) -> None:
@@ -72,8 +73,23 @@ class RobotSimNode(GraphNode):
         self._advance()
 
     def on_clock(self, msg: bytes) -> None:
-        """The graph's progress acknowledgement (monotone: only the newest matters)."""
-        if self.gate.acknowledge(raw_clock_ns(msg) // self.h_ns):
+        """The graph's progress acknowledgement (monotone: only the newest matters).
+
+        Rejected and counted: malformed CDR, a time off the sample grid, an acknowledgement
+        older than one already received, or one of a sample this simulator has not published
+        (the clock node acknowledges only samples every robot published).
+        """
+        gate = self.gate
+        try:
+            ns = raw_clock_ns(msg)
+            k, r = divmod(ns, self.h_ns)
+            if r or k < gate.ack_k or k > gate.k:
+                raise RejectedMessage(f"/clock at {ns} ns: off the grid, older than sample "
+                                      f"{gate.ack_k} or ahead of sample {gate.k}")
+        except RejectedMessage as exc:
+            self.reject("/clock", exc)
+            return
+        if gate.acknowledge(k):
             self._advance()
 
     def _advance(self) -> None:
