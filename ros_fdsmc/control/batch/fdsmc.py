@@ -1,0 +1,217 @@
+"""Batched FDSMC (and its integer-order limit, the DSMC) for B slaves at once.
+
+Line for line :class:`ros_fdsmc.control.fdsmc.FDSMCController`: the same surface, switching
+function, dynamic law, forward-Euler torque and dead-time predictor, with the gains ``K_s, K_p,
+K_d, K_f, lam, phi`` and the predictor's horizon ``delay_steps`` per member (arrays of shape
+(B,)). The fractional operators are
+:class:`~ros_fdsmc.fractional.batch_streaming.BatchedStreamingGL`
+over ``4 B`` channels (layout ``[de1, de2, dde1|sw1, dde2|sw2]`` by rows of B). The options that
+change the code path (``surface``, ``switch``, ``slave_accel``, ``compensation``, ``integer``,
+``activation_time``) are shared by the batch; ``method`` must be ``'fast'``.
+
+The loop controller's guards for non-finite input (hold the last output) are not reproduced: the
+batched simulator freezes a member as soon as its error is non-finite or above the divergence
+threshold, so a live member never sees such input.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from ros_fdsmc.control.fdsmc import FDSMCConfig
+from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
+from ros_fdsmc.core.robot import (
+    NOMINAL,
+    RobotParams,
+    acceleration,
+    bias_torque_rate,
+    mass_matrix,
+    mass_matrix_rate,
+)
+from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.fractional.batch_streaming import BatchedStreamingGL
+
+#: Options a batch must share (they select code paths, not numbers).
+SHARED = ("surface", "switch", "slave_accel", "compensation", "integer", "activation_time",
+          "method")
+GAINS = ("K_s", "K_p", "K_d", "K_f", "lam", "phi")
+
+
+class BatchedFDSMC:
+    """FDSMC for B slaves.
+
+    Parameters
+    ----------
+    configs : sequence of FDSMCConfig, length B
+        One configuration per member (gains may differ; :data:`SHARED` options may not).
+    h : float
+        Control period (s).
+    reference : ReferenceTrajectory
+        For the PD phase before activation.
+    pd : PDGains
+        Gains of that PD.
+    model, master_model : RobotParams
+        The controller's nominal model of the slave (hats) and the master's model.
+    delay_steps : array_like of int, shape (B,)
+        Predictor horizon of each member (control periods).
+    """
+
+    def __init__(self, configs: Sequence[FDSMCConfig], h: float, reference: ReferenceTrajectory,
+                 pd: PDGains, model: RobotParams = NOMINAL,
+                 master_model: RobotParams = NOMINAL, delay_steps=0) -> None:
+        first = configs[0]
+        for name in SHARED:
+            vals = {getattr(c, name) for c in configs}
+            if len(vals) != 1:
+                raise ParameterError(f"a batch shares one `{name}`; got {sorted(map(str, vals))}")
+        if first.method != "fast":
+            raise ParameterError("the batched FDSMC needs `method` = 'fast'")
+        self.cfg, self.h, self.ref, self.pd = first, h, reference, pd
+        self.B = B = len(configs)
+        g = {n: np.array([getattr(c, n) for c in configs], dtype=float) for n in GAINS}
+        self.K_p, self.K_d, self.K_f, self.phi = g["K_p"], g["K_d"], g["K_f"], g["phi"]
+        self._kp, self._kd, self._ks = g["K_p"] / g["K_f"], g["K_d"] / g["K_f"], g["K_s"] / g["K_f"]
+        self.c_hat, self.c_m = model.coeffs, master_model.coeffs
+        self.d = np.broadcast_to(np.asarray(delay_steps, dtype=np.int64), (B,)).copy()
+        self._depth = int(self.d.max()) + 1
+        self._hist = np.zeros((self._depth, 2, B))  # the commands in flight, by k % depth
+        self._cols = np.arange(B)
+        lam = g["lam"]
+        if first.integer:
+            if first.surface != "position":
+                raise ParameterError("`integer` = True needs `surface` = 'position'")
+            q_s = q_law = np.zeros(B)
+            q_p = np.ones(B)
+        else:
+            q_s, q_law, q_p = lam, -lam, 1.0 - lam
+        self._op_s = BatchedStreamingGL(np.tile(q_s, 4), h)
+        self._op_law = BatchedStreamingGL(np.tile(q_law, 4), h)
+        self._op_p = (BatchedStreamingGL(np.tile(q_p, 2), h) if first.surface == "paper"
+                      else None)
+        self._active = False
+        zero = np.zeros(B)
+        self._T = (zero, zero)
+        self._out = (zero, zero)
+        self._prev_acc_m: tuple[float, float] | None = None
+        self._prev_dq_s = None
+
+    def step(self, k: int, t: float, m: tuple, s: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """Torque commands (N*m) for sample ``k``: two arrays of shape (B,).
+
+        ``m`` is the master's sample (six floats), ``s`` the slaves' (six arrays).
+        """
+        out = self._step(k, t, m, s)
+        self._out = out
+        slot = self._hist[k % self._depth]
+        slot[0], slot[1] = out
+        return out
+
+    def _step(self, k: int, t: float, m: tuple, s: tuple):
+        h, c = self.h, self.cfg
+        am = acceleration(m[1], m[2], m[3], m[4], m[5], self.c_m)
+        jm = ((am[0] - self._prev_acc_m[0]) / h, (am[1] - self._prev_acc_m[1]) / h
+              ) if self._prev_acc_m is not None else (0.0, 0.0)
+        self._prev_acc_m = am
+        if c.slave_accel == "difference":
+            zero = np.zeros(self.B)
+            a_s = ((s[2] - self._prev_dq_s[0]) / h, (s[3] - self._prev_dq_s[1]) / h
+                   ) if self._prev_dq_s is not None else (zero, zero)
+        else:
+            a_s = acceleration(s[1], s[2], s[3], s[4], s[5], self.c_hat, np)
+        self._prev_dq_s = (s[2], s[3])
+        if not self._active:
+            if t + 1e-12 < c.activation_time:
+                return pd_torque(t, s[:4], self.ref, self.pd)
+            self._active = True
+            zero = np.zeros(self.B)
+            self._T = self._out if k > 0 else (zero, zero)
+        xs, xm = tuple(s[:4]), tuple(m[:4])
+        if c.compensation != "none" and self.d.max() > 0:
+            xs, a_s, xm, am = self._predicted(k, xs, a_s, (s[4], s[5]), xm, am, jm)
+        return self._law(xs, a_s, xm, am, jm)
+
+    def _law(self, xs, a_s, xm, am, jm):
+        c, h = self.cfg, self.h
+        e = (xs[0] - xm[0], xs[1] - xm[1])
+        de = (xs[2] - xm[2], xs[3] - xm[3])
+        dde = (a_s[0] - am[0], a_s[1] - am[1])
+        fr = self._op_s.update(np.concatenate([de[0], de[1], dde[0], dde[1]])).reshape(4, -1)
+        lead = e if c.surface == "position" else de
+        S = (self.K_p * lead[0] + self.K_d * fr[0] + self.K_f * fr[2],
+             self.K_p * lead[1] + self.K_d * fr[1] + self.K_f * fr[3])
+        if c.switch == "sgn":
+            sw = (np.sign(S[0]), np.sign(S[1]))
+        else:
+            sw = (np.clip(S[0] / self.phi, -1.0, 1.0), np.clip(S[1] / self.phi, -1.0, 1.0))
+        lw = self._op_law.update(np.concatenate([de[0], de[1], sw[0], sw[1]])).reshape(4, -1)
+        if c.surface == "position":
+            pterm = (lw[0], lw[1])  # D^-lam de
+        else:
+            pt = self._op_p.update(np.concatenate([de[0], de[1]])).reshape(2, -1)
+            pterm = (pt[0], pt[1])  # D^(1-lam) de
+        e3 = (-self._kp * pterm[0] - self._kd * dde[0] - self._ks * lw[2],
+              -self._kp * pterm[1] - self._kd * dde[1] - self._ks * lw[3])
+        j1, j2 = jm[0] + e3[0], jm[1] + e3[1]
+        M11, M12, M22 = mass_matrix(xs[1], self.c_hat, np)
+        dM11, dM12, _ = mass_matrix_rate(xs[1], xs[3], self.c_hat, np)
+        dh = bias_torque_rate(xs[1], xs[2], xs[3], a_s[0], a_s[1], self.c_hat, np)
+        dT1 = M11 * j1 + M12 * j2 + dM11 * a_s[0] + dM12 * a_s[1] + dh[0]
+        dT2 = M12 * j1 + M22 * j2 + dM12 * a_s[0] + dh[1]
+        self._T = (self._T[0] + h * dT1, self._T[1] + h * dT2)
+        return self._T
+
+    def _predicted(self, k, xs, a_s, effort, xm, am, jm):
+        """Predicted slave and master states for the members with a horizon > 0."""
+        xs_p, a_p = self._predict_slave(k, xs, a_s, effort)
+        L = self.d * self.h
+        xm_p, am_p = _taylor(xm, am, jm, L)
+        on = self.d > 0
+        if on.all():
+            return xs_p, a_p, xm_p, am_p
+        pick = lambda new, old: tuple(np.where(on, n, o) for n, o in zip(new, old, strict=True))  # noqa: E731
+        xm_b = tuple(np.broadcast_to(v, (self.B,)) for v in xm)
+        am_b = tuple(np.broadcast_to(v, (self.B,)) for v in am)
+        return pick(xs_p, xs), pick(a_p, a_s), pick(xm_p, xm_b), pick(am_p, am_b)
+
+    def _predict_slave(self, k, xs, a_s, effort):
+        """:meth:`FDSMCController._predict_slave` per member, over its own horizon."""
+        ch = self.c_hat
+        a_hat = acceleration(xs[1], xs[2], xs[3], effort[0], effort[1], ch, np)
+        r1, r2 = a_s[0] - a_hat[0], a_s[1] - a_hat[1]
+        M11, M12, M22 = mass_matrix(xs[1], ch, np)
+        o1, o2 = M11 * r1 + M12 * r2, M12 * r1 + M22 * r2
+        if self.cfg.compensation == "predictor-open":
+            o1 = o2 = 0.0
+        h, d, depth = self.h, self.d, self._depth
+        uniform = bool((d == d[0]).all())
+        q1, q2, v1, v2 = xs
+        for i in range(int(d.max())):  # flight item i: the command of sample k - d + i
+            if uniform:
+                u = self._hist[(k - int(d[0]) + i) % depth]
+                u0, u1 = u[0], u[1]
+            else:
+                u = self._hist[(k - d + i) % depth, :, self._cols]
+                u0, u1 = u[:, 0], u[:, 1]
+            b1, b2 = acceleration(q2, v1, v2, u0 + o1, u1 + o2, ch, np)
+            n1, n2 = v1 + h * b1, v2 + h * b2
+            p1, p2 = q1 + h * n1, q2 + h * n2
+            if uniform:
+                q1, q2, v1, v2 = p1, p2, n1, n2
+            else:
+                go = i < d
+                q1, q2 = np.where(go, p1, q1), np.where(go, p2, q2)
+                v1, v2 = np.where(go, n1, v1), np.where(go, n2, v2)
+        last = self._hist[(k - 1) % depth]  # flight[-1] = the previous output = self._out
+        a = acceleration(q2, v1, v2, last[0], last[1], ch, np)
+        return (q1, q2, v1, v2), a
+
+
+def _taylor(x, a, j, L):
+    """Master state ``L`` ahead (array of horizons, s) by a third-order Taylor expansion."""
+    q1 = x[0] + L * x[2] + 0.5 * L * L * a[0] + L**3 / 6.0 * j[0]
+    q2 = x[1] + L * x[3] + 0.5 * L * L * a[1] + L**3 / 6.0 * j[1]
+    v1 = x[2] + L * a[0] + 0.5 * L * L * j[0]
+    v2 = x[3] + L * a[1] + 0.5 * L * L * j[1]
+    return (q1, q2, v1, v2), (a[0] + L * j[0], a[1] + L * j[1])

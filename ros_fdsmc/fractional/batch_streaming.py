@@ -1,0 +1,138 @@
+"""Streaming Grünwald–Letnikov differintegral vectorised over many channels with their own order.
+
+:class:`BatchedStreamingGL` is :class:`~ros_fdsmc.fractional.StreamingDifferintegral`
+(``kind='gl'``, ``method='fast'``) for ``C`` channels at once, where channel ``c`` has its own
+order ``q[c]``. Every channel uses the same near field (``n0`` weights of
+:func:`~ros_fdsmc.fractional.weights.gl_weights`) and the same exponential far field
+(:func:`~ros_fdsmc.fractional.soe.gl_tail_exponentials`, sized for the same ``max_history``)
+as the scalar operator of that order, so channel ``c`` equals a scalar operator of order
+``q[c]`` up to the summation order of the dot products (≲ 1e-15 relative). Orders sharing one
+value use one matrix product; distinct orders pad their pole sets with zero-weight poles.
+
+The whole part ``m = floor(q)`` must be the same for every channel (the FDSMC's ``lam`` and
+``-lam`` each satisfy this for ``lam`` in (0, 1)).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.fractional.schemes import check_dt, check_q, split_order
+from ros_fdsmc.fractional.soe import gl_tail_exponentials
+from ros_fdsmc.fractional.weights import gl_weights
+
+
+class BatchedStreamingGL:
+    """``D^q`` (Grünwald–Letnikov, full memory from t = 0) of ``C`` channels, one sample each.
+
+    Parameters
+    ----------
+    q : array_like, shape (C,)
+        Order of each channel, in (-2, 2), all with the same ``floor(q)``.
+    dt : float
+        Sample period (s).
+    near_field : int
+        ``n0``, as in the scalar operator (default 64).
+    max_history : int
+        History the far field is sized for (samples), as in the scalar operator (default 1e8).
+
+    Raises
+    ------
+    ParameterError
+        An order out of range, or orders with different whole parts.
+    """
+
+    def __init__(self, q, dt: float, *, near_field: int = 64, max_history: int = 10**8) -> None:
+        q = np.atleast_1d(np.asarray(q, dtype=float))
+        for v in np.unique(q):
+            check_q(float(v))
+        self.dt = check_dt(dt)
+        parts = {split_order(float(v))[0] for v in np.unique(q)}
+        if len(parts) != 1:
+            raise ParameterError(f"orders `q` = {sorted(set(q.tolist()))} must share floor(q)")
+        self.m = parts.pop()
+        self.q = q
+        self.channels = C = q.size
+        self._scale = np.array([dt ** -float(v) for v in q])
+        r = np.array([split_order(float(v))[1] for v in q])
+        self._has_frac = bool(np.any(r > 0.0))
+        if np.any(r > 0.0) and np.any(r == 0.0):
+            raise ParameterError("orders `q` mix whole and fractional values")
+        self._prev = np.zeros(C)
+        self._acc = [np.zeros(C) for _ in range(max(0, -self.m))]
+        if self._has_frac:
+            self._build_far(r, near_field, max_history)
+
+    def _build_far(self, r: np.ndarray, n0: int, max_history: int) -> None:
+        C = self.channels
+        self._n0 = n0
+        self._n = 0
+        self._len = n0 + 1
+        self._buf = np.zeros((2 * self._len, C))
+        self._pos = 0
+        self._window = self._buf[1 : 1 + self._len]
+        self._near = np.zeros((n0 + 1, C))
+        self._far = np.zeros((n0, C))
+        self._groups = []
+        values = np.unique(r)
+        for v in values:
+            soe, near = gl_tail_exponentials(float(v), n0, max_history), gl_weights(float(v), n0)
+            cols = slice(None) if len(values) == 1 else np.flatnonzero(r == v)
+            self._near[1:, cols] = near[::-1, None]
+            x, c = soe.pole, soe.coef
+            j = np.arange(n0)
+            pw = x[None, :] ** (j[:, None] + 1)  # (K, J): x_i^(j+1)
+            to_far = pw * c[None, :]  # far[j] from the state before the block
+            w = np.concatenate([[c.sum()], to_far[:-1].sum(axis=1)])  # sum_i c_i x_i^m
+            lag = j[:, None] - j[None, :]
+            toeplitz = np.where(lag >= 0, w[np.clip(lag, 0, None)], 0.0)  # (K, K)
+            to_state = x[:, None] ** (n0 - 1 - j[None, :])  # (J, K)
+            state = np.zeros((len(x), C if len(values) == 1 else len(cols)))
+            self._groups.append((cols, to_far, toeplitz, to_state, x[:, None] ** n0, state))
+        self._shared = len(values) == 1
+
+    def _block(self, old: np.ndarray) -> None:
+        """Far field of the next ``n0`` samples, whose far inputs ``old`` (n0, C) are known."""
+        for i, (cols, to_far, toeplitz, to_state, decay, state) in enumerate(self._groups):
+            g = old if self._shared else old[:, cols]
+            far = to_far @ state + toeplitz @ g
+            new = decay * state + to_state @ g
+            if self._shared:
+                self._far = far
+            else:
+                self._far[:, cols] = far
+            self._groups[i] = (cols, to_far, toeplitz, to_state, decay, new)
+
+    def update(self, x: np.ndarray) -> np.ndarray:
+        """Take sample ``f[n]`` of every channel (shape (C,)) and return ``D^q f`` at ``n dt``.
+
+        No finiteness check (the batched simulators freeze a diverged member and feed it
+        zeros); a non-finite channel never touches the others.
+        """
+        g = x
+        if self.m == 1:
+            g = x - self._prev
+            self._prev = x.copy()
+        for i in range(len(self._acc)):
+            self._acc[i] = self._acc[i] + g
+            g = self._acc[i]
+        if self._has_frac:
+            g = self._fractional(g)
+        return self._scale * g
+
+    def _fractional(self, g: np.ndarray) -> np.ndarray:
+        n, n0 = self._n, self._n0
+        self._n = n + 1
+        j = n % n0
+        if j == 0:  # the far field only reads samples at least n0 steps old
+            self._block(self._window[1:])
+        i, ln = self._pos, self._len
+        buf = self._buf
+        buf[i] = g
+        buf[i + ln] = g
+        self._pos = i + 1 if i + 1 < ln else 0
+        window = self._window = buf[i + 1 : i + 1 + ln]
+        # elementwise products summed row by row: a channel's value does not depend on the
+        # other channels of the batch (no BLAS blocking in the per-step part)
+        return (self._near * window).sum(axis=0) + self._far[j]

@@ -1,0 +1,215 @@
+"""Batched master-slave closed loop: B slaves, each with its own parameters, dead time,
+controller gains and measurement noise, stepped at once in numpy.
+
+The order of operations is :func:`ros_fdsmc.sim.reference.simulate`'s (sample, command, delay
+line, RK4 over the held torque). The master does not depend on the slaves, so it runs once, on
+floats, exactly as in the loop; its sample is shared by the batch. Member ``b`` equals the loop
+run of the same parameters up to rounding of the vectorised arithmetic (``numpy`` instead of
+``math`` transcendental functions, the order of the fractional operators' dot products): a
+relative 1e-12 on the RMSEs of a tracking run (tests/atlas).
+
+A member *diverges* at the first sample where its tracking error is non-finite or above
+:data:`~ros_fdsmc.sim.metrics.DIVERGED` rad (the loop's :func:`~ros_fdsmc.sim.metrics.sync_metrics`
+rule). From then on it is frozen: its state and commands are replaced by zeros, so it can
+neither overflow nor spread NaN to the others; its RMSEs and total variation are NaN.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ros_fdsmc.control.batch import BatchedFDSMC, BatchedPD, BatchedSMC
+from ros_fdsmc.control.fdsmc import FDSMCConfig
+from ros_fdsmc.control.smc import SMCConfig
+from ros_fdsmc.core.delay import DelayLine
+from ros_fdsmc.core.integrator import rk4_period
+from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.sim.metrics import DIVERGED, RMSE_WINDOWS
+from ros_fdsmc.sim.noise import NoiseSpec
+from ros_fdsmc.sim.scenario import Scenario
+
+#: Noise is drawn in blocks of this many periods.
+NOISE_BLOCK = 1024
+
+
+@dataclass(frozen=True)
+class Member:
+    """One scenario of a batch.
+
+    Parameters
+    ----------
+    slave : RobotParams
+        The slave's physical parameters.
+    dead_time_steps : int
+        The slave's true dead time (control periods).
+    config : FDSMCConfig, SMCConfig or None
+        The resolved controller configuration (``None``: the slave's PD).
+    noise : NoiseSpec
+        Measurement noise on the slave's sample.
+    """
+
+    slave: RobotParams
+    dead_time_steps: int
+    config: FDSMCConfig | SMCConfig | None = None
+    noise: NoiseSpec = field(default_factory=NoiseSpec)
+
+
+@dataclass
+class BatchOutcome:
+    """Metrics of a batch.
+
+    Attributes
+    ----------
+    rmse : ndarray, shape (B, len(RMSE_WINDOWS), 2)
+        Tracking RMSE (rad) per window of :data:`RMSE_WINDOWS` and link; NaN for a window
+        shorter than 10 periods and for a diverged member.
+    tv_per_s : ndarray, shape (B,)
+        Total variation of the applied torque per second (N*m/s), both joints; NaN if diverged.
+    diverged : ndarray of bool, shape (B,)
+    diverged_at_s : ndarray, shape (B,)
+        Time of the first diverged sample (s), NaN if none.
+    theta : ndarray, shape (n + 1, B, 2) or None
+        The slaves' joint angles (rad), when recorded.
+    master_theta : ndarray, shape (n + 1, 2) or None
+    """
+
+    rmse: np.ndarray
+    tv_per_s: np.ndarray
+    diverged: np.ndarray
+    diverged_at_s: np.ndarray
+    theta: np.ndarray | None = None
+    master_theta: np.ndarray | None = None
+
+
+def predictor_steps(scenario: Scenario, member: Member) -> int:
+    """The FDSMC predictor's horizon for ``member`` (as ``make_controller`` chooses it)."""
+    if scenario.controller.get("delay_placement", "through-relay") == "at-actuator":
+        return 0
+    d = member.dead_time_steps
+    cfg = member.config
+    if isinstance(cfg, FDSMCConfig) and cfg.assumed_dead_time is not None and d > 0:
+        return int(round(cfg.assumed_dead_time / scenario.control_period))
+    return d
+
+
+def _controller(scenario: Scenario, members: list[Member]):
+    cfgs = [m.config for m in members]
+    kinds = {type(c) for c in cfgs}
+    if len(kinds) != 1:
+        raise ValueError("a batch runs one controller family")
+    if cfgs[0] is None:
+        return BatchedPD(scenario.reference, scenario.master_pd)
+    if isinstance(cfgs[0], SMCConfig):
+        return BatchedSMC(cfgs, NOMINAL, scenario.master.params)
+    steps = [predictor_steps(scenario, m) for m in members]
+    return BatchedFDSMC(cfgs, scenario.control_period, scenario.reference, scenario.master_pd,
+                        model=NOMINAL, master_model=scenario.master.params, delay_steps=steps)
+
+
+class _Noise:
+    """Per-member noise streams, drawn in blocks; ``at(k)`` is shape (4, B)."""
+
+    def __init__(self, members: list[Member]) -> None:
+        self.idx = [b for b, m in enumerate(members) if m.noise.active]
+        self.rngs = [members[b].noise.rng() for b in self.idx]
+        self.sig = np.array([[m.noise.theta] * 2 + [m.noise.dtheta] * 2 for m in members]).T
+        self.block = np.zeros((NOISE_BLOCK, 4, len(members)))
+
+    def at(self, k: int) -> np.ndarray:
+        j = k % NOISE_BLOCK
+        if j == 0:
+            for b, g in zip(self.idx, self.rngs, strict=False):
+                self.block[:, :, b] = g.standard_normal((NOISE_BLOCK, 4))
+        return self.sig * self.block[j]
+
+
+def simulate_batch(scenario: Scenario, members: list[Member], *, record: bool = False
+                   ) -> BatchOutcome:
+    """Run the master and ``len(members)`` slaves of ``scenario`` (see module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A ``sync-*`` scenario: time grid, reference, master, delay placement, substeps. Its
+        slave and controller configuration are replaced by each member's.
+    members : list of Member
+        One controller family (PD, SMC or FDSMC/DSMC) for the whole batch.
+    record : bool
+        Keep the joint angles of every sample (memory ``(n + 1) B 16`` bytes).
+    """
+    with np.errstate(all="ignore"):
+        return _run(scenario, members, record)
+
+
+def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
+    h, n, B = sc.control_period, sc.n_steps, len(members)
+    ctrl = _controller(sc, members)
+    cm = sc.master.params.coeffs
+    cs = tuple(np.array(v) for v in zip(*(m.slave.coeffs for m in members), strict=False))
+    at_act = sc.controller.get("delay_placement", "through-relay") == "at-actuator"
+    d = np.array([0 if at_act else m.dead_time_steps for m in members], dtype=np.int64)
+    depth = int(d.max()) + 1
+    ring, cols = np.zeros((depth, 2, B)), np.arange(B)
+    noise = _Noise(members) if any(m.noise.active for m in members) else None
+    t_arr = np.arange(n + 1) * h
+    end = float(t_arr[-1])
+    wins = [(t0, min(t1, end)) for t0, t1 in RMSE_WINDOWS]
+    masks = [(t_arr >= t0) & (t_arr <= t1) for t0, t1 in wins]
+    counts = np.array([mk.sum() for mk in masks], dtype=float)
+    sq = np.zeros((len(wins), 2, B))
+    tv, prev_app = np.zeros(B), None
+    alive, div_at = np.ones(B, dtype=bool), np.full(B, np.nan)
+    th = np.empty((n + 1, B, 2)) if record else None
+    thm = np.empty((n + 1, 2)) if record else None
+    line_m = DelayLine(sc.master.delay_steps)
+    xm, em = (0.0, 0.0, 0.0, 0.0), (0.0, 0.0)
+    zero = np.zeros(B)
+    xs, es = (zero,) * 4, (zero, zero)
+    for k in range(n + 1):
+        t = k * h
+        um = pd_torque(t, xm, sc.reference, sc.master_pd)
+        am = line_m.push(um)
+        e1, e2 = xs[0] - xm[0], xs[1] - xm[1]
+        bad = alive & ~((np.abs(e1) <= DIVERGED) & (np.abs(e2) <= DIVERGED))
+        if bad.any():
+            div_at[bad] = t
+            alive &= ~bad
+            xs = tuple(np.where(alive, v, 0.0) for v in xs)
+            es = tuple(np.where(alive, v, 0.0) for v in es)
+            e1, e2 = np.where(alive, e1, 0.0), np.where(alive, e2, 0.0)
+        if record:
+            th[k, :, 0], th[k, :, 1] = xs[0], xs[1]
+            thm[k] = xm[:2]
+        for w, mk in enumerate(masks):
+            if mk[k]:
+                sq[w, 0] += e1 * e1
+                sq[w, 1] += e2 * e2
+        meas = xs
+        if noise is not None:
+            nz = noise.at(k)
+            meas = (xs[0] + nz[0], xs[1] + nz[1], xs[2] + nz[2], xs[3] + nz[3])
+        u1, u2 = ctrl.step(k, t, (*xm, *em), (*meas, *es))
+        slot = ring[k % depth]
+        slot[0], slot[1] = np.where(alive, u1, 0.0), np.where(alive, u2, 0.0)
+        app = ring[(k - d) % depth, :, cols]
+        a1, a2 = app[:, 0], app[:, 1]
+        if prev_app is not None:
+            tv += np.abs(a1 - prev_app[0]) + np.abs(a2 - prev_app[1])
+        prev_app = (a1, a2)
+        if k == n:
+            break
+        xm = rk4_period(xm, am[0], am[1], cm, h, sc.master.substeps, math)
+        em = am
+        xs = rk4_period(xs, a1, a2, cs, h, sc.slave.substeps, np)
+        es = (a1, a2)
+    rmse = np.sqrt(sq / counts[:, None, None]).transpose(2, 0, 1)
+    short = np.array([t1 - t0 < 10 * h for t0, t1 in wins])
+    rmse[:, short, :] = np.nan
+    rmse[~alive] = np.nan
+    tvs = np.where(alive, tv / (end - float(t_arr[0])), np.nan)
+    return BatchOutcome(rmse=rmse, tv_per_s=tvs, diverged=~alive, diverged_at_s=div_at,
+                        theta=th, master_theta=thm)
