@@ -6,8 +6,13 @@ order ``q[c]``. Every channel uses the same near field (``n0`` weights of
 :func:`~ros_fdsmc.fractional.weights.gl_weights`) and the same exponential far field
 (:func:`~ros_fdsmc.fractional.soe.gl_tail_exponentials`, sized for the same ``max_history``)
 as the scalar operator of that order, so channel ``c`` equals a scalar operator of order
-``q[c]`` up to the summation order of the dot products (≲ 1e-15 relative). Orders sharing one
-value use one matrix product; distinct orders pad their pole sets with zero-weight poles.
+``q[c]`` up to rounding (≲ 1e-13 relative to max|output|, tests/atlas).
+
+The far field only reads samples at least ``n0`` steps old, so it is computed in blocks of
+``n0`` steps by three matrix products (state -> next ``n0`` outputs, the block's inputs ->
+outputs through the Toeplitz matrix of ``sum_i c_i x_i^m``, inputs -> state after the block)
+instead of ``n0`` one-pole updates of all ``J`` poles: the same sums in another order, at BLAS
+speed. The near field (``n0 + 1`` taps, including the newest sample) runs every step.
 
 The whole part ``m = floor(q)`` must be the same for every channel (the FDSMC's ``lam`` and
 ``-lam`` each satisfy this for ``lam`` in (0, 1)).
@@ -21,6 +26,9 @@ from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.fractional.schemes import check_dt, check_q, split_order
 from ros_fdsmc.fractional.soe import gl_tail_exponentials
 from ros_fdsmc.fractional.weights import gl_weights
+
+#: Column padding of the far field's matrix products.
+PAD = 16
 
 
 class BatchedStreamingGL:
@@ -88,20 +96,28 @@ class BatchedStreamingGL:
             lag = j[:, None] - j[None, :]
             toeplitz = np.where(lag >= 0, w[np.clip(lag, 0, None)], 0.0)  # (K, K)
             to_state = x[:, None] ** (n0 - 1 - j[None, :])  # (J, K)
-            state = np.zeros((len(x), C if len(values) == 1 else len(cols)))
+            width = C if len(values) == 1 else len(cols)
+            state = np.zeros((len(x), -(-width // PAD) * PAD))
             self._groups.append((cols, to_far, toeplitz, to_state, x[:, None] ** n0, state))
         self._shared = len(values) == 1
 
     def _block(self, old: np.ndarray) -> None:
-        """Far field of the next ``n0`` samples, whose far inputs ``old`` (n0, C) are known."""
+        """Far field of the next ``n0`` samples, whose far inputs ``old`` (n0, C) are known.
+
+        The matrix products run on column counts padded to a multiple of :data:`PAD`: with
+        OpenBLAS that keeps every column off the edge kernels, so a channel's value does not
+        depend on how many channels the batch has (tests/atlas checks this bit for bit).
+        """
         for i, (cols, to_far, toeplitz, to_state, decay, state) in enumerate(self._groups):
             g = old if self._shared else old[:, cols]
-            far = to_far @ state + toeplitz @ g
-            new = decay * state + to_state @ g
+            padded = np.zeros((g.shape[0], state.shape[1]))
+            padded[:, : g.shape[1]] = g
+            far = to_far @ state + toeplitz @ padded
+            new = decay * state + to_state @ padded
             if self._shared:
-                self._far = far
+                self._far = far[:, : self.channels]
             else:
-                self._far[:, cols] = far
+                self._far[:, cols] = far[:, : g.shape[1]]
             self._groups[i] = (cols, to_far, toeplitz, to_state, decay, new)
 
     def update(self, x: np.ndarray) -> np.ndarray:
