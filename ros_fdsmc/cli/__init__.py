@@ -24,6 +24,7 @@ COMMAND_MODULES = (
     "reproduce",
     "bifurcation",
     "lyapunov",
+    "atlas",
     "bench",
 )
 

@@ -1,0 +1,143 @@
+"""The atlas's report: marginal tables per axis, heat maps, reproduce commands, and the
+section ``ros-fdsmc reproduce`` embeds."""
+
+from __future__ import annotations
+
+import shlex
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from ros_fdsmc.atlas.maps import heat_maps, metric_for
+from ros_fdsmc.atlas.spec import AtlasSpec, row_param_file, row_scenario
+from ros_fdsmc.atlas.table import load_table
+
+#: A run "tracks" when its link-2 RMSE over 5-20 s is below this (rad).
+TRACKS = 1e-2
+
+
+def reproduce_command(spec: AtlasSpec, out: Path, r: int) -> str:
+    """Write ``out/params/row-R.yaml`` and return the command that re-runs row ``r`` alone.
+
+    Rows without measurement noise get ``ros-fdsmc simulate``; noisy rows ``ros-fdsmc atlas
+    replay`` (the same options; it applies the file's ``measurement_noise`` block).
+    """
+    row = spec.row(r)
+    path = Path(out) / "params" / f"row-{r}.yaml"
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(f"# atlas row {r}: {row}\n" + yaml.safe_dump(row_param_file(spec, row),
+                                                                 sort_keys=False))
+    _, noise = row_scenario(spec, row)
+    cmd = ["ros-fdsmc", "atlas", "replay"] if noise.active else ["ros-fdsmc", "simulate"]
+    cmd += ["--scenario", spec.scenario, "--controller", row["controller"],
+            "--duration", repr(spec.duration), "--params", str(path), "--json"]
+    return shlex.join(cmd)
+
+
+def _fmt(v: float) -> str:
+    return "diverged" if not np.isfinite(v) else f"{v:.3g}"
+
+
+def marginals(spec: AtlasSpec, rows: list[dict]) -> str:
+    """Markdown: per controller and axis value, median/p95 link-2 RMSE, tracking and
+    divergence fractions (pooled over the other axes and the samples)."""
+    lines = []
+    for name, values in spec.axes.items():
+        lines += [f"\n**{name}** (pooled over the other axes and the draws; tracks = "
+                  f"{metric_for(spec)} < {TRACKS:g} rad)\n",
+                  "| controller | " + " | ".join(f"{v:g}" for v in values) + " |",
+                  "|---|" + "---|" * len(values)]
+        for c in spec.controllers:
+            cells = []
+            for v in values:
+                a = np.array([np.inf if r["diverged"] else r[metric_for(spec)] for r in rows
+                              if r["controller"] == c and r[name] == v])
+                cells.append(f"{_fmt(np.percentile(a, 50, method='inverted_cdf'))} / "
+                             f"{_fmt(np.percentile(a, 95, method='inverted_cdf'))}; "
+                             f"{100 * np.mean(a < TRACKS):.0f} % tr, "
+                             f"{100 * np.mean(np.isinf(a)):.0f} % div")
+            lines.append(f"| {c} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n\nCells: median / 95th percentile link-2 RMSE (rad); " \
+        "share of runs that track; share that diverged.\n"
+
+
+def summary(spec: AtlasSpec, rows: list[dict]) -> dict:
+    """Per-controller counts: runs, diverged fraction, tracking fraction, median RMSE."""
+    out = {}
+    for c in spec.controllers:
+        a = np.array([np.inf if r["diverged"] else r[metric_for(spec)] for r in rows
+                      if r["controller"] == c])
+        out[c] = {"runs": int(a.size), "diverged_fraction": float(np.mean(np.isinf(a))),
+                  "tracking_fraction": float(np.mean(a < TRACKS)),
+                  "median_rmse_link2": float(np.percentile(a, 50, method="inverted_cdf"))}
+    return out
+
+
+def write_outputs(spec: AtlasSpec, out: Path, runs_per_s: float | None = None) -> dict:
+    """Heat maps and ``report.md`` from the assembled table; return the summary."""
+    rows = load_table(out)
+    figs = heat_maps(spec, rows, out) if spec.axes else []
+    summ = summary(spec, rows)
+    axes = ", ".join(f"{k} ({len(v)} values, {min(v):g}..{max(v):g})"
+                     for k, v in spec.axes.items()) or "none"
+    speed = f" Computed at {runs_per_s:.1f} runs/s." if runs_per_s else ""
+    text = [f"# Robustness atlas\n\n{spec.n_rows} runs: controllers {', '.join(spec.controllers)};"
+            f" axes {axes}; {spec.samples} Monte-Carlo draws per cell (seeds {spec.seed}.."
+            f"{spec.seed + spec.samples - 1}); base scenario {spec.scenario}, {spec.duration:g} s."
+            f"{speed} Model and engines: docs/atlas.md. Table: `atlas.csv`; re-run a row "
+            "alone with `ros-fdsmc atlas show DIR ROW`.\n",
+            f"| controller | runs | tracking | diverged | median {metric_for(spec)} (rad) |",
+            "|---|---|---|---|---|"]
+    for c, s in summ.items():
+        text.append(f"| {c} | {s['runs']} | {100 * s['tracking_fraction']:.0f} % | "
+                    f"{100 * s['diverged_fraction']:.0f} % | "
+                    f"{_fmt(s['median_rmse_link2'])} |")
+    text.append(marginals(spec, rows))
+    for cap, f in figs:
+        text.append(f"![{cap}]({f})\n\n*{cap}; circles/squares: the paper's nominal and "
+                    "Eq. 26 operating points.*\n")
+    (Path(out) / "report.md").write_text("\n".join(text))
+    return {"summary": summ, "figures": figs, "marginals": marginals(spec, rows)}
+
+
+#: The grids ``ros-fdsmc reproduce`` runs (``--demo`` finishes in well under a minute).
+DEMO_GRID = dict(axes={"uncertainty": (0.0, 0.3, 0.6, 0.9), "dead_time": (0.01, 0.015, 0.02)},
+                 samples=2, controllers=("fdsmc",), duration=6.0, chunk=12)
+FULL_GRID = dict(axes={"uncertainty": tuple(np.round(np.linspace(0, 0.9, 10), 3)),
+                       "dead_time": tuple(np.round(np.linspace(0.005, 0.03, 6), 3))},
+                 samples=4, controllers=("fdsmc", "dsmc", "smc-bl", "pd"), duration=20.0)
+
+
+def atlas_section(out: Path, demo: bool, log) -> dict:
+    """Run the reproduction's atlas under ``out/atlas``; return what the report embeds.
+
+    Returns
+    -------
+    dict
+        ``{"summary", "ours", "figures": [(caption, relpath)], "sections": [(title, md)]}``.
+    """
+    from ros_fdsmc.atlas.engine import run_atlas
+    from ros_fdsmc.atlas.table import SPEC_FILE, assemble
+
+    t0 = time.perf_counter()
+    spec = AtlasSpec(**(DEMO_GRID if demo else FULL_GRID))
+    d = Path(out) / "atlas"
+    d.mkdir(parents=True, exist_ok=True)
+    (d / SPEC_FILE).write_text(spec.to_json())
+    log(f"atlas: {spec.n_rows} runs ({'demo' if demo else 'full'} grid)")
+    prog = run_atlas(spec, d, progress=False)
+    assemble(spec, d)
+    res = write_outputs(spec, d, runs_per_s=prog.rate or None)
+    wall = time.perf_counter() - t0
+    log(f"atlas: done in {wall:.0f} s")
+    f = res["summary"].get("fdsmc", {})
+    ours = {"atlas_fdsmc": (f"{100 * f.get('tracking_fraction', 0):.0f} % of {f.get('runs', 0)} "
+                            f"runs track (link-2 RMSE < {TRACKS:g} rad), "
+                            f"{100 * f.get('diverged_fraction', 0):.0f} % diverge")}
+    return {"summary": {**res["summary"], "wall_s": wall}, "ours": ours,
+            "figures": [(cap, f"atlas/{p}") for cap, p in res["figures"]],
+            "sections": [("Robustness atlas (batched reference simulation)",
+                          f"Grid: {spec.n_rows} runs; full report in `atlas/report.md`.\n"
+                          + res["marginals"])]}
