@@ -107,3 +107,17 @@ def test_unreachable_scheduler_is_one_line_within_15_s(capsys, tmp_path):
     assert rc == 2 and time.monotonic() - t0 < 15.0
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "tcp://127.0.0.1:9" in err, err
+
+
+def test_reproduce_section_runs_the_demo_grid(tmp_path):
+    """``atlas_section`` (what ``ros-fdsmc reproduce --demo`` embeds) writes the table and the
+    map, and returns the report's pieces, with the nominal point tracking."""
+    from ros_fdsmc.atlas.report import atlas_section
+
+    res = atlas_section(tmp_path, True, lambda m: None)
+    assert set(res) == {"summary", "ours", "figures", "sections"}
+    assert (tmp_path / "atlas" / "atlas.csv").is_file()
+    assert all((tmp_path / p).is_file() for _, p in res["figures"])
+    nominal = [r for r in load_table(tmp_path / "atlas")
+               if r["uncertainty"] == 0.0 and r["dead_time"] == 0.015]
+    assert nominal and all(r["rmse_link2_5_20"] < 1e-3 for r in nominal)

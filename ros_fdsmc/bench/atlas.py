@@ -1,0 +1,74 @@
+"""Speed of the batched closed loop and of the atlas engine (issue 13).
+
+``fdsmc_loop_steps_per_s``   loop reference, one FDSMC scenario, control periods per second
+``fdsmc_batch_steps_per_s``  batched FDSMC, B = 256 uncertain slaves, scenario-steps per second
+                             (one single-threaded process, as an atlas worker runs)
+``atlas_runs_per_s``         20 s FDSMC runs per second, local engine, all cores
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+import time
+from pathlib import Path
+from statistics import median
+
+
+def fdsmc_loop_steps_per_s(repeats: int) -> float:
+    """Control periods per second of :func:`ros_fdsmc.sim.simulate` with the FDSMC (2 s)."""
+    from ros_fdsmc.control.factory import controller_config
+    from ros_fdsmc.sim import build_scenario, simulate
+
+    sc = build_scenario("sync-nominal", duration=2.0, controller=controller_config("fdsmc"))
+    rates = []
+    for _ in range(max(1, min(repeats, 3))):
+        t0 = time.perf_counter()
+        simulate(sc)
+        rates.append(sc.n_steps / (time.perf_counter() - t0))
+    return median(rates)
+
+
+def _batch_rate(B: int, duration: float) -> float:
+    from ros_fdsmc.atlas.spec import AtlasSpec, row_member
+    from ros_fdsmc.sim.batch_loop import simulate_batch
+
+    spec = AtlasSpec(axes={"uncertainty": (0.6,)}, samples=B, duration=duration)
+    members = [row_member(spec, spec.row(r)) for r in range(B)]
+    t0 = time.perf_counter()
+    simulate_batch(spec.base, members)
+    return B * spec.base.n_steps / (time.perf_counter() - t0)
+
+
+def fdsmc_batch_steps_per_s(repeats: int) -> float:
+    """Scenario-steps per second of the batched FDSMC, B = 256, 2 s, in a fresh worker
+    process with single-threaded BLAS (target >= 1e6 and >= 50x the loop)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ros_fdsmc.atlas.engine import SINGLE_THREAD
+
+    os.environ.update(SINGLE_THREAD)
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
+        return median(pool.submit(_batch_rate, 256, 2.0).result()
+                      for _ in range(max(1, min(repeats, 3))))
+
+
+def atlas_runs_per_s(repeats: int) -> float:
+    """20 s FDSMC runs per second through ``run_atlas`` (local engine, all cores; 64 runs
+    per core in chunks of 64; target >= 50)."""
+    from ros_fdsmc.atlas.engine import run_atlas
+    from ros_fdsmc.atlas.spec import AtlasSpec
+
+    cores = os.cpu_count() or 1
+    spec = AtlasSpec(axes={"uncertainty": (0.0, 0.2, 0.4, 0.6)}, samples=16 * cores,
+                     duration=20.0, chunk=64)
+    with tempfile.TemporaryDirectory() as d:
+        t0 = time.perf_counter()
+        run_atlas(spec, Path(d), progress=False)
+        return spec.n_rows / (time.perf_counter() - t0)
+
+
+FIGURES = {"fdsmc_loop_steps_per_s": fdsmc_loop_steps_per_s,
+           "fdsmc_batch_steps_per_s": fdsmc_batch_steps_per_s,
+           "atlas_runs_per_s": atlas_runs_per_s}
