@@ -77,7 +77,8 @@ class BatchedStreamingGL:
         self._n0 = n0
         self._n = 0
         self._len = n0 + 1
-        self._buf = np.zeros((2 * self._len, C))
+        self._width = -(-C // PAD) * PAD  # padded channel count (see _block)
+        self._buf = np.zeros((2 * self._len, self._width))
         self._pos = 0
         self._window = self._buf[1 : 1 + self._len]
         self._near = np.zeros((n0 + 1, C))
@@ -96,10 +97,17 @@ class BatchedStreamingGL:
             lag = j[:, None] - j[None, :]
             toeplitz = np.where(lag >= 0, w[np.clip(lag, 0, None)], 0.0)  # (K, K)
             to_state = x[:, None] ** (n0 - 1 - j[None, :])  # (J, K)
-            width = C if len(values) == 1 else len(cols)
-            state = np.zeros((len(x), -(-width // PAD) * PAD))
+            width = self._width if len(values) == 1 else -(-len(cols) // PAD) * PAD
+            state = np.zeros((len(x), width))
             self._groups.append((cols, to_far, toeplitz, to_state, x[:, None] ** n0, state))
         self._shared = len(values) == 1
+        if self._shared:
+            self._near_vec = self._near[:, 0].copy()
+        else:
+            self._near_groups = [(cols, self._near[:, cols[0]].copy(),
+                                  np.zeros((n0 + 1, g[5].shape[1])))
+                                 for cols, g in zip([g[0] for g in self._groups], self._groups,
+                                                    strict=True)]
 
     def _block(self, old: np.ndarray) -> None:
         """Far field of the next ``n0`` samples, whose far inputs ``old`` (n0, C) are known.
@@ -109,15 +117,18 @@ class BatchedStreamingGL:
         depend on how many channels the batch has (tests/atlas checks this bit for bit).
         """
         for i, (cols, to_far, toeplitz, to_state, decay, state) in enumerate(self._groups):
-            g = old if self._shared else old[:, cols]
-            padded = np.zeros((g.shape[0], state.shape[1]))
-            padded[:, : g.shape[1]] = g
+            if self._shared:
+                padded = old
+            else:
+                g = old[:, cols]
+                padded = np.zeros((g.shape[0], state.shape[1]))
+                padded[:, : g.shape[1]] = g
             far = to_far @ state + toeplitz @ padded
             new = decay * state + to_state @ padded
             if self._shared:
-                self._far = far[:, : self.channels]
+                self._far = far
             else:
-                self._far[:, cols] = far[:, : g.shape[1]]
+                self._far[:, cols] = far[:, : len(cols)]
             self._groups[i] = (cols, to_far, toeplitz, to_state, decay, new)
 
     def update(self, x: np.ndarray) -> np.ndarray:
@@ -145,10 +156,16 @@ class BatchedStreamingGL:
             self._block(self._window[1:])
         i, ln = self._pos, self._len
         buf = self._buf
-        buf[i] = g
-        buf[i + ln] = g
+        C = self.channels
+        buf[i, :C] = g
+        buf[i + ln, :C] = g
         self._pos = i + 1 if i + 1 < ln else 0
         window = self._window = buf[i + 1 : i + 1 + ln]
-        # elementwise products summed row by row: a channel's value does not depend on the
-        # other channels of the batch (no BLAS blocking in the per-step part)
-        return (self._near * window).sum(axis=0) + self._far[j]
+        if self._shared:  # one BLAS product over the padded columns (see _block)
+            near = self._near_vec @ window
+        else:  # the same product per order, on its columns gathered and padded
+            near = np.empty(C)
+            for cols, vec, sub in self._near_groups:
+                sub[:, : len(cols)] = window[:, cols]
+                near[cols] = (vec @ sub)[: len(cols)]
+        return near[:C] + self._far[j, :C]
