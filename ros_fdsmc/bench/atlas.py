@@ -55,14 +55,14 @@ def fdsmc_batch_steps_per_s(repeats: int) -> float:
 
 
 def atlas_runs_per_s(repeats: int) -> float:
-    """20 s FDSMC runs per second through ``run_atlas`` (local engine, all cores; 64 runs
-    per core in chunks of 64; target >= 50)."""
+    """20 s FDSMC runs per second through ``run_atlas`` (local engine, all cores; one chunk
+    of 32 runs per core; target >= 50)."""
     from ros_fdsmc.atlas.engine import run_atlas
     from ros_fdsmc.atlas.spec import AtlasSpec
 
     cores = os.cpu_count() or 1
-    spec = AtlasSpec(axes={"uncertainty": (0.0, 0.2, 0.4, 0.6)}, samples=16 * cores,
-                     duration=20.0, chunk=64)
+    spec = AtlasSpec(axes={"uncertainty": (0.0, 0.2, 0.4, 0.6)}, samples=8 * cores,
+                     duration=20.0, chunk=32)
     with tempfile.TemporaryDirectory() as d:
         t0 = time.perf_counter()
         run_atlas(spec, Path(d), progress=False)
