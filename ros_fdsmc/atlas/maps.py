@@ -91,7 +91,7 @@ def heat_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[tuple[str, s
         for ax, data, title in ((axs[0], med, f"median {metric_for(spec)} (rad)"),
                                 (axs[1], p95, "95th percentile link-2 RMSE (rad)"),
                                 (axs[2], frac, "divergence fraction")):
-            cmap = plt.get_cmap("viridis" if ax is not axs[2] else "magma").with_extremes(
+            cmap = plt.get_cmap("viridis" if ax is not axs[2] else "Reds").with_extremes(
                 bad="black")
             if ax is axs[2]:
                 m = ax.pcolormesh(_edges(xs), _edges(ys), data, cmap=cmap, vmin=0, vmax=1)
