@@ -92,8 +92,14 @@ def run(args: argparse.Namespace) -> int:
                          scenario=args.scenario, duration=args.duration, seed=args.seed,
                          chunk=args.chunk)
         out = Path(args.out)
+        old = out / SPEC_FILE
+        if old.is_file() and old.read_text() != spec.to_json():
+            from ros_fdsmc.errors import ParameterError
+
+            raise ParameterError(f"`--out` = {str(out)!r} holds another atlas; pass "
+                                 f"--resume {out} to finish it, or another --out")
         out.mkdir(parents=True, exist_ok=True)
-        (out / SPEC_FILE).write_text(spec.to_json())
+        old.write_text(spec.to_json())
     n_missing = len(missing_chunks(spec, out))
     log = (lambda m: None) if args.quiet else (lambda m: print(f"atlas: {m}", file=sys.stderr))
     log(f"{spec.n_rows} runs in {len(spec.chunks)} chunks ({n_missing} to compute), "

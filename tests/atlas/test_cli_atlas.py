@@ -121,3 +121,10 @@ def test_reproduce_section_runs_the_demo_grid(tmp_path):
     nominal = [r for r in load_table(tmp_path / "atlas")
                if r["uncertainty"] == 0.0 and r["dead_time"] == 0.015]
     assert nominal and all(r["rmse_link2_5_20"] < 1e-3 for r in nominal)
+
+
+def test_out_dir_of_another_atlas_is_refused(local_table, capsys):
+    """Writing a different grid into a finished atlas's directory would mix chunks: exit 2."""
+    assert main(["atlas", "--axis", "uncertainty=0.1", "--out", str(local_table)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "--resume" in err
