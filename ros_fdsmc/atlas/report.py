@@ -4,6 +4,7 @@ section ``ros-fdsmc reproduce`` embeds."""
 from __future__ import annotations
 
 import shlex
+import shutil
 import time
 from pathlib import Path
 
@@ -125,6 +126,8 @@ def atlas_section(out: Path, demo: bool, log) -> dict:
     spec = AtlasSpec(**(DEMO_GRID if demo else FULL_GRID))
     d = Path(out) / "atlas"
     d.mkdir(parents=True, exist_ok=True)
+    if (d / SPEC_FILE).is_file() and (d / SPEC_FILE).read_text() != spec.to_json():
+        shutil.rmtree(d / "chunks", ignore_errors=True)  # another grid's chunks: start over
     (d / SPEC_FILE).write_text(spec.to_json())
     log(f"atlas: {spec.n_rows} runs ({'demo' if demo else 'full'} grid)")
     prog = run_atlas(spec, d, progress=False)
