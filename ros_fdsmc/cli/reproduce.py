@@ -227,15 +227,26 @@ def delay_robustness(ctx: ReportContext) -> None:
     ctx.sections.append(robustness_section(ctx))
 
 
+def _add_part(ctx: ReportContext, key: str, part: dict) -> None:
+    """Add a feature's report part ``{"summary", "ours", "figures", "sections"}`` to ``ctx``."""
+    ctx.summary[key] = part["summary"]
+    ctx.ours.update(part["ours"])
+    ctx.figures.extend(part["figures"])
+    ctx.sections.extend(part["sections"])
+
+
 def adaptive_fdsmc(ctx: ReportContext) -> None:
     """The adaptive FDSMC's cases and its parameter estimates (issue #14)."""
     from ros_fdsmc.cli.afdsmc_section import afdsmc_section
 
-    a = afdsmc_section(ctx.out, ctx.demo, ctx.log)
-    ctx.summary["afdsmc"] = a["summary"]
-    ctx.ours.update(a["ours"])
-    ctx.figures.extend(a["figures"])
-    ctx.sections.extend(a["sections"])
+    _add_part(ctx, "afdsmc", afdsmc_section(ctx.out, ctx.demo, ctx.log))
+
+
+def robustness_atlas(ctx: ReportContext) -> None:
+    """Maps of uncertain slaves and delays, batched (issue #13)."""
+    from ros_fdsmc.atlas.report import atlas_section
+
+    _add_part(ctx, "atlas", atlas_section(ctx.out, ctx.demo, ctx.log))
 
 
 #: The sections of the reproduction, in order; a feature adds its section by appending a
@@ -248,6 +259,7 @@ SECTIONS: list[Callable[[ReportContext], None]] = [
     controller_comparison,
     delay_robustness,
     adaptive_fdsmc,
+    robustness_atlas,
     chaos_summary,
 ]
 
