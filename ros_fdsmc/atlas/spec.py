@@ -15,6 +15,7 @@ import json
 from dataclasses import asdict, dataclass, field, replace
 from functools import cached_property
 
+from ros_fdsmc.analysis.sync_metrics import RMSE_WINDOWS
 from ros_fdsmc.atlas.axes import AXES
 from ros_fdsmc.control.factory import controller_config, resolved_config
 from ros_fdsmc.control.fdsmc import FDSMCConfig
@@ -22,7 +23,6 @@ from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.validate import choice, positive, positive_int, whole_periods
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch_loop import Member
-from ros_fdsmc.sim.metrics import RMSE_WINDOWS
 from ros_fdsmc.sim.noise import NODE as NOISE_NODE
 from ros_fdsmc.sim.noise import NoiseSpec
 from ros_fdsmc.sim.scenario import Scenario, build_scenario

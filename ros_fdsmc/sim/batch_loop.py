@@ -21,6 +21,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ros_fdsmc.analysis.sync_metrics import DIVERGED, RMSE_WINDOWS
 from ros_fdsmc.control.batch import BatchedFDSMC, BatchedPD, BatchedSMC
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.control.smc import SMCConfig
@@ -28,7 +29,6 @@ from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
-from ros_fdsmc.sim.metrics import DIVERGED, RMSE_WINDOWS
 from ros_fdsmc.sim.noise import NoiseSpec
 from ros_fdsmc.sim.scenario import Scenario
 
