@@ -35,6 +35,9 @@ class BenettinResult:
     running_per_seed : ndarray, shape (r, s)
     d0 : float
         Perturbation size (unit of the state).
+    block_exponents : ndarray, shape (b, s), optional
+        Estimate of each of b consecutive equal blocks of each seed (``None``: one block, the
+        seeds' :attr:`exponents`).
     """
 
     exponent: float
@@ -43,6 +46,7 @@ class BenettinResult:
     running: np.ndarray
     running_per_seed: np.ndarray
     d0: float
+    block_exponents: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         if self.running.shape != self.time.shape:
@@ -50,9 +54,12 @@ class BenettinResult:
 
     @property
     def stderr(self) -> float:
-        """Standard error of :attr:`exponent` across seeds (NaN for one seed)."""
-        s = self.exponents.size
-        return float(np.std(self.exponents, ddof=1) / np.sqrt(s)) if s > 1 else float("nan")
+        """Standard error of :attr:`exponent`: spread of the block-and-seed estimates over
+        the square root of their number (blocks treated as independent: choose them longer
+        than the correlation time). NaN for a single estimate."""
+        v = (self.exponents if self.block_exponents is None
+             else np.ravel(self.block_exponents))
+        return float(np.std(v, ddof=1) / np.sqrt(v.size)) if v.size > 1 else float("nan")
 
 
 def benettin(
@@ -66,6 +73,8 @@ def benettin(
     dt: float = 1.0,
     batched: bool = False,
     seed: int = 0,
+    align: int = 0,
+    blocks: int = 1,
 ) -> BenettinResult:
     """Largest Lyapunov exponent of ``x -> step(x)`` from the growth of a small perturbation.
 
@@ -82,7 +91,8 @@ def benettin(
     x0 : array_like, shape (d,) or (s, d)
         Initial state; s rows are s seeds (independent reference trajectories).
     n_steps : int
-        Steps after the transient; the estimate uses ``n_steps // renorm_every`` cycles.
+        Steps after the transient and the alignment; the estimate uses
+        ``n_steps // renorm_every`` cycles.
     renorm_every : int
         Steps between renormalisations. The separation must stay small (linear regime) over
         a cycle: ``d0 * exp(lambda * renorm_every * dt)`` well below the attractor's size.
@@ -97,6 +107,15 @@ def benettin(
         Whether ``step`` accepts a (m, d) batch.
     seed : int
         Seed of the random perturbation directions.
+    align : int
+        Steps (rounded down to whole cycles) over which the perturbation is renormalised but
+        its growth discarded: the random initial direction needs this long to turn into the
+        most unstable one, and its ln projection (≈ −ln 2 and worse in many dimensions) would
+        otherwise bias a finite run by that amount divided by the run's length.
+    blocks : int
+        Consecutive equal blocks the cycles are split into (1 .. number of cycles). Each
+        block of each seed gives an estimate; :attr:`BenettinResult.stderr` is the standard
+        error of their mean.
 
     Returns
     -------
@@ -107,6 +126,40 @@ def benettin(
     DataError
         If a state becomes non-finite or the perturbation collapses to zero.
     """
+    X0, n_cycles, renorm_every, d0, dt = _check(x0, n_steps, renorm_every, d0, dt, transient)
+    blocks = positive_int("blocks", blocks)
+    if blocks > n_cycles:
+        raise ParameterError(f"`blocks` = {blocks} exceeds the {n_cycles} renormalisations")
+    if isinstance(align, bool) or int(align) != align or align < 0:
+        raise ParameterError(f"`align` = {align!r} must be a whole number of steps >= 0")
+    s, d = X0.shape
+    advance = _advancer(step, batched, d)
+    ref = X0.copy()
+    for k in range(int(transient)):
+        ref = advance(ref)
+        if not np.all(np.isfinite(ref)):
+            raise DataError(f"the reference trajectory became non-finite at transient step {k}")
+    u = np.random.default_rng(seed).standard_normal((s, d))
+    u /= np.linalg.norm(u, axis=1, keepdims=True)
+    Z = np.concatenate([ref, ref + d0 * u])
+    n_align = int(align) // renorm_every
+    logs = _cycles(advance, Z, s, n_align + n_cycles, renorm_every, d0)[n_align:]
+    time = np.arange(1, n_cycles + 1) * (renorm_every * dt)
+    running_per_seed = np.cumsum(logs, axis=0) / time[:, None]
+    edges = np.linspace(0, n_cycles, blocks + 1).round().astype(int)
+    per_block = np.stack([logs[a:b].sum(axis=0) / ((b - a) * renorm_every * dt)
+                          for a, b in zip(edges[:-1], edges[1:], strict=True)])
+    exponents = running_per_seed[-1].copy()
+    return BenettinResult(
+        exponent=float(exponents.mean()), exponents=exponents, time=time,
+        running=running_per_seed.mean(axis=1), running_per_seed=running_per_seed, d0=d0,
+        block_exponents=per_block,
+    )
+
+
+def _check(x0: object, n_steps: int, renorm_every: int, d0: float, dt: float,
+           transient: int) -> tuple[np.ndarray, int, int, float, float]:
+    """Validate :func:`benettin`'s settings; return (X0 (s, d), cycles, renorm, d0, dt)."""
     X0 = np.array(x0, dtype=float)
     if X0.ndim == 1:
         X0 = X0[None, :]
@@ -118,11 +171,13 @@ def benettin(
         raise ParameterError(
             f"`renorm_every` = {renorm_every} must not exceed `n_steps` = {n_steps}"
         )
-    d0 = positive("d0", d0)
-    dt = positive("dt", dt)
     if isinstance(transient, bool) or int(transient) != transient or transient < 0:
         raise ParameterError(f"`transient` = {transient!r} must be a whole number >= 0")
-    s, d = X0.shape
+    return X0, n_steps // renorm_every, renorm_every, positive("d0", d0), positive("dt", dt)
+
+
+def _advancer(step: Step, batched: bool, d: int) -> Step:
+    """``step`` applied to every row of a (m, d) batch, its output shape checked."""
 
     def advance(Z: np.ndarray) -> np.ndarray:
         if batched:
@@ -133,17 +188,12 @@ def benettin(
             raise DataError(f"`step` returned shape {out.shape}; expected {Z.shape}")
         return out
 
-    ref = X0.copy()
-    for k in range(int(transient)):
-        ref = advance(ref)
-        if not np.all(np.isfinite(ref)):
-            raise DataError(f"the reference trajectory became non-finite at transient step {k}")
-    rng = np.random.default_rng(seed)
-    u = rng.standard_normal((s, d))
-    u /= np.linalg.norm(u, axis=1, keepdims=True)
-    Z = np.concatenate([ref, ref + d0 * u])
+    return advance
 
-    n_cycles = n_steps // renorm_every
+
+def _cycles(advance: Step, Z: np.ndarray, s: int, n_cycles: int, renorm_every: int,
+            d0: float) -> np.ndarray:
+    """Advance references Z[:s] and companions Z[s:]; ln growth per cycle, shape (c, s)."""
     logs = np.empty((n_cycles, s))
     for c in range(n_cycles):
         for _ in range(renorm_every):
@@ -158,14 +208,4 @@ def benettin(
             )
         logs[c] = np.log(dist / d0)
         Z[s:] = Z[:s] + sep * (d0 / dist)[:, None]
-    time = np.arange(1, n_cycles + 1) * (renorm_every * dt)
-    running_per_seed = np.cumsum(logs, axis=0) / time[:, None]
-    exponents = running_per_seed[-1].copy()
-    return BenettinResult(
-        exponent=float(exponents.mean()),
-        exponents=exponents,
-        time=time,
-        running=running_per_seed.mean(axis=1),
-        running_per_seed=running_per_seed,
-        d0=d0,
-    )
+    return logs

@@ -1,11 +1,12 @@
 """Bifurcation diagram of the delayed robot: local maxima of one coordinate against L (Fig. 2).
 
 Each value of the dead time ``L`` is one robot of :func:`ros_fdsmc.sim.batch.simulate_pd_batch`
-(the delayed PD of the paper, zero history); robots are simulated in chunks of up to
-:data:`MAX_CHUNK` dead times, the chunks spread over processes. After the transient the local
-maxima of the chosen coordinate (θ2 by default) are located on the recorded samples and refined
-by the parabola through each maximum and its two neighbours. A period-1 orbit gives one value
-per L; a chaotic one a spread of values.
+(the digital loop: sampled, held PD, zero history) or, with ``loop='continuous'``, of
+:func:`ros_fdsmc.sim.continuous.simulate_continuous_batch` (the paper's DDE); robots are
+simulated in chunks of up to :data:`MAX_CHUNK` dead times, the chunks spread over processes.
+After the transient the local maxima of the chosen coordinate (θ2 by default) are located on
+the recorded samples and refined by the parabola through each maximum and its two neighbours.
+A period-1 orbit gives one value per L; a chaotic one a spread of values.
 
 *Grid of L.* A dead time is a whole number of control periods ``h`` (docs/semantics.md). With the
 default ``h`` = 1 ms the sweep steps by 1 ms; a finer ``control_period`` (e.g. 0.25 ms) gives a
@@ -63,6 +64,8 @@ class BifurcationResult:
         ``'theta2'`` etc.
     duration, transient, control_period, sample_interval : float
         Settings (s).
+    loop : str
+        ``'digital'`` or ``'continuous'`` (docs/semantics.md).
     """
 
     L: np.ndarray
@@ -75,6 +78,7 @@ class BifurcationResult:
     transient: float
     control_period: float
     sample_interval: float
+    loop: str = "digital"
 
     def __post_init__(self) -> None:
         p = self.index.shape
@@ -92,10 +96,6 @@ class BifurcationResult:
     def maxima_at(self, i: int) -> np.ndarray:
         """Maxima (in time order) of robot ``i`` (index into :attr:`L`)."""
         return self.maxima[self.index == i]
-
-    def per_L(self) -> list[np.ndarray]:
-        """The maxima of every robot, a ragged list in the order of :attr:`L`."""
-        return [self.maxima_at(i) for i in range(self.L.size)]
 
     def n_distinct(self, i: int, tol: float = 1e-4) -> int:
         """Number of clusters of robot ``i``'s maxima, values closer than ``tol`` merged.
@@ -129,7 +129,7 @@ class BifurcationResult:
             "L": self.L, "index": self.index, "maxima": self.maxima, "times": self.times,
             "diverged": self.diverged, "coord": self.coord, "duration": self.duration,
             "transient": self.transient, "control_period": self.control_period,
-            "sample_interval": self.sample_interval,
+            "sample_interval": self.sample_interval, "loop": self.loop,
         }
 
 
@@ -181,12 +181,20 @@ def local_maxima(t: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, 
 def _chunk_maxima(L: np.ndarray, args: tuple, progress: Progress | None = None
                   ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Simulate one chunk of robots; return (column, time, value, diverged)."""
-    from ros_fdsmc.sim.batch import simulate_pd_batch
-
-    duration, transient, coord, h, every, params = args
+    duration, transient, coord, h, every, params, loop = args
     with np.errstate(all="ignore"):  # diverging robots overflow; they are flagged below
-        res = simulate_pd_batch(L, duration, params=params, control_period=h,
-                                record_every=every, record_from=transient, progress=progress)
+        if loop == "continuous":
+            from ros_fdsmc.sim.continuous import simulate_continuous_batch
+
+            res = simulate_continuous_batch(L, duration, params=params, dt=h,
+                                            record_every=every, record_from=transient,
+                                            progress=progress)
+        else:
+            from ros_fdsmc.sim.batch import simulate_pd_batch
+
+            res = simulate_pd_batch(L, duration, params=params, control_period=h,
+                                    record_every=every, record_from=transient,
+                                    progress=progress)
     which, j = COORDS[coord]
     y = (res.theta if which == 0 else res.dtheta)[:, :, j]
     diverged = ~(np.all(np.isfinite(res.theta), axis=(0, 2))
@@ -227,6 +235,7 @@ def bifurcation_diagram(
     workers: int | None = None,
     chunk: int = MAX_CHUNK,
     progress: Progress | None = None,
+    loop: str = "digital",
 ) -> BifurcationResult:
     """Local maxima of ``coord`` after ``transient`` for each dead time in ``L_values``.
 
@@ -255,17 +264,22 @@ def bifurcation_diagram(
         into ``max(ceil(n / chunk), workers)`` near-equal chunks.
     progress : callable, optional
         ``progress(done, total)`` in control periods summed over chunks, about once a second.
+    loop : {'digital', 'continuous'}
+        The graph's sampled PD (:func:`~ros_fdsmc.sim.batch.simulate_pd_batch`) or the paper's
+        DDE (:func:`~ros_fdsmc.sim.continuous.simulate_continuous_batch`, RK4 step
+        ``control_period``, L >= one step).
 
     Returns
     -------
     BifurcationResult
     """
+    loop = choice("loop", loop, ("digital", "continuous"))
     h = positive("control_period", control_period)
     L = np.atleast_1d(np.asarray(L_values, dtype=float))
     if L.ndim != 1 or L.size == 0:
         raise ParameterError("`L_values` must be a non-empty 1-D array of dead times (s)")
-    d = np.array([whole_periods("L", v, h, minimum=0) for v in L], dtype=np.int64)
-    L = d * h
+    L = h * np.array([whole_periods("L", v, h, minimum=1 if loop == "continuous" else 0)
+                      for v in L], dtype=np.int64)
     duration = positive("duration", duration)
     n_steps = whole_periods("duration", duration, h, minimum=1)
     transient = non_negative("transient", transient)
@@ -279,59 +293,73 @@ def bifurcation_diagram(
     chunk = positive_int("chunk", chunk)
     if chunk > MAX_CHUNK:
         raise ParameterError(f"`chunk` = {chunk} must be in [1, {MAX_CHUNK}]")
-    cpu = os.cpu_count() or 1
     if workers is not None:
         workers = positive_int("workers", workers)
-    n_chunks = int(np.ceil(L.size / chunk))
-    if workers is None:
-        workers = min(cpu, L.size)
-    n_chunks = max(n_chunks, min(workers, L.size))
-    bounds = np.linspace(0, L.size, n_chunks + 1).round().astype(int)
-    parts = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
-    total = n_steps * len(parts)
-    args = (duration, transient, coord, h, every, params)
-
-    results: list[Any] = [None] * len(parts)
+    parts, workers = _partition(L.size, chunk, workers)
+    args = (duration, transient, coord, h, every, params, loop)
     if workers == 1:
-        done = 0
-        for i, (a, b) in enumerate(parts):
-            cb = None
-            if progress is not None:
-                base = done
-
-                def cb(k: int, n: int, base: int = base) -> None:
-                    progress(base + k, total)
-
-            results[i] = _chunk_maxima(L[a:b], args, cb)
-            done += n_steps
-            if progress is not None:
-                progress(done, total)
+        results = _run_inline(L, parts, args, n_steps, progress)
     else:
-        import multiprocessing as mp
-
-        shared = mp.Array("d", len(parts), lock=False)
-        with ProcessPoolExecutor(max_workers=min(workers, len(parts)), initializer=_init_worker,
-                                 initargs=(shared,)) as pool:
-            futs = {pool.submit(_worker, L[a:b], args, i): i
-                    for i, (a, b) in enumerate(parts)}
-            pending = set(futs)
-            while pending:
-                finished, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
-                for f in finished:
-                    results[futs[f]] = f.result()
-                if progress is not None:
-                    done = sum(n_steps if results[i] is not None else int(shared[i])
-                               for i in range(len(parts)))
-                    progress(done, total)
-    cols, tms, vals, div = [], [], [], []
-    for (a, _), (col, tm, val, dv) in zip(parts, results, strict=True):
-        cols.append(col + a)
-        tms.append(tm)
-        vals.append(val)
-        div.append(dv)
+        results = _run_pool(L, parts, args, n_steps, workers, progress)
+    cols, tms, vals, div = zip(*results, strict=True)
     return BifurcationResult(
-        L=L, index=np.concatenate(cols).astype(np.intp), maxima=np.concatenate(vals),
-        times=np.concatenate(tms), diverged=np.concatenate(div), coord=coord,
-        duration=float(n_steps * h), transient=transient, control_period=h,
-        sample_interval=every * h,
+        L=L, index=np.concatenate([c + a for (a, _), c in zip(parts, cols, strict=True)]
+                                  ).astype(np.intp),
+        maxima=np.concatenate(vals), times=np.concatenate(tms), diverged=np.concatenate(div),
+        coord=coord, duration=float(n_steps * h), transient=transient, control_period=h,
+        sample_interval=every * h, loop=loop,
     )
+
+
+def _partition(n: int, chunk: int, workers: int | None) -> tuple[list[tuple[int, int]], int]:
+    """Split ``n`` robots into chunks ``[(a, b), ...]``; return them and the worker count.
+
+    Default workers: as many as robots, at most ``os.cpu_count()``; there are
+    ``max(ceil(n / chunk), min(workers, n))`` near-equal chunks.
+    """
+    if workers is None:
+        workers = min(os.cpu_count() or 1, n)
+    n_chunks = max(int(np.ceil(n / chunk)), min(workers, n))
+    bounds = np.linspace(0, n, n_chunks + 1).round().astype(int)
+    parts = [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:], strict=True) if b > a]
+    return parts, workers
+
+
+def _run_inline(L: np.ndarray, parts: list[tuple[int, int]], args: tuple, n_steps: int,
+                progress: Progress | None) -> list[tuple]:
+    """Every chunk in this process, in order; progress summed over chunks."""
+    total = n_steps * len(parts)
+    results = []
+    for i, (a, b) in enumerate(parts):
+        cb = None
+        if progress is not None:
+            def cb(k: int, n: int, base: int = i * n_steps) -> None:
+                progress(base + k, total)
+
+        results.append(_chunk_maxima(L[a:b], args, cb))
+        if progress is not None:
+            progress((i + 1) * n_steps, total)
+    return results
+
+
+def _run_pool(L: np.ndarray, parts: list[tuple[int, int]], args: tuple, n_steps: int,
+              workers: int, progress: Progress | None) -> list[tuple]:
+    """The chunks in worker processes; progress read from a shared table once a second."""
+    import multiprocessing as mp
+
+    total = n_steps * len(parts)
+    results: list[Any] = [None] * len(parts)
+    shared = mp.Array("d", len(parts), lock=False)
+    with ProcessPoolExecutor(max_workers=min(workers, len(parts)), initializer=_init_worker,
+                             initargs=(shared,)) as pool:
+        futs = {pool.submit(_worker, L[a:b], args, i): i for i, (a, b) in enumerate(parts)}
+        pending = set(futs)
+        while pending:
+            finished, pending = wait(pending, timeout=1.0, return_when=FIRST_COMPLETED)
+            for f in finished:
+                results[futs[f]] = f.result()
+            if progress is not None:
+                done = sum(n_steps if results[i] is not None else int(shared[i])
+                           for i in range(len(parts)))
+                progress(done, total)
+    return results

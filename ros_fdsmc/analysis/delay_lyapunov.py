@@ -1,5 +1,9 @@
 """Largest Lyapunov exponent of the delayed robot (the paper's 0.041, Figs. 2-4).
 
+Both loops of docs/semantics.md: ``loop='digital'`` (the node graph's sampled, held PD, below)
+and ``loop='continuous'`` (the paper's DDE, :mod:`ros_fdsmc.sim.continuous`, whose state is the
+dense history over [t − L, t] on the RK4 grid, perturbed and renormalised as a whole).
+
 Model-based: :func:`max_lyapunov_delay` runs Benettin's two-trajectory method
 (:func:`ros_fdsmc.analysis.benettin.benettin`) on the delay system of docs/semantics.md. Its
 state is the robot state *and* the whole delay line: the d = L / h commanded torques still in
@@ -29,14 +33,29 @@ from ros_fdsmc.analysis.rosenstein import RosensteinResult, rosenstein
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
-from ros_fdsmc.core.validate import non_negative, positive, positive_int, whole_periods
+from ros_fdsmc.core.validate import (
+    choice,
+    non_negative,
+    positive,
+    positive_int,
+    whole_periods,
+)
 from ros_fdsmc.errors import ParameterError
+from ros_fdsmc.sim.continuous import WIDTH, make_dde_step
 
 #: Sampling interval (s) at which the per-sample value λ·Δt is reported (matches the paper's
 #: 0.041 for λ ≈ 0.8 /s).
 SAMPLE_INTERVAL = 0.05
 #: Default control periods between renormalisations (0.1 s at h = 1 ms).
 RENORM_EVERY = 100
+#: Seconds after the transient over which the perturbation aligns (growth discarded).
+ALIGN = 20.0
+#: Blocks per seed for the standard error.
+BLOCKS = 5
+#: The two loops (docs/semantics.md).
+LOOPS = ("digital", "continuous")
+#: Default RK4 step of the continuous loop in the Lyapunov runs (s).
+DDE_STEP = 1e-3
 #: Size (rad, rad/s) of the random offsets of seeds 1.. from the paper's zero initial state.
 INIT_SPREAD = 1e-3
 
@@ -152,6 +171,48 @@ def delay_step(L: float, *, control_period: float = 1e-3, params: RobotParams = 
     return step, 4 + 2 * d
 
 
+def continuous_step(L: float, *, dt: float = DDE_STEP, params: RobotParams = NOMINAL,
+                    progress: Callable[[int, int], None] | None = None,
+                    total: int = 0) -> tuple[Callable[[np.ndarray], np.ndarray], int]:
+    """Batched one-step map of the continuous loop (:mod:`ros_fdsmc.sim.continuous`).
+
+    Parameters
+    ----------
+    L : float
+        Dead time (s), a positive whole number of ``dt``.
+    dt : float
+        RK4 step (s).
+    params : RobotParams
+        Robot model.
+    progress : callable, optional
+        ``progress(k, total)`` every 1000 calls.
+    total : int
+        The ``total`` passed to ``progress``.
+
+    Returns
+    -------
+    step : callable
+        ``step(Z) -> Z_next`` on shape (m, 8 (L / dt + 1)): the history over [t − L, t] (θ, θ̇
+        and the one-sided accelerations at every grid point, :mod:`ros_fdsmc.sim.continuous`);
+        the n-th call advances from ``n dt`` to ``(n + 1) dt``. The zero state is the paper's
+        zero history.
+    dim : int
+        The row length.
+    """
+    dde, depth = make_dde_step(L, dt=dt, params=params)
+    counter = [0]
+
+    def step(Z: np.ndarray) -> np.ndarray:
+        k = counter[0]
+        out = dde(Z, k)
+        counter[0] = k + 1
+        if progress is not None and k % 1000 == 0:
+            progress(k, total)
+        return out
+
+    return step, depth * WIDTH
+
+
 def max_lyapunov_delay(
     L: float,
     *,
@@ -165,31 +226,38 @@ def max_lyapunov_delay(
     sample_interval: float = SAMPLE_INTERVAL,
     seed: int = 0,
     progress: Callable[[int, int], None] | None = None,
+    loop: str = "digital",
+    dde_step: float = DDE_STEP,
+    align: float = ALIGN,
+    blocks: int = BLOCKS,
 ) -> DelayLyapunovResult:
     """Largest Lyapunov exponent (1/s) of the robot under delayed PD, by Benettin's method.
 
     Parameters
     ----------
     L : float
-        Dead time (s), a whole number of ``control_period``.
+        Dead time (s), a whole number of ``control_period`` (digital) or a positive whole
+        number of ``dde_step`` (continuous).
     duration : float
-        Time over which the exponent is averaged, after the transient (s).
+        Time over which the exponent is averaged, after the transient and the alignment (s).
     transient : float
         Time the reference trajectories run before the perturbation starts (s); covers the
         start-up from the zero history.
     renorm_every : int
-        Control periods between renormalisations (default 100 = 0.1 s at 1 ms). With d0 = 1e-8
-        a separation stays below ~1e-5 over a cycle even in a burst (local growth e^7), well
-        inside the linear regime.
+        Control periods between renormalisations (default 100 = 0.1 s at 1 ms; the
+        continuous loop renormalises after the same time). With d0 = 1e-8 a separation stays
+        below ~1e-5 over a cycle even in a burst (local growth e^7), well inside the linear
+        regime.
     d0 : float
-        Perturbation size: Euclidean norm over (rad, rad/s, N·m) of the whole state, history
-        included. The limit exponent does not depend on the norm.
+        Perturbation size: Euclidean norm over the whole state, history included (rad, rad/s,
+        N·m for the digital loop's pending torques, rad/s² for the continuous loop's stored
+        accelerations). The limit exponent does not depend on the norm.
     seeds : int
         Reference trajectories in one batch: seed 0 starts from the paper's zero state, seed
         i >= 1 from it plus random offsets of size :data:`INIT_SPREAD` (rad, rad/s) on θ, θ̇;
-        each has its own random perturbation direction. Their spread gives :attr:`stderr`.
+        each has its own random perturbation direction.
     control_period : float
-        ``h`` (s).
+        ``h`` (s) of the digital loop; the time unit of ``renorm_every``.
     params : RobotParams
         Robot model (nominal).
     sample_interval : float
@@ -197,34 +265,57 @@ def max_lyapunov_delay(
     seed : int
         Random seed of the offsets and directions.
     progress : callable, optional
-        ``progress(k, n)`` in control periods, every 1000.
+        ``progress(k, n)`` in steps, every 1000.
+    loop : {'digital', 'continuous'}
+        The sampled, held PD of the node graph (:func:`delay_step`) or the paper's DDE
+        (:func:`continuous_step`); docs/semantics.md.
+    dde_step : float
+        RK4 step of the continuous loop (s), a divisor of ``L``.
+    align : float
+        Time (s) after the transient over which the perturbation aligns with the most unstable
+        direction; its growth is discarded (:func:`~ros_fdsmc.analysis.benettin.benettin`).
+    blocks : int
+        Blocks per seed for :attr:`DelayLyapunovResult.stderr` (standard error of the
+        seeds × blocks estimates).
 
     Returns
     -------
     DelayLyapunovResult
     """
+    loop = choice("loop", loop, LOOPS)
     h = positive("control_period", control_period)
-    n_steps = whole_periods("duration", positive("duration", duration), h, minimum=1)
-    n_tr = whole_periods("transient", non_negative("transient", transient), h, minimum=0)
+    dt = h if loop == "digital" else positive("dde_step", dde_step)
+    n_steps = whole_periods("duration", positive("duration", duration), dt, minimum=1)
+    n_tr = whole_periods("transient", non_negative("transient", transient), dt, minimum=0)
+    n_al = whole_periods("align", non_negative("align", align), dt, minimum=0)
     seeds = positive_int("seeds", seeds)
-    renorm_every = positive_int("renorm_every", renorm_every)
-    if renorm_every > n_steps:
+    renorm = positive_int("renorm_every", renorm_every) * whole_periods("control_period", h,
+                                                                        dt, minimum=1)
+    if renorm > n_steps:
         raise ParameterError(
             f"`renorm_every` = {renorm_every} periods exceeds `duration` = {duration!r} s"
         )
     sample_interval = positive("sample_interval", sample_interval)
-    step, dim = delay_step(L, control_period=h, params=params, progress=progress,
-                           total=n_tr + n_steps)
+    total = n_tr + n_al + n_steps
+    if loop == "digital":
+        step, dim = delay_step(L, control_period=h, params=params, progress=progress,
+                               total=total)
+        L_used = whole_periods("L", L, h) * h
+    else:
+        step, dim = continuous_step(L, dt=dt, params=params, progress=progress, total=total)
+        L_used = whole_periods("L", L, dt, minimum=1) * dt
     rng = np.random.default_rng(seed)
     x0 = np.zeros((seeds, dim))
     x0[1:, :4] = INIT_SPREAD * rng.standard_normal((seeds - 1, 4))
-    res = benettin(step, x0, n_steps=n_steps, renorm_every=renorm_every, d0=d0,
-                   transient=n_tr, dt=h, batched=True, seed=seed)
+    res = benettin(step, x0, n_steps=n_steps, renorm_every=renorm, d0=d0, transient=n_tr,
+                   dt=dt, batched=True, seed=seed, align=n_al, blocks=blocks)
     return DelayLyapunovResult(
-        L=whole_periods("L", L, h) * h, exponent=res.exponent, stderr=res.stderr,
+        L=L_used, exponent=res.exponent, stderr=res.stderr,
         exponents=res.exponents, sample_interval=sample_interval, benettin=res,
-        settings={"duration": n_steps * h, "transient": n_tr * h, "control_period": h,
-                  "renorm_every": renorm_every, "d0": d0, "seeds": seeds, "state_dim": dim},
+        settings={"loop": loop, "duration": n_steps * dt, "transient": n_tr * dt,
+                  "align": n_al * dt, "blocks": blocks, "control_period": h,
+                  "step": dt, "renorm_every": renorm_every, "d0": d0, "seeds": seeds,
+                  "state_dim": dim},
     )
 
 

@@ -36,6 +36,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--control-period", type=float, default=1e-3, metavar="S",
                    help="control period h in s: the grid of L and the RK4 step "
                         "(default %(default)s)")
+    p.add_argument("--loop", choices=("digital", "continuous"), default="digital",
+                   help="digital: the graph's sampled PD held over h (default); continuous: the "
+                        "paper's delay-differential equation, RK4 step = --control-period "
+                        "(docs/semantics.md)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="processes (default: all cores)")
     p.add_argument("--out", default=".", metavar="DIR",
@@ -101,7 +105,8 @@ def run(args: argparse.Namespace) -> int:
               f"{now - t0:.0f} s)", file=sys.stderr, flush=True)
 
     res = bifurcation_diagram(L, duration=duration, transient=args.transient,
-                              control_period=h, workers=args.workers, progress=progress)
+                              control_period=h, workers=args.workers, progress=progress,
+                              loop=args.loop)
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
     from ros_fdsmc.analysis.figures import bifurcation
@@ -121,5 +126,5 @@ def run(args: argparse.Namespace) -> int:
                          "max": float(m.max()) if m.size else None})
         print(json.dumps({"wall_s": wall, "png": str(png), "npz": str(npz),
                           "duration": res.duration, "transient": res.transient,
-                          "control_period": h, "L": rows}, indent=2))
+                          "control_period": h, "loop": res.loop, "L": rows}, indent=2))
     return 0

@@ -7,7 +7,7 @@ import json
 import sys
 import time
 
-from ros_fdsmc.core.validate import positive, whole_periods
+from ros_fdsmc.core.validate import non_negative, positive, positive_int, whole_periods
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -30,6 +30,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="control period h in s (default %(default)s)")
     p.add_argument("--sample-interval", type=float, default=0.05, metavar="S",
                    help="dt of the per-sample value lambda*dt (default %(default)s)")
+    p.add_argument("--loop", choices=("digital", "continuous"), default="digital",
+                   help="digital: the graph's sampled PD held over h (default); continuous: the "
+                        "paper's delay-differential equation (docs/semantics.md)")
+    p.add_argument("--dde-step", type=float, default=1e-3, metavar="S",
+                   help="RK4 step of the continuous loop in s, a divisor of L "
+                        "(default %(default)s)")
+    p.add_argument("--align", type=float, default=20.0, metavar="S",
+                   help="time after the transient while the perturbation aligns; its growth "
+                        "is discarded (default %(default)s)")
+    p.add_argument("--blocks", type=int, default=5, metavar="N",
+                   help="blocks per seed for the standard error (default %(default)s)")
     p.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
@@ -40,9 +51,12 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.analysis.delay_lyapunov import max_lyapunov_delay
 
     h = positive("control_period", args.control_period)
+    dt = h if args.loop == "digital" else positive("dde_step", args.dde_step)
     for L in args.L:  # validate everything before the first long run
-        whole_periods("L", L, h, minimum=0)
+        whole_periods("L", L, dt, minimum=0 if args.loop == "digital" else 1)
     positive("duration", args.duration)
+    positive_int("blocks", args.blocks)
+    non_negative("align", args.align)
     out = []
     for L in args.L:
         t0 = time.perf_counter()
@@ -58,13 +72,17 @@ def run(args: argparse.Namespace) -> int:
 
         r = max_lyapunov_delay(L, duration=args.duration, transient=args.transient,
                                seeds=args.seeds, control_period=h,
-                               sample_interval=args.sample_interval, progress=progress)
+                               sample_interval=args.sample_interval, progress=progress,
+                               loop=args.loop, dde_step=dt, align=args.align,
+                               blocks=args.blocks)
         row = r.to_dict()
         row["wall_s"] = time.perf_counter() - t0
         out.append(row)
         if not args.json:
-            print(f"L = {1e3 * r.L:g} ms: lambda = {r.exponent:+.4f} +- {r.stderr:.4f} 1/s "
-                  f"({r.settings['seeds']} seeds, {r.settings['duration']:g} s); "
+            print(f"{args.loop} L = {1e3 * r.L:g} ms: lambda = {r.exponent:+.4f} "
+                  f"+- {r.stderr:.4f} 1/s "
+                  f"({r.settings['seeds']} seeds x {r.settings['blocks']} blocks, "
+                  f"{r.settings['duration']:g} s); "
                   f"per {r.sample_interval:g} s sample: {r.per_sample:+.4f}")
     if args.json:
         print(json.dumps(out if len(out) > 1 else out[0], indent=2))

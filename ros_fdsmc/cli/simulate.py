@@ -22,6 +22,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="write every sample: t, per robot theta1..2, dtheta1..2, applied torque "
                         "tau1..2 (over [t, t+h)), commanded torque tau_cmd1..2, diagnostics; CSV "
                         "values at full double precision (they read back bit for bit)")
+    p.add_argument("--loop", choices=("digital", "continuous"), default="digital",
+                   help="digital: PD sampled and held over h, as the node graph (default); "
+                        "continuous: the paper's delay-differential equation (chaos scenario "
+                        "only; docs/semantics.md)")
     p.add_argument("--json", action="store_true", help="print a metrics object to stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
@@ -35,11 +39,17 @@ def run(args: argparse.Namespace) -> int:
     sc = scenario_from_args(args)
     progress = ProgressLine("simulate", sc.control_period, enabled=not args.quiet)
     t0 = time.perf_counter()
-    res = simulate(sc, progress=progress)
+    if getattr(args, "loop", "digital") == "continuous":
+        from ros_fdsmc.sim.continuous import simulate_continuous
+
+        res = simulate_continuous(sc)
+    else:
+        res = simulate(sc, progress=progress)
     wall = time.perf_counter() - t0
     metrics: dict = {"scenario": sc.name, "duration": sc.duration,
                      "control_period": sc.control_period, "wall_s": wall,
-                     "master_dead_time": sc.master.dead_time}
+                     "master_dead_time": sc.master.dead_time,
+                     "loop": getattr(args, "loop", "digital")}
     if sc.slave is None:
         metrics.update(chaos_metrics(res, sc.reference.period))
     else:

@@ -210,3 +210,51 @@ def simulate_continuous_batch(L: object, duration: float, *, dt: float = DEFAULT
         if progress is not None and k % 1000 == 0:
             progress(k, n)
     return BatchResult(t=keep * dt, L=N * dt, theta=out[:, :, 0:2], dtheta=out[:, :, 2:4])
+
+
+def simulate_continuous(scenario, *, dt: float | None = None,
+                        progress: Callable[[int, int], None] | None = None):
+    """The ``chaos`` scenario (one robot under PD, no slave) in the continuous loop.
+
+    Parameters
+    ----------
+    scenario : ros_fdsmc.sim.scenario.Scenario
+        A scenario without a slave (the slave's controllers are digital by design).
+    dt : float, optional
+        RK4 step (s), a divisor of the control period; default a quarter of it.
+    progress : callable, optional
+        ``progress(k, n)`` in RK4 steps.
+
+    Returns
+    -------
+    ros_fdsmc.sim.result.SimResult
+        Sampled at the control period: ``tau_cmd`` is the PD at ``t_k`` on the current state,
+        ``tau_app`` the torque at the joints at ``t_k`` (from the right; zero for ``t_k < L``).
+    """
+    from ros_fdsmc.sim.result import RobotTrace, SimResult
+
+    if scenario.slave is not None:
+        raise ParameterError(
+            f"`loop` = 'continuous' needs a scenario without a slave (chaos); "
+            f"{scenario.name!r} has one"
+        )
+    h = scenario.control_period
+    dt = h / 4.0 if dt is None else positive("dt", dt)
+    per = whole_periods("control_period", h, dt, minimum=1)
+    m = scenario.master
+    L = m.delay_steps * h
+    if m.delay_steps == 0:
+        raise ParameterError("`L` = 0 s: the continuous loop needs a dead time >= one step")
+    r = simulate_continuous_batch([L], scenario.duration, dt=dt, params=m.params,
+                                  reference=scenario.reference, gains=scenario.master_pd,
+                                  record_every=per, progress=progress)
+    q, dq = r.theta[:, 0], r.dtheta[:, 0]
+    g, ref = scenario.master_pd, scenario.reference
+    tau_cmd = _pd_rows(r.t, np.hstack([q, dq]), ref, g, np.ones(r.t.size, bool))
+    tau_app = np.zeros_like(tau_cmd)
+    tau_app[m.delay_steps:] = tau_cmd[:tau_cmd.shape[0] - m.delay_steps]
+    n = r.t.size
+    return SimResult(t=r.t, master=RobotTrace(theta=q, dtheta=dq, tau_cmd=tau_cmd,
+                                              tau_app=tau_app),
+                     slave=None, diagnostics=np.zeros((n, 0)),
+                     scenario={**scenario.to_dict(), "loop": "continuous", "dde_step": dt})
