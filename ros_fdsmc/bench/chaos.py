@@ -6,6 +6,12 @@ L = 0.25, 0.5, ..., 50 ms (control period 0.25 ms, the grid that gives 200 disti
 100 s each with a 50 s transient, chunks spread over all cores; target <= 120 s on 2 cores.
 The dead times above ≈ 25 ms diverge (flagged, still simulated to the end). It is long, so it
 is measured at most once whatever ``repeats`` says.
+
+``lyapunov_continuous_200s_s``: wall seconds of
+:func:`~ros_fdsmc.analysis.delay_lyapunov.max_lyapunov_delay` on the continuous loop (the paper's
+DDE, RK4 step 1 ms) at L = 15 ms: 200 s averaged after a 20 s transient and a 20 s alignment,
+4 seeds vectorised with their perturbed companions (8 rows per numpy step); target <= 30 s.
+Measured once as well.
 """
 
 from __future__ import annotations
@@ -16,6 +22,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ros_fdsmc.analysis.bifurcation import bifurcation_diagram
+from ros_fdsmc.analysis.delay_lyapunov import max_lyapunov_delay
 
 CONTROL_PERIOD = 0.25e-3
 L_VALUES = CONTROL_PERIOD * np.arange(1, 201)
@@ -29,4 +36,15 @@ def bifurcation_200x100s_s(repeats: int) -> float:
     return float(time.perf_counter() - t0)
 
 
-FIGURES: dict[str, Callable[[int], float]] = {"bifurcation_200x100s_s": bifurcation_200x100s_s}
+def lyapunov_continuous_200s_s(repeats: int) -> float:
+    """Wall time (s) of one 200 s continuous-loop Benettin run at L = 15 ms (once)."""
+    del repeats
+    t0 = time.perf_counter()
+    max_lyapunov_delay(15e-3, duration=200.0, loop="continuous")
+    return float(time.perf_counter() - t0)
+
+
+FIGURES: dict[str, Callable[[int], float]] = {
+    "bifurcation_200x100s_s": bifurcation_200x100s_s,
+    "lyapunov_continuous_200s_s": lyapunov_continuous_200s_s,
+}

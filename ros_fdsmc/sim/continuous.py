@@ -52,16 +52,30 @@ def delay_counts(L: object, dt: float) -> np.ndarray:
     return np.array([whole_periods("L", v, dt, minimum=1) for v in L], dtype=np.int64)
 
 
-def _rhs(y: np.ndarray, tau: np.ndarray, coeffs: tuple) -> np.ndarray:
-    """``dy/dt`` of the robot, y shape (B, 4), tau shape (B, 2) -> (B, 4)."""
-    a1, a2 = acceleration(y[:, 1], y[:, 2], y[:, 3], tau[:, 0], tau[:, 1], coeffs, np)
-    return np.column_stack((y[:, 2], y[:, 3], a1, a2))
+def _acc(q: np.ndarray, v: np.ndarray, tau: np.ndarray, coeffs: tuple) -> np.ndarray:
+    """Joint accelerations (B, 2) (rad/s²) at angles q, rates v and torque tau, each (B, 2)."""
+    out = np.empty_like(v)
+    out[:, 0], out[:, 1] = acceleration(q[:, 1], v[:, 0], v[:, 1], tau[:, 0], tau[:, 1],
+                                        coeffs, np)
+    return out
 
 
-def _pd(t: float, q: np.ndarray, ref: ReferenceTrajectory, g: PDGains) -> np.ndarray:
-    """PD torque (B, 2) at reference time ``t`` on the state q (B, 4)."""
+def _pd(t: float, q: np.ndarray, v: np.ndarray, ref: ReferenceTrajectory,
+        g: PDGains) -> np.ndarray:
+    """PD torque (B, 2) at reference time ``t`` on angles q and rates v (B, 2)."""
     qd, dqd, _ = ref.at(t)
-    return g.K_p * (qd - q[:, 0:2]) + g.K_d * (dqd - q[:, 2:4])
+    return g.K_p * (qd - q) + g.K_d * (dqd - v)
+
+
+def _hermite_mid(P0: np.ndarray, P1: np.ndarray, dt: float) -> tuple[np.ndarray, np.ndarray]:
+    """θ, θ̇ (B, 2) at the midpoint of [t_j, t_j+1] from grid points P0, P1 (B, 8).
+
+    Cubic Hermite at s = 1/2: ``(y0 + y1) / 2 + dt (y0' − y1') / 8``, with θ̇ as the slope of
+    θ and the one-sided accelerations ``a+(t_j)``, ``a−(t_j+1)`` as the slope of θ̇.
+    """
+    q = 0.5 * (P0[:, 0:2] + P1[:, 0:2]) + (0.125 * dt) * (P0[:, 2:4] - P1[:, 2:4])
+    v = 0.5 * (P0[:, 2:4] + P1[:, 2:4]) + (0.125 * dt) * (P0[:, 4:6] - P1[:, 6:8])
+    return q, v
 
 
 def make_dde_step(L: object, *, dt: float = DEFAULT_STEP, params: RobotParams = NOMINAL,
@@ -82,69 +96,72 @@ def make_dde_step(L: object, *, dt: float = DEFAULT_STEP, params: RobotParams = 
     -------
     step : callable
         ``step(Z, n) -> Z_next``: advances rows of shape (B, depth·8) (module layout) from
-        ``t_n = n dt`` to ``t_{n+1}``, in place on a copy.
+        ``t_n = n dt`` to ``t_{n+1}`` (on a copy of Z). With one dead time for all rows any
+        number of rows is accepted; with one per row, B must match.
     depth : int
         ``max(N) + 1`` grid points per row.
     """
     dt = positive("dt", dt)
     N = delay_counts(L, dt)
     depth = int(N.max()) + 1
-    scalar = bool(np.all(N == N[0]))
     ref = reference or ReferenceTrajectory()
     g = gains or PDGains()
     coeffs = params.coeffs
     h2, h6 = 0.5 * dt, dt / 6.0
     rows = np.arange(N.size)
+    n_one = int(N[0]) if np.all(N == N[0]) else None
+
+    def torques(R: np.ndarray, n: int):
+        """Delayed PD at the stage times, and the slots of the delayed interval's ends."""
+        if n_one is not None:
+            j = n - n_one
+            P0, P1 = R[:, j % depth], R[:, (j + 1) % depth]
+            qm, vm = _hermite_mid(P0, P1, dt)
+            t0 = j * dt
+            u = (_pd(t0, P0[:, 0:2], P0[:, 2:4], ref, g), _pd(t0 + h2, qm, vm, ref, g),
+                 _pd(t0 + dt, P1[:, 0:2], P1[:, 2:4], ref, g))
+            if j < 0:  # zero past: no torque before t = L (the step ending at L included)
+                u = tuple(0.0 * x for x in u)
+            return u, j == 0
+        if R.shape[0] != N.size:
+            raise ParameterError(f"a batch of {R.shape[0]} rows for {N.size} dead times")
+        j = n - N
+        P0, P1 = R[rows, j % depth], R[rows, (j + 1) % depth]
+        qm, vm = _hermite_mid(P0, P1, dt)
+        u = tuple(_pd_rows(j * dt + c, q, v, ref, g, j >= 0) for c, q, v in (
+            (0.0, P0[:, 0:2], P0[:, 2:4]), (h2, qm, vm), (dt, P1[:, 0:2], P1[:, 2:4])))
+        return u, bool(np.any(j == 0))
 
     def step(Z: np.ndarray, n: int) -> np.ndarray:
         R = np.array(Z, dtype=float).reshape(Z.shape[0], depth, WIDTH)
-        if R.shape[0] != N.size and not scalar:
-            raise ParameterError(f"a batch of {R.shape[0]} rows for {N.size} dead times")
-        j = n - N  # the delayed interval [t_j, t_j+1]
+        (u0, um, u1), jump = torques(R, n)
         sn = n % depth
-        if scalar:
-            P0, P1 = R[:, j[0] % depth], R[:, (j[0] + 1) % depth]
-        else:
-            P0, P1 = R[rows, j % depth], R[rows, (j + 1) % depth]
-        y = R[:, sn, 0:4]
-        # delayed state at the stages: grid point j, Hermite midpoint, grid point j + 1
-        mid = np.empty_like(y)
-        mid[:, 0:2] = 0.5 * (P0[:, 0:2] + P1[:, 0:2]) + 0.125 * dt * (P0[:, 2:4] - P1[:, 2:4])
-        mid[:, 2:4] = 0.5 * (P0[:, 2:4] + P1[:, 2:4]) + 0.125 * dt * (P0[:, 4:6] - P1[:, 6:8])
-        tj = (n - N) * dt
-        if scalar:
-            t0 = float(tj[0])
-            u0 = _pd(t0, P0[:, 0:4], ref, g)
-            um = _pd(t0 + h2, mid, ref, g)
-            u1 = _pd(t0 + dt, P1[:, 0:4], ref, g)
-            if j[0] < 0:  # zero past: no torque before t = L (the step ending at L included)
-                u0, um, u1 = 0.0 * u0, 0.0 * um, 0.0 * u1
-        else:
-            u0, um, u1 = (_pd_rows(tj + c, q, ref, g, j >= 0)
-                          for c, q in ((0.0, P0[:, 0:4]), (h2, mid), (dt, P1[:, 0:4])))
-        if np.any(j == 0) or n == 0:  # torque jumps at t = L: a+ differs from a−
-            k1 = _rhs(y, u0, coeffs)
-        else:
-            k1 = np.column_stack((y[:, 2:4], R[:, sn, 6:8]))
-        R[:, sn, 4:6] = k1[:, 2:4]
-        k2 = _rhs(y + h2 * k1, um, coeffs)
-        k3 = _rhs(y + h2 * k2, um, coeffs)
-        k4 = _rhs(y + dt * k3, u1, coeffs)
-        y1 = y + h6 * (k1 + 2.0 * (k2 + k3) + k4)
+        q, v = R[:, sn, 0:2], R[:, sn, 2:4]
+        # k1 is a+(t_n); it equals the stored a−(t_n) except where the torque jumps (t = L)
+        a1 = _acc(q, v, u0, coeffs) if jump or n == 0 else R[:, sn, 6:8]
+        R[:, sn, 4:6] = a1
+        q2, v2 = q + h2 * v, v + h2 * a1
+        a2 = _acc(q2, v2, um, coeffs)
+        q3, v3 = q + h2 * v2, v + h2 * a2
+        a3 = _acc(q3, v3, um, coeffs)
+        q4, v4 = q + dt * v3, v + dt * a3
+        a4 = _acc(q4, v4, u1, coeffs)
         s1 = (n + 1) % depth  # the slot of grid point n − N, no longer needed
-        R[:, s1, 0:4] = y1
-        R[:, s1, 6:8] = _rhs(y1, u1, coeffs)[:, 2:4]
+        qn = q + h6 * (v + 2.0 * (v2 + v3) + v4)
+        vn = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        R[:, s1, 0:2], R[:, s1, 2:4] = qn, vn
+        R[:, s1, 6:8] = _acc(qn, vn, u1, coeffs)
         return R.reshape(Z.shape)
 
     return step, depth
 
 
-def _pd_rows(t: np.ndarray, q: np.ndarray, ref: ReferenceTrajectory, g: PDGains,
-             active: np.ndarray) -> np.ndarray:
+def _pd_rows(t: np.ndarray, q: np.ndarray, v: np.ndarray, ref: ReferenceTrajectory,
+             g: PDGains, active: np.ndarray) -> np.ndarray:
     """PD (B, 2) at per-row reference times t (B,), zero where not ``active`` (zero past)."""
     A, w = ref.amplitude, ref.omega
     qd, dqd = A * np.sin(w * t), A * w * np.cos(w * t)
-    u = g.K_p * (qd[:, None] - q[:, 0:2]) + g.K_d * (dqd[:, None] - q[:, 2:4])
+    u = g.K_p * (qd[:, None] - q) + g.K_d * (dqd[:, None] - v)
     return np.where(active[:, None], u, 0.0)
 
 
@@ -250,7 +267,7 @@ def simulate_continuous(scenario, *, dt: float | None = None,
                                   record_every=per, progress=progress)
     q, dq = r.theta[:, 0], r.dtheta[:, 0]
     g, ref = scenario.master_pd, scenario.reference
-    tau_cmd = _pd_rows(r.t, np.hstack([q, dq]), ref, g, np.ones(r.t.size, bool))
+    tau_cmd = _pd_rows(r.t, q, dq, ref, g, np.ones(r.t.size, bool))
     tau_app = np.zeros_like(tau_cmd)
     tau_app[m.delay_steps:] = tau_cmd[:tau_cmd.shape[0] - m.delay_steps]
     n = r.t.size

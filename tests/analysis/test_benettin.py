@@ -69,3 +69,37 @@ def test_errors():
         benettin(logistic_step, [0.3], n_steps=5, renorm_every=10)
     with pytest.raises(DataError, match="shape"):
         benettin(lambda x: np.zeros(3), [0.3], n_steps=5, batched=True)
+
+
+def test_alignment_is_discarded():
+    """x → diag(0.5, 0.9) x: the exponent is ln 0.9 exactly once the perturbation lies along
+    the second axis. From a random direction the first cycle's ln growth carries the ln of its
+    projection (here O(0.1)), biasing 50 steps by that / 50; with 100 alignment steps the
+    other component is (0.5 / 0.9)^100 ≈ 3e-26 of it, so the estimate is ln 0.9 to 1e-12
+    (raw: off by 4.9e-3)."""
+
+    def step(x):
+        return x * np.array([0.5, 0.9])
+
+    raw = benettin(step, [1.0, 1.0], n_steps=50, renorm_every=5, seed=3)
+    aligned = benettin(step, [1.0, 1.0], n_steps=50, renorm_every=5, seed=3, align=100)
+    assert aligned.exponent == pytest.approx(np.log(0.9), abs=1e-12)
+    assert abs(raw.exponent - np.log(0.9)) > 1e-3
+    assert aligned.time[-1] == 50 and aligned.running.shape == (10,)
+
+
+def test_block_standard_error_covers_the_reference():
+    """Hénon, 4 seeds × 10 blocks of 2000 iterations: the 40 block estimates average to the
+    seeds' mean, their standard error (≈ 0.7 % / √40 relative, measured 0.0012 per iteration)
+    is below 0.005, and the published 0.4192 lies within 4 standard errors (measured
+    0.4201 ± 0.0012)."""
+    x0 = np.array([[0.1, 0.1], [0.2, 0.0], [0.0, 0.1], [0.3, 0.1]])
+    r = benettin(henon_step, x0, n_steps=20_000, transient=100, batched=True, blocks=10)
+    assert r.block_exponents.shape == (10, 4)
+    assert r.block_exponents.mean() == pytest.approx(r.exponent, rel=1e-12)
+    assert 0.0 < r.stderr < 0.005
+    assert abs(r.exponent - HENON_EXPONENT) < 4 * r.stderr
+    with pytest.raises(ParameterError, match="`blocks`"):
+        benettin(henon_step, x0, n_steps=10, batched=True, blocks=11)
+    with pytest.raises(ParameterError, match="`align`"):
+        benettin(henon_step, x0, n_steps=10, batched=True, align=-1)
