@@ -54,8 +54,10 @@ ALIGN = 20.0
 BLOCKS = 5
 #: The two loops (docs/semantics.md).
 LOOPS = ("digital", "continuous")
-#: Default RK4 step of the continuous loop in the Lyapunov runs (s).
-DDE_STEP = 1e-3
+#: Default RK4 step of the continuous loop in the Lyapunov runs (s). 1 ms is too coarse in the
+#: bursts: at L = 10 ms it gives 0.75 ± 0.03 1/s against 0.90 ± 0.14 (0.5 ms) and 0.94 ± 0.10
+#: (0.25 ms); docs/semantics.md.
+DDE_STEP = 0.5e-3
 #: Size (rad, rad/s) of the random offsets of seeds 1.. from the paper's zero initial state.
 INIT_SPREAD = 1e-3
 
@@ -100,6 +102,7 @@ class DelayLyapunovResult:
         return {
             "L": self.L, "exponent_per_s": self.exponent, "stderr_per_s": self.stderr,
             "exponents_per_s": [float(v) for v in self.exponents],
+            "block_exponents_per_s": np.asarray(self.benettin.block_exponents).tolist(),
             "sample_interval": self.sample_interval, "per_sample": self.per_sample,
             **self.settings,
         }

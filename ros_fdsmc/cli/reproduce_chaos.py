@@ -24,7 +24,8 @@ import numpy as np
 #: (issue #18): L (s) -> (exponent, standard error) in 1/s (SE not stated at 5 ms).
 JITCDDE = {0.005: (-0.928, None), 0.010: (0.04, 0.02), 0.015: (0.54, 0.03),
            0.020: (-0.004, 0.003)}
-#: RK4 step of the continuous loop in these runs (s).
+#: RK4 step of the continuous loop in the full run's trajectories and exponents (s); the demo
+#: uses 0.5 ms.
 DDE_STEP = 0.25e-3
 TABLE_L = (0.005, 0.010, 0.015, 0.020)
 SWEEP_L = (0.010, 0.015)
@@ -40,12 +41,13 @@ FIGS = (("end-effector path (Fig. 2a)", "master_workspace.png"),
 def _settings(demo: bool) -> dict[str, Any]:
     """Run lengths (s), seeds and grids for the demo and the full run."""
     if demo:
-        return {"traj_T": 60.0, "bif_L": np.arange(1, 23) * 1e-3, "bif_T": 60.0,
+        return {"dde_step": 0.5e-3, "traj_T": 60.0, "bif_L": np.arange(1, 23) * 1e-3, "bif_T": 60.0,
                 "bif_dt": 0.5e-3, "lyap": {"duration": 20.0, "transient": 5.0, "align": 5.0,
                                            "seeds": 2, "blocks": 2},
                 "sweep": {"duration": 10.0, "transient": 5.0, "align": 5.0, "seeds": 2,
                           "blocks": 2}}
-    return {"traj_T": 100.0, "bif_L": 1e-3 + np.arange(85) * 0.25e-3, "bif_T": 100.0,
+    return {"dde_step": DDE_STEP, "traj_T": 100.0, "bif_L": 1e-3 + np.arange(85) * 0.25e-3,
+            "bif_T": 100.0,
             "bif_dt": 0.25e-3, "lyap": {"duration": 200.0, "transient": 20.0, "align": 20.0,
                                         "seeds": 4, "blocks": 5},
             "sweep": {"duration": 60.0, "transient": 10.0, "align": 10.0, "seeds": 4,
@@ -62,7 +64,7 @@ def _trajectories(out: Path, cfg: dict, log: Callable[[str], None]) -> dict:
     for L in (0.015, 0.005):
         tag = f"chaos-continuous-L{round(L * 1000)}ms"
         res = simulate_continuous(build_scenario("chaos", duration=cfg["traj_T"], L=L),
-                                  dt=DDE_STEP)
+                                  dt=cfg["dde_step"])
         m = analyze_result(res, out / tag, source="reference simulation, continuous loop")
         summary[tag] = {"lyapunov_data_master_theta2": m["lyapunov_data_master_theta2"]}
         log(f"{tag}: {cfg['traj_T']:g} s simulated and analysed")
@@ -92,7 +94,7 @@ def _exponents(cfg: dict, log: Callable[[str], None]) -> dict:
     rows = {}
     for L in TABLE_L:
         for loop in ("continuous", "digital"):
-            r = max_lyapunov_delay(L, loop=loop, dde_step=DDE_STEP, **cfg["lyap"])
+            r = max_lyapunov_delay(L, loop=loop, dde_step=cfg["dde_step"], **cfg["lyap"])
             rows[f"{loop}_L{round(L * 1000)}ms"] = r.to_dict()
             log(f"Benettin, {loop}, L = {L * 1e3:g} ms: {r.exponent:+.3f} ± {r.stderr:.3f} 1/s")
     return rows
@@ -123,7 +125,7 @@ def _tables(exps: dict, sweep: dict, cfg: dict) -> str:
     lines = [f"Largest Lyapunov exponent (1/s), Benettin on the full delay state, "
              f"{ly['duration']:g} s after a {ly['transient']:g} s transient and a "
              f"{ly['align']:g} s alignment, {ly['seeds']} seeds × {ly['blocks']} blocks "
-             f"(± standard error). Continuous: RK4 step {DDE_STEP * 1e3:g} ms; digital: "
+             f"(± standard error). Continuous: RK4 step {cfg['dde_step'] * 1e3:g} ms; digital: "
              "h = 1 ms.\n", "| L | continuous (ours) | continuous (jitcdde, issue #18) | "
              "digital h = 1 ms (ours) |", "|---|---|---|---|"]
     for L in TABLE_L:
