@@ -24,10 +24,10 @@ from ros_fdsmc.sim.batch import simulate_pd_batch
 
 JITCDDE_5MS = -0.928  # issue #18: jitcdde_lyap on the continuous DDE, 1000 s
 #: Long-run Benettin values (1/s) and their standard errors (see test_exponent_at_15ms_pinned).
-DIGITAL_15MS, DIGITAL_15MS_SE = 0.7244, 0.0494
-CONTINUOUS_15MS, CONTINUOUS_15MS_SE = 0.0, 0.0
+DIGITAL_15MS, DIGITAL_15MS_SE = 0.7068, 0.0314
+CONTINUOUS_15MS, CONTINUOUS_15MS_SE = 0.944, 0.044
 #: Spread of 40 s block estimates in those runs: SE · √(number of blocks).
-SIGMA40 = {"digital": 0.0494 * np.sqrt(20), "continuous": 0.0}
+SIGMA40 = {"digital": 0.199, "continuous": 0.278}
 
 
 @pytest.fixture(scope="module")
@@ -127,25 +127,29 @@ def test_digital_exponent_at_5ms():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("loop", "pinned", "long_se"), [
-    ("digital", DIGITAL_15MS, DIGITAL_15MS_SE),
-    ("continuous", CONTINUOUS_15MS, CONTINUOUS_15MS_SE),
+@pytest.mark.parametrize(("loop", "duration", "settle", "pinned", "long_se"), [
+    ("digital", 100.0, 20.0, DIGITAL_15MS, DIGITAL_15MS_SE),
+    ("continuous", 40.0, 10.0, CONTINUOUS_15MS, CONTINUOUS_15MS_SE),
 ])
-def test_exponent_at_15ms_pinned(loop, pinned, long_se):
-    """L = 15 ms, chaotic: 100 s × 8 seeds lies within a fixed band of the project's long-run
-    value. Long runs (200 s after 20 s + 20 s alignment, 4 seeds × 5 blocks of 40 s, 1/s):
-    digital (h = 1 ms) 0.724 ± 0.049, 40 s-block spread σ40 = 0.049·√20 = 0.22; continuous
-    (RK4 step 0.5 ms) see CONTINUOUS_15MS. A 100 s seed estimate scatters by
-    σ40·√(40/100) ≈ 0.14 (σ of a mean over independent stretches), 8 seeds give SE ≈ 0.05;
-    band = 3·√(SE_test² + SE_long²). The band is fixed in advance (the old bound, 3 SE + 0.025
-    from the run's own SE ≈ 0.14, was ±0.45 and widened with noise)."""
-    r = max_lyapunov_delay(15e-3, duration=100.0, transient=20.0, align=20.0, seeds=8,
+def test_exponent_at_15ms_pinned(loop, duration, settle, pinned, long_se):
+    """L = 15 ms, chaotic: ``duration`` × 8 seeds (after ``settle`` s of transient and as much
+    alignment) lies within a fixed band of the project's long-run value; the continuous run is
+    shorter because it takes 2 RK4 steps per ms. Long runs after a 20 s transient and 20 s of
+    alignment (1/s): digital (h = 1 ms) 400 s × 4 seeds × 10 blocks of 40 s: 0.7068 ± 0.0314,
+    spread of the 40 block estimates σ40 = 0.199 (200 s × 4 × 5: 0.724 ± 0.049); continuous
+    (RK4 step 0.5 ms) 200 s × 8 seeds × 5 blocks: 0.944 ± 0.044, σ40 = 0.278 (RK4 1 ms,
+    200 s × 4 × 5: 0.925 ± 0.074). A T s seed estimate scatters by σ40·√(40/T) (σ of a mean
+    over independent stretches), 8 seeds divide that by √8 (SE_test: digital 0.045,
+    continuous 0.098); band = 3·√(SE_test² + SE_long²) (digital ±0.16, continuous ±0.32).
+    The band is fixed in advance; the old bound, 3 SE + 0.025 from the run's own SE ≈ 0.14,
+    was ±0.45 and widened with noise."""
+    r = max_lyapunov_delay(15e-3, duration=duration, transient=settle, align=settle, seeds=8,
                            blocks=1, loop=loop, dde_step=0.5e-3)
-    se_test = SIGMA40[loop] * np.sqrt(40.0 / 100.0) / np.sqrt(8)
+    se_test = SIGMA40[loop] * np.sqrt(40.0 / duration) / np.sqrt(8)
     band = 3.0 * np.hypot(se_test, long_se)
     assert abs(r.exponent - pinned) < band
     assert r.exponent > 0.0
-    assert r.benettin.running.shape == (1000,)  # 100 s / 0.1 s renormalisation
+    assert r.benettin.running.shape == (round(10 * duration),)  # renormalised every 0.1 s
 
 
 def test_lyapunov_from_series_units(logistic_x):
