@@ -6,6 +6,7 @@ the continuous DDE (issue #18), and long runs of this code (`ros-fdsmc lyapunov 
 alignment, 4 seeds × 5 blocks), which pin the chaotic L = 15 ms values.
 """
 
+import json
 import subprocess
 import sys
 
@@ -175,6 +176,10 @@ def test_lyapunov_rejects_bad_input():
     ["bifurcation", "--duration", "-5"],
     ["lyapunov", "--L", "0.0155"],
     ["lyapunov", "--L", "0.015", "--duration", "-1"],
+    ["lyapunov", "--L", "0.0", "--loop", "continuous"],
+    ["lyapunov", "--L", "0.015", "--loop", "continuous", "--dde-step", "0.0004"],
+    ["lyapunov", "--L", "0.015", "--blocks", "0"],
+    ["bifurcation", "--L-min", "0", "--L-max", "0.002", "--n", "3", "--loop", "continuous"],
 ])
 def test_cli_errors_exit_2(argv, capsys):
     """User errors print one line on stderr and exit with status 2 (no traceback)."""
@@ -195,11 +200,27 @@ def test_cli_bifurcation_writes_files(tmp_path, capsys):
     assert '"n_maxima"' in capsys.readouterr().out
 
 
+def test_cli_lyapunov_continuous_json(capsys):
+    """``lyapunov --loop continuous --json`` on a 2 s run at L = 5 ms: one JSON object naming
+    the loop and the step, its exponent negative (the 5 ms orbit contracts at ≈ −0.93 /s; a
+    2 s window after 1 s of start-up reads −0.9 ± 0.1), the history state 8 (L/dt + 1) long."""
+    rc = main(["lyapunov", "--L", "0.005", "--duration", "2", "--transient", "1", "--align",
+               "1", "--seeds", "2", "--blocks", "2", "--loop", "continuous", "--dde-step",
+               "0.001", "--json", "--quiet"])
+    assert rc == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["loop"] == "continuous" and out["step"] == 0.001
+    assert out["state_dim"] == 8 * 6
+    assert -1.2 < out["exponent_per_s"] < -0.6
+    assert np.shape(out["block_exponents_per_s"]) == (2, 2)
+
+
 def test_no_rclpy_no_matplotlib_at_import():
     """The chaos modules import with rclpy, rosbags and matplotlib unimportable (matplotlib
     is imported lazily by the drawing functions only)."""
     mods = ["ros_fdsmc.analysis.bifurcation", "ros_fdsmc.analysis.delay_lyapunov",
-            "ros_fdsmc.analysis.figures", "ros_fdsmc.bench.chaos"]
+            "ros_fdsmc.analysis.figures", "ros_fdsmc.bench.chaos", "ros_fdsmc.sim.continuous",
+            "ros_fdsmc.cli.reproduce_chaos"]
     code = ("import sys, importlib\n"
             "for b in ('rclpy', 'rosbags', 'mcap', 'matplotlib'): sys.modules[b] = None\n"
             f"for m in {mods!r}: importlib.import_module(m)\n")
