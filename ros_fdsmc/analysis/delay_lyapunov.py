@@ -54,10 +54,10 @@ ALIGN = 20.0
 BLOCKS = 5
 #: The two loops (docs/semantics.md).
 LOOPS = ("digital", "continuous")
-#: Default RK4 step of the continuous loop in the Lyapunov runs (s). 1 ms is too coarse in the
-#: bursts: at L = 10 ms it gives 0.75 ± 0.03 1/s against 0.90 ± 0.14 (0.5 ms) and 0.94 ± 0.10
-#: (0.25 ms); docs/semantics.md.
-DDE_STEP = 0.5e-3
+#: Default RK4 step of the continuous loop in the Lyapunov runs (s). 1 ms and 0.5 ms agree
+#: within their standard errors (200 s × 4 seeds × 5 blocks: 0.746 ± 0.031 vs 0.766 ± 0.052 1/s
+#: at L = 10 ms; 0.925 ± 0.074 vs 0.944 ± 0.044 at 15 ms); docs/semantics.md.
+DDE_STEP = 1e-3
 #: Size (rad, rad/s) of the random offsets of seeds 1.. from the paper's zero initial state.
 INIT_SPREAD = 1e-3
 

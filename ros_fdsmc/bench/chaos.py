@@ -9,7 +9,7 @@ is measured at most once whatever ``repeats`` says.
 
 ``lyapunov_continuous_200s_s``: wall seconds of
 :func:`~ros_fdsmc.analysis.delay_lyapunov.max_lyapunov_delay` on the continuous loop (the paper's
-DDE, the default RK4 step 0.5 ms) at L = 15 ms: 200 s averaged after a 20 s transient and a
+DDE, the default RK4 step 1 ms) at L = 15 ms: 200 s averaged after a 20 s transient and a
 20 s alignment, 4 seeds vectorised with their perturbed companions (8 rows per numpy step);
 target <= 30 s.
 Measured once as well.

@@ -33,7 +33,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--loop", choices=("digital", "continuous"), default="digital",
                    help="digital: the graph's sampled PD held over h (default); continuous: the "
                         "paper's delay-differential equation (docs/semantics.md)")
-    p.add_argument("--dde-step", type=float, default=0.5e-3, metavar="S",
+    p.add_argument("--dde-step", type=float, default=1e-3, metavar="S",
                    help="RK4 step of the continuous loop in s, a divisor of L "
                         "(default %(default)s)")
     p.add_argument("--align", type=float, default=20.0, metavar="S",
