@@ -44,6 +44,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-graph", action="store_true",
                    help="use the reference simulation instead of the node graph for the "
                         "master-slave runs")
+    p.add_argument("--loop", choices=("digital", "continuous"), default="digital",
+                   help="digital: the chaos study of the graph's sampled loop only (default); "
+                        "continuous: also the paper's DDE beside it (Figs. 2-4, bifurcation, "
+                        "exponent table, h sweep), and the 0.041 row uses the DDE")
     p.set_defaults(func=run)
 
 
@@ -60,6 +64,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     ctx = ReportContext(out=out, demo=args.demo, log=log, use_graph=not args.no_graph,
                         summary={"demo": args.demo})
+    ctx.shared["loop"] = args.loop
     for section in SECTIONS:
         section(ctx)
     summary = ctx.summary
@@ -242,6 +247,15 @@ def adaptive_fdsmc(ctx: ReportContext) -> None:
     _add_part(ctx, "afdsmc", afdsmc_section(ctx.out, ctx.demo, ctx.log))
 
 
+def chaos_continuous(ctx: ReportContext) -> None:
+    """With ``--loop continuous``: the paper's DDE beside the digital loop (issue #18)."""
+    if ctx.shared.get("loop") != "continuous":
+        return
+    from ros_fdsmc.cli.reproduce_chaos import chaos_continuous_section
+
+    _add_part(ctx, "chaos_continuous", chaos_continuous_section(ctx.out, ctx.demo, ctx.log))
+
+
 def robustness_atlas(ctx: ReportContext) -> None:
     """Maps of uncertain slaves and delays, batched (issue #13)."""
     from ros_fdsmc.atlas.report import atlas_section
@@ -255,6 +269,7 @@ SECTIONS: list[Callable[[ReportContext], None]] = [
     chaos_one_robot,
     chaos_bifurcation,
     chaos_benettin,
+    chaos_continuous,
     master_slave,
     controller_comparison,
     delay_robustness,
