@@ -8,14 +8,9 @@ import numpy as np
 
 from ros_fdsmc.analysis.metrics import chattering_index, rmse
 from ros_fdsmc.errors import DataError
-from ros_fdsmc.sim.result import SimResult
+from ros_fdsmc.sim.result import DIVERGED, RMSE_WINDOWS, SimResult
 
-#: RMSE windows (s): the whole controlled run and the steady state (end clipped to the run).
-RMSE_WINDOWS = ((0.1, 20.0), (5.0, 20.0))
-
-
-#: A tracking error above this (rad) counts as divergence.
-DIVERGED = 10.0
+__all__ = ["DIVERGED", "RMSE_WINDOWS", "chaos_metrics", "sync_metrics", "window_key"]
 
 
 def window_key(t0: float, t1: float) -> str:

@@ -15,7 +15,6 @@ import json
 from dataclasses import asdict, dataclass, field, replace
 from functools import cached_property
 
-from ros_fdsmc.analysis.sync_metrics import RMSE_WINDOWS
 from ros_fdsmc.atlas.axes import AXES
 from ros_fdsmc.control.factory import controller_config, resolved_config
 from ros_fdsmc.control.fdsmc import FDSMCConfig
@@ -25,6 +24,7 @@ from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch_loop import Member
 from ros_fdsmc.sim.noise import NODE as NOISE_NODE
 from ros_fdsmc.sim.noise import NoiseSpec
+from ros_fdsmc.sim.result import RMSE_WINDOWS
 from ros_fdsmc.sim.scenario import Scenario, build_scenario
 from ros_fdsmc.sim.uncertainty import draw_xi, scaled
 

@@ -9,9 +9,9 @@ run of the same parameters up to rounding of the vectorised arithmetic (``numpy`
 relative 1e-12 on the RMSEs of a tracking run (tests/atlas).
 
 A member *diverges* at the first sample where its tracking error is non-finite or above
-:data:`~ros_fdsmc.sim.metrics.DIVERGED` rad (the loop's :func:`~ros_fdsmc.sim.metrics.sync_metrics`
-rule). From then on it is frozen: its state and commands are replaced by zeros, so it can
-neither overflow nor spread NaN to the others; its RMSEs and total variation are NaN.
+:data:`~ros_fdsmc.sim.result.DIVERGED` rad (the rule of the loop's
+:func:`~ros_fdsmc.analysis.sync_metrics.sync_metrics`). From then on it is frozen: its state
+and commands are replaced by zeros, so it can neither overflow nor spread NaN to the others; its RMSEs and total variation are NaN.
 """
 
 from __future__ import annotations
@@ -21,7 +21,6 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ros_fdsmc.analysis.sync_metrics import DIVERGED, RMSE_WINDOWS
 from ros_fdsmc.control.batch import BatchedFDSMC, BatchedPD, BatchedSMC
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.control.smc import SMCConfig
@@ -30,6 +29,7 @@ from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.sim.noise import NoiseSpec
+from ros_fdsmc.sim.result import DIVERGED, RMSE_WINDOWS
 from ros_fdsmc.sim.scenario import Scenario
 
 #: Noise is drawn in blocks of this many periods.

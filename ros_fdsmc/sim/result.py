@@ -12,6 +12,12 @@ import numpy as np
 
 from ros_fdsmc.errors import ParameterError
 
+#: RMSE windows (s): the whole controlled run and the steady state (end clipped to the run);
+#: the loop's metrics (:mod:`ros_fdsmc.analysis.sync_metrics`) and the batched loop share them.
+RMSE_WINDOWS = ((0.1, 20.0), (5.0, 20.0))
+#: A tracking error above this (rad) counts as divergence.
+DIVERGED = 10.0
+
 
 @dataclass
 class RobotTrace:
