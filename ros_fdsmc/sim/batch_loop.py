@@ -11,7 +11,8 @@ relative 1e-12 on the RMSEs of a tracking run (tests/atlas).
 A member *diverges* at the first sample where its tracking error is non-finite or above
 :data:`~ros_fdsmc.sim.result.DIVERGED` rad (the rule of the loop's
 :func:`~ros_fdsmc.analysis.sync_metrics.sync_metrics`). From then on it is frozen: its state
-and commands are replaced by zeros, so it can neither overflow nor spread NaN to the others; its RMSEs and total variation are NaN.
+and commands are replaced by zeros, so it can neither overflow nor spread NaN to the others;
+its RMSEs and total variation are NaN.
 """
 
 from __future__ import annotations
