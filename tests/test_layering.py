@@ -206,3 +206,25 @@ def test_functions_are_short():
     blank and comment-only lines excluded)."""
     long = [s for p in sorted(ROOT.rglob("*.py")) for s in _long_functions(p)]
     assert not long, f"functions over {MAX_FUNCTION_LINES} lines:\n" + "\n".join(long)
+
+
+def test_every_project_import_names_a_module():
+    """Every ``from ros_fdsmc.X import ...`` / ``import ros_fdsmc.X`` in the package, the tests
+    and the launch scripts (lazy ones included) names a module or package that exists: a
+    module moved in a restructure leaves no stale import behind in a path no test runs."""
+    known = set(_modules())
+    top = ROOT.parent
+    stale = []
+    for path in sorted([*ROOT.rglob("*.py"), *(top / "tests").rglob("*.py"),
+                        *(top / "launch_scripts").rglob("*.py")]):
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            elif isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            else:
+                continue
+            for mod in names:
+                if mod.split(".")[0] == "ros_fdsmc" and mod not in known:
+                    stale.append(f"{path.relative_to(top)}:{node.lineno} {mod}")
+    assert not stale, "imports of modules that do not exist:\n" + "\n".join(stale)

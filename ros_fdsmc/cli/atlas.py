@@ -132,7 +132,7 @@ def replay(args: argparse.Namespace) -> int:
     """``simulate`` with the ``measurement_noise`` block of the parameter files applied."""
     from ros_fdsmc.analysis.sync_metrics import sync_metrics
     from ros_fdsmc.cli.common import scenario_from_args
-    from ros_fdsmc.control.factory import make_controller
+    from ros_fdsmc.sim.controllers import make_controller
     from ros_fdsmc.sim.noise import NoisyController, noise_from_params
     from ros_fdsmc.sim.reference import simulate
 

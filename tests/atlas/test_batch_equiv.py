@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ros_fdsmc.control.factory import make_controller
+from ros_fdsmc.sim.controllers import make_controller
 
 from ros_fdsmc.analysis.sync_metrics import sync_metrics
 from ros_fdsmc.atlas.spec import AtlasSpec, row_member, row_scenario
