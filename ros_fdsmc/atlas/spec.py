@@ -16,12 +16,12 @@ from dataclasses import asdict, dataclass, field, replace
 from functools import cached_property
 
 from ros_fdsmc.atlas.axes import AXES
-from ros_fdsmc.sim.controllers import controller_config, resolved_config
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.validate import choice, positive, positive_int, whole_periods
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch_loop import Member
+from ros_fdsmc.sim.controllers import controller_config, resolved_config
 from ros_fdsmc.sim.noise import NODE as NOISE_NODE
 from ros_fdsmc.sim.noise import NoiseSpec
 from ros_fdsmc.sim.result import RMSE_WINDOWS

@@ -17,8 +17,8 @@ from statistics import median
 
 def fdsmc_loop_steps_per_s(repeats: int) -> float:
     """Control periods per second of :func:`ros_fdsmc.sim.simulate` with the FDSMC (2 s)."""
-    from ros_fdsmc.sim.controllers import controller_config
     from ros_fdsmc.sim import build_scenario, simulate
+    from ros_fdsmc.sim.controllers import controller_config
 
     sc = build_scenario("sync-nominal", duration=2.0, controller=controller_config("fdsmc"))
     rates = []

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from ros_fdsmc.sim.controllers import make_controller
 
 from ros_fdsmc.analysis.sync_metrics import sync_metrics
 from ros_fdsmc.atlas.spec import AtlasSpec, row_member, row_scenario
 from ros_fdsmc.sim.batch_loop import simulate_batch
+from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.sim.noise import NoisyController
 from ros_fdsmc.sim.reference import simulate
 
