@@ -1,4 +1,4 @@
-"""``ros-fdsmc run``: the ROS 2 node graph, every node its own process."""
+"""``ros-fdsmc run``: the ROS 2 node graph, in processes or composed containers."""
 
 from __future__ import annotations
 
@@ -10,8 +10,11 @@ from pathlib import Path
 
 from ros_fdsmc.cli.common import ProgressLine, add_scenario_options, scenario_from_args
 from ros_fdsmc.errors import GraphError, ParameterError
+from ros_fdsmc.launch.options import DEFAULT_COMPOSE
 from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE, DEFAULT_WINDOW, RECORDER
 
+#: The choices of ``--compose`` (:data:`ros_fdsmc.launch.compose.COMPOSE_MODES`).
+COMPOSE_MODES = ("none", "sides", "all")
 #: Exit status of ``ros-fdsmc run`` when its peers never appeared.
 EXIT_NO_PEERS = 3
 
@@ -19,7 +22,7 @@ EXIT_NO_PEERS = 3
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``run``."""
     p = sub.add_parser(
-        "run", help="run the master-slave ROS 2 node graph (one process per node)",
+        "run", help="run the master-slave ROS 2 node graph (processes or composed containers)",
         description="Start the node graph (robot simulators, delay relays, master PD, slave "
                     "controller, sim clock) as separate rclpy processes on a private ROS domain "
                     "with DDS kept on loopback, run --duration sim seconds in lockstep and "
@@ -50,6 +53,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="rclpy executor of every node: events = rclpy.experimental."
                         "EventsExecutor (fast), single = SingleThreadedExecutor (fallback). "
                         "Default: %(default)s")
+    p.add_argument("--compose", choices=COMPOSE_MODES, default=DEFAULT_COMPOSE,
+                   help="which nodes share a process (one executor, separate rclpy nodes with "
+                        "their own names, parameters and topics): none = one process per "
+                        "node; sides = one container for clock, master, relay-master, "
+                        "master-pd and one for slave, relay-slave, controller; all = one "
+                        "container. The recorder keeps a process of its own. Default: "
+                        "%(default)s (the fastest here, docs/graph.md)")
     p.add_argument("--window", type=int, default=DEFAULT_WINDOW, metavar="N",
                    help="back-pressure window: samples a simulator may run ahead of /clock "
                         "(default %(default)s)")
@@ -113,7 +123,7 @@ def run(args: argparse.Namespace) -> int:
                         log_dir=args.log_dir, bag=bag, force=args.force,
                         compression=args.compression or "", only=only,
                         discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
-                        remote_recorder=remote_recorder)
+                        remote_recorder=remote_recorder, compose=args.compose)
     part = plan_part(opts, sc)
     if args.out and any(r != RECORDER for r in part.remote):
         raise ParameterError("`--out` needs every graph node in this part; keep a split "

@@ -28,6 +28,9 @@ from ros_fdsmc.sim.scenario import Scenario, build_scenario
 MAX_DOMAIN_ID = 101
 
 
+#: Default ``GraphOptions.compose`` (the fastest here, docs/graph.md, Performance).
+DEFAULT_COMPOSE = "sides"
+
 #: ``GraphOptions.discovery`` -> ``ROS_AUTOMATIC_DISCOVERY_RANGE``.
 DISCOVERY_RANGES = {"localhost": "LOCALHOST", "subnet": "SUBNET"}
 
@@ -80,6 +83,8 @@ class GraphOptions:
     remote_recorder : bool
         A split part without ``recorder``: another part records (``/clock`` waits for the
         recorder's acknowledgement, and the recorder is one of the peers).
+    compose : {'none', 'sides', 'all'}
+        Which graph nodes share a container process (:mod:`ros_fdsmc.launch.compose`).
     """
 
     scenario: str = "sync-nominal"
@@ -102,6 +107,7 @@ class GraphOptions:
     peers: tuple[str, ...] = ()
     peer_timeout: float = 60.0
     remote_recorder: bool = False
+    compose: str = DEFAULT_COMPOSE
 
     def __post_init__(self) -> None:
         choice("compression", self.compression, ("", "zstd"))
@@ -129,6 +135,7 @@ class GraphOptions:
             raise ParameterError(f"`--domain-id` = {self.domain_id!r} must lie in "
                                  f"[0, {MAX_DOMAIN_ID}] (Fast DDS on Linux)")
         choice("executor", self.executor, ("events", "single"))
+        choice("compose", self.compose, ("none", "sides", "all"))
         if self.clock_stride >= 1 and self.window < 1:
             raise ParameterError(f"`window` = {self.window!r} must be a whole number >= 1")
         validate_stride(self.clock_stride, self.window, "--clock-stride")

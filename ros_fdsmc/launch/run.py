@@ -1,8 +1,10 @@
-"""Run the node graph: every node its own OS process, supervised until the run is complete.
+"""Run the node graph: its nodes in processes or containers, supervised until the run is complete.
 
 No rclpy here: the launcher only starts ``python -m ros_fdsmc.nodes.<module> --ros-args ...``
-processes (:mod:`ros_fdsmc.launch.commands`), watches them (:mod:`ros_fdsmc.launch.supervise`)
-and assembles their records (:mod:`ros_fdsmc.launch.records`). Every process gets
+processes (:mod:`ros_fdsmc.launch.commands`) or containers of several nodes
+(``python -m ros_fdsmc.nodes.container``, :mod:`ros_fdsmc.launch.compose`), watches them
+(:mod:`ros_fdsmc.launch.supervise`) and assembles their records
+(:mod:`ros_fdsmc.launch.records`). Every process gets
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (unless the options say otherwise) and the run's
 own ``ROS_DOMAIN_ID`` (:mod:`ros_fdsmc.launch.domain`).
 
@@ -21,11 +23,11 @@ from pathlib import Path
 from ros_fdsmc.launch.commands import (
     check_bag_path,
     dds_env,
-    node_command,
     probe_command,
     recorder_command,
     recorder_parameters,
 )
+from ros_fdsmc.launch.compose import process_commands
 from ros_fdsmc.launch.domain import allocate_domain
 from ros_fdsmc.launch.options import GraphOptions, plan_part
 from ros_fdsmc.launch.recording import finish_recording
@@ -61,8 +63,8 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
     workdir.mkdir(parents=True, exist_ok=True)
     for stale in STALE_STATUS:
         (workdir / stale).unlink(missing_ok=True)
-    commands = [(spec.name, node_command(spec, opts, sc, workdir)) for spec in nodes_for(sc)
-                if spec.name in part.local]
+    commands, members = process_commands(
+        opts, sc, [spec for spec in nodes_for(sc) if spec.name in part.local], workdir)
     if part.recorder:  # first, so that it imports while the nodes do; the ack gates the graph
         params = recorder_parameters(sc, opts, Path(opts.bag).absolute(),
                                      status_path=str(workdir / "recorder_status.json"))
@@ -72,9 +74,9 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
     procs = {}
     ok = False
     try:
-        procs = start(commands, dds_env(opts, lock.domain_id), workdir)
+        procs = start(commands, dds_env(opts, lock.domain_id), workdir, members)
         supervise(procs, sc.n_steps, workdir, opts, progress,
-                  domain_id=lock.domain_id, remote=list(part.remote))
+                  domain_id=lock.domain_id, remote=list(part.remote), members=members)
         run = collect(sc, workdir, list(part.local), lock.domain_id)
         if part.recorder:
             run.bag = Path(opts.bag)

@@ -35,11 +35,13 @@ def _die_with_parent() -> None:  # pragma: no cover - runs in the child
         pass
 
 
-def start(commands: list[tuple[str, list[str]]], env: dict[str, str], workdir: Path
-          ) -> dict[str, subprocess.Popen]:
+def start(commands: list[tuple[str, list[str]]], env: dict[str, str], workdir: Path,
+          members: dict[str, tuple[str, ...]] | None = None) -> dict[str, subprocess.Popen]:
     """Start ``(name, command)`` processes, each logging to ``<workdir>/<name>.log``, in their
     own session and killed with the launcher; write ``pids.json``.
 
+    ``members`` names the nodes of each container process: ``pids.json`` maps each of them
+    to the container's pid too, and ``<node>.log`` links to the container's log.
     A process that fails to start stops the ones started before it.
     """
     procs: dict[str, subprocess.Popen] = {}
@@ -53,8 +55,32 @@ def start(commands: list[tuple[str, list[str]]], env: dict[str, str], workdir: P
     except BaseException:
         stop(procs)
         raise
-    write_status(workdir / "pids.json", {n: p.pid for n, p in procs.items()})
+    pids = {n: p.pid for n, p in procs.items()}
+    for proc, nodes in (members or {}).items():
+        for node in nodes:
+            pids.setdefault(node, pids[proc])
+            link = workdir / f"{node}.log"
+            link.unlink(missing_ok=True)
+            link.symlink_to(f"{proc}.log")
+    write_status(workdir / "pids.json", pids)
     return procs
+
+
+def died(name: str, rc: int, workdir: Path, members: dict[str, tuple[str, ...]]
+         ) -> NodeDiedError:
+    """The error of process ``name`` that exited with ``rc``; a container names the node
+    that failed in it (its status file) or, killed, every node it ran."""
+    why = f"signal {-rc}" if rc < 0 else f"status {rc}"
+    if name not in members:
+        return NodeDiedError(f"node {name!r} died ({why}); the other nodes were stopped",
+                             name, tail(workdir / f"{name}.log"))
+    failed = read_status(workdir / f"{name}_status.json", {}).get("failed")
+    if failed:
+        return NodeDiedError(f"node {failed!r} (in container {name!r}) failed ({why}); the "
+                             "other nodes were stopped", failed, tail(workdir / f"{name}.log"))
+    nodes = ", ".join(map(repr, members[name]))
+    return NodeDiedError(f"container {name!r} of nodes {nodes} died ({why}); the other nodes "
+                         "were stopped", members[name][0], tail(workdir / f"{name}.log"))
 
 
 def _no_peers(opts: GraphOptions, workdir: Path, domain_id: int, remote: list[str]
@@ -73,7 +99,8 @@ def _no_peers(opts: GraphOptions, workdir: Path, domain_id: int, remote: list[st
 
 def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: GraphOptions,
                progress: Callable[[int, int], None] | None, *, domain_id: int = -1,
-               remote: list[str] | None = None) -> None:
+               remote: list[str] | None = None,
+               members: dict[str, tuple[str, ...]] | None = None) -> None:
     """Poll the processes until every one but the recorder has exited 0.
 
     A split part first waits for its peers (the probe's ``peers.json``), for at most
@@ -91,9 +118,7 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
                 running += name != RECORDER and not (name == PROBE and last_k >= n)
             elif rc != 0 or name == RECORDER:
                 stop(procs)
-                why = f"signal {-rc}" if rc < 0 else f"status {rc}"
-                raise NodeDiedError(f"node {name!r} died ({why}); the other nodes were stopped",
-                                    name, tail(workdir / f"{name}.log"))
+                raise died(name, rc, workdir, members or {})
         if not running:
             return
         now = time.monotonic()
