@@ -270,19 +270,11 @@ def play_msgs_per_s(repeats: int) -> float:
 
 
 def graph_rtf_recording(repeats: int) -> float:
-    """Median real-time factor of the ``graph_rtf`` run, recorded into a bag."""
-    from ros_fdsmc.bench.graph import DURATION_S
-    from ros_fdsmc.control.factory import CONTROLLERS
-    from ros_fdsmc.launch import GraphOptions, run_graph
+    """Median real-time factor of the ``graph_rtf`` run (default composition), recorded into
+    a bag (target >= 3)."""
+    from ros_fdsmc.bench.graph import measure
 
-    controller = "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
-    out = []
-    with tempfile.TemporaryDirectory() as tmp:
-        for k in range(max(1, repeats)):
-            run = run_graph(GraphOptions(scenario="sync-nominal", controller=controller,
-                                         duration=DURATION_S, bag=str(Path(tmp) / f"run{k}")))
-            out.append(run.rtf)
-    return median(out)
+    return median(measure(bag=True)["rtf"] for _ in range(max(1, repeats)))
 
 
 FIGURES = {

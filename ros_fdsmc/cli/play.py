@@ -16,6 +16,9 @@ from typing import Any
 
 from ros_fdsmc.errors import ParameterError
 
+#: :data:`ros_fdsmc.nodes.player.SETTLE_S` (no rclpy import for ``--help``).
+SETTLE_S = 0.3
+
 
 def add_parser(subparsers: Any) -> None:
     """Register ``play``."""
@@ -30,20 +33,30 @@ def add_parser(subparsers: Any) -> None:
     )
     p.add_argument("bag", metavar="BAG", help="bag directory (or one .mcap file)")
     p.add_argument("--rate", type=float, default=1.0, metavar="R",
-                   help="playback speed relative to the recorded sim time; 0 = as fast as "
-                        "possible (default %(default)s)")
+                   help="playback speed relative to the recorded sim time, scheduled against "
+                        "a monotonic start time (default %(default)s); 0 = as fast as "
+                        "possible: a RELIABLE subscriber with KEEP_ALL history, or a KEEP_LAST "
+                        "depth at least the bag's message count on its topic, gets every "
+                        "message; a KEEP_LAST subscriber with a shorter queue can lose "
+                        "messages at full speed when it falls behind (its queue keeps only "
+                        "the newest DEPTH), as with `ros2 bag play`")
     p.add_argument("--topics", nargs="+", default=None, metavar="TOPIC",
                    help="play only these topics (default: all but /run_config)")
     p.add_argument("--start-offset", type=float, default=0.0, metavar="S",
                    help="skip the first S seconds of the bag (default %(default)s)")
     p.add_argument("--domain-id", type=int, default=None, metavar="N",
                    help="ROS_DOMAIN_ID to publish on, 0..101 (default: the environment's)")
-    p.add_argument("--wait-subscribers", type=int, default=1, metavar="N",
-                   help="wait until every topic has N matched subscribers before starting; "
-                        "0 = do not wait (default %(default)s)")
+    p.add_argument("--wait-subscribers", type=int, default=None, metavar="N",
+                   help="strict form: wait until every topic has N matched subscribers "
+                        "before starting; 0 = do not wait. Default: wait until the "
+                        "subscribers that exist in the graph (at least one, on any of the "
+                        "bag's topics) are matched and their number has been stable for "
+                        f"{SETTLE_S:g} s")
     p.add_argument("--wait-timeout", type=float, default=10.0, metavar="S",
-                   help="give up (exit 2) if the subscribers are not there after S wall "
-                        "seconds (default %(default)s)")
+                   help="give up (exit 2) if no subscriber (or, with --wait-subscribers, "
+                        "not N on every topic) is there after S wall seconds; subscribers "
+                        "that exist but never match (incompatible QoS) are only warned "
+                        "about (default %(default)s)")
     p.add_argument("--window", type=int, default=100, metavar="N",
                    help="messages published between two waits for the subscribers' "
                         "acknowledgements (default %(default)s)")
@@ -61,12 +74,14 @@ def run(args: argparse.Namespace) -> int:
             raise ParameterError(f"`--domain-id` = {args.domain_id}; allowed: "
                                  f"0..{MAX_DOMAIN_ID}")
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
-    if args.wait_subscribers < 0 or not args.wait_timeout > 0:
+    if (args.wait_subscribers or 0) < 0 or not args.wait_timeout > 0:
         raise ParameterError(
             f"`--wait-subscribers` = {args.wait_subscribers}, `--wait-timeout` = "
             f"{args.wait_timeout}; allowed: >= 0 and > 0"
         )
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+    # publish from this thread (as the graph's nodes do): no hand-off to an async writer
+    os.environ.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
 
     from ros_fdsmc.bag.reader import open_bag
 
@@ -93,7 +108,11 @@ def run(args: argparse.Namespace) -> int:
         stop.install()
         for note in player.warnings:
             print(f"ros-fdsmc play: warning: {note}", file=sys.stderr)
-        if args.wait_subscribers:
+        if args.wait_subscribers is None:
+            for topic in player.wait_for_graph(args.wait_timeout):
+                print(f"ros-fdsmc play: warning: a subscriber of {topic} never matched "
+                      "(incompatible QoS?)", file=sys.stderr)
+        elif args.wait_subscribers:
             player.wait_for_subscribers(args.wait_subscribers, args.wait_timeout)
         n = player.play(stop=lambda: bool(stop), progress=None if args.quiet else print_progress)
         print(f"play: {n}/{len(player.messages)} messages published in {player.elapsed:.6f} s",

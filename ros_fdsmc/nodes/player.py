@@ -38,6 +38,9 @@ from ros_fdsmc.errors import GraphError, ParameterError
 from ros_fdsmc.nodes.messages import import_message
 
 CLOCK_TOPIC = "/clock"
+#: Seconds the subscriber counts must stay unchanged before playing starts (discovery of a
+#: process's subscriptions arrives within a few ms of each other on loopback).
+SETTLE_S = 0.3
 
 
 def _qos_for(profiles: list[dict[str, Any]], window: int) -> QoSProfile:
@@ -152,6 +155,39 @@ class Player(Node):
                 )
             time.sleep(0.01)
 
+    def _match_state(self) -> tuple[tuple[int, int], ...]:
+        """Per topic, (subscriptions the graph knows of, subscriptions matched to us)."""
+        return tuple((self.count_subscribers(t), p.get_subscription_count())
+                     for t, p in self.publishers_by_topic.items())
+
+    def wait_for_graph(self, timeout: float, settle: float = SETTLE_S) -> list[str]:
+        """Wait until the subscribers that exist in the graph (at least one, on any of the
+        bag's topics) are all matched, and the counts have not changed for ``settle`` s.
+
+        Returns the topics whose subscribers never matched (e.g. an incompatible QoS) when
+        ``timeout`` expires with at least one matched subscriber; raises
+        :class:`GraphError` when there is no subscriber at all by then.
+        """
+        start = time.monotonic()
+        deadline = start + timeout
+        state, since = self._match_state(), start
+        while True:
+            now = time.monotonic()
+            anyone = any(m > 0 for _, m in state)
+            settled = now - since >= settle
+            if anyone and settled and all(m >= g for g, m in state):
+                return []
+            if now > deadline:
+                if not anyone:
+                    raise GraphError(f"no subscriber within {timeout:g} s on any of "
+                                     f"{', '.join(self.publishers_by_topic)}")
+                return [t for (g, m), t in zip(state, self.publishers_by_topic, strict=True)
+                        if m < g]
+            time.sleep(0.01)  # discovery polling under a deadline
+            new = self._match_state()
+            if new != state:
+                state, since = new, time.monotonic()
+
     def _wait_acked(self) -> None:
         for pub in self.publishers_by_topic.values():
             if not pub.wait_for_all_acked(Duration(seconds=30)):
@@ -181,13 +217,15 @@ class Player(Node):
         last_clock = -1
         since_ack = 0
         n = 0
+        now = wall0
         for topic, stamp, raw in self.messages:
-            if stop():
-                break
             if self.rate > 0:
                 due = wall0 + (stamp - stamp0) * 1e-9 / self.rate
-                while (lag := due - time.monotonic()) > 0 and not stop():
-                    time.sleep(min(lag, 0.05))
+                if due > now:  # ahead of schedule: sleep up to the next due time
+                    now = time.monotonic()
+                    while due > now and not stop():
+                        time.sleep(min(due - now, 0.05))
+                        now = time.monotonic()
             if self._clock_pub is not None and stamp != last_clock:
                 clock_msg.clock.sec, clock_msg.clock.nanosec = divmod(stamp, 1_000_000_000)
                 self._clock_pub.publish(clock_msg)
@@ -198,9 +236,13 @@ class Player(Node):
             if self.ack_every and since_ack >= self.ack_every:
                 self._wait_acked()
                 since_ack = 0
-            if progress is not None and time.monotonic() >= next_report:
-                progress(n, len(self.messages), (stamp - stamp0) * 1e-9)
-                next_report = time.monotonic() + 1.0
+            if n % 256 == 0:
+                if stop():
+                    break
+                now = time.monotonic()
+                if progress is not None and now >= next_report:
+                    progress(n, len(self.messages), (stamp - stamp0) * 1e-9)
+                    next_report = now + 1.0
         self._wait_acked()
         self.published = n
         self.elapsed = time.monotonic() - wall0
