@@ -6,10 +6,11 @@ at most ``WINDOW`` messages ahead of what ``/recorder/progress`` says is written
 runs as a subprocess (``python -m ros_fdsmc.nodes.recorder``). Figure: messages written / wall
 seconds from the first publish to the last progress, only if none was lost (else 0).
 
-``play_msgs_per_s``: ``ros-fdsmc play --rate 0`` of such a bag into a recorder subprocess;
-figure: messages / wall seconds between the first and the last message the recorder reports
-on ``/recorder/progress`` (end to end: player, DDS and recorder; start-up excluded). A run that
-loses messages times out instead of giving a figure.
+``play_msgs_per_s`` and ``play_rtf``: ``ros-fdsmc play`` of a 20 s graph bag (made once per
+bench run) into :class:`PlayClient`, a plain rclpy client subscribed to two topics only
+(KEEP_ALL): at ``--rate 0``, messages per second of publishing, only if the client got every
+message of its topics; at ``--rate 1``, bag seconds per second of publishing, only if the
+client's ``/clock`` kept wall time to 1 %. Timeouts scale with the bag's length.
 
 ``graph_rtf_recording``: the run of ``graph_rtf`` (``ros_fdsmc.bench.graph``: 10 s
 sync-nominal, same controller, timed by the clock node) with the recorder taking part
@@ -28,6 +29,7 @@ import sys
 import tempfile
 import time
 from collections.abc import Sequence
+from functools import lru_cache
 from pathlib import Path
 from statistics import median
 from typing import Any
@@ -210,63 +212,66 @@ def record_msgs_per_s(repeats: int) -> float:
         return median(_record_once(Path(tmp), k, stream) for k in range(repeats))
 
 
-def _play_once(tmp: Path, k: int, source: Path, n: int) -> float:
-    import rclpy
-    from rclpy.context import Context
+#: Simulated seconds of the graph bag that ``play_rtf`` and ``play_msgs_per_s`` play.
+PLAY_BAG_S = 20.0
+#: The two topics the play client subscribes to (a viewer of one robot and the sim time).
+PLAY_TOPICS = {"/slave/joint_states": "sensor_msgs/msg/JointState",
+               "/clock": "rosgraph_msgs/msg/Clock"}
 
-    lock = _domain()
-    dom = lock.domain_id
-    rec = start_recorder(tmp / f"play{k}", dom)
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=dom)
-    watcher = StreamPublisher(ctx)  # only its /recorder/progress subscription is used
-    play = None
-    try:
-        watcher.wait_recorded(0)
-        play = subprocess.Popen(
-            [sys.executable, "-m", "ros_fdsmc", "play", str(source), "--rate", "0", "--quiet"],
-            env=bench_env(dom), stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        watcher.wait_recorded(1, timeout=30)
-        t0, n0 = time.perf_counter(), watcher.recorded
-        watcher.wait_recorded(n, timeout=60)
-        elapsed = time.perf_counter() - t0
-    finally:
-        watcher.destroy()
-        rclpy.shutdown(context=ctx)
-        if play is not None:
-            play.wait(60)
-        rec.terminate()
-        rec.wait(20)
-        lock.release()
-    return (n - n0) / elapsed
+
+@lru_cache(maxsize=1)
+def graph_bag() -> Path:
+    """A :data:`PLAY_BAG_S` s graph bag (default composition, FDSMC), made once per bench."""
+    from ros_fdsmc.bench.graph import _controller
+    from ros_fdsmc.launch import GraphOptions, run_graph
+
+    path = Path(tempfile.mkdtemp(prefix="ros_fdsmc_playbag_")) / "bag"
+    run_graph(GraphOptions(scenario="sync-nominal", controller=_controller(),
+                           duration=PLAY_BAG_S, bag=str(path)))
+    return path
+
+
+def _play_report(stderr: str) -> tuple[int, float, float]:
+    """``(published, bag s, publishing s)`` from ``ros-fdsmc play``'s summary line."""
+    import re
+
+    m = re.search(r"play: (\d+)/\d+ messages published in \S+ s \((\S+) bag s in (\S+) s",
+                  stderr)
+    if m is None:
+        raise RuntimeError(f"no summary from ros-fdsmc play: {stderr[-300:]}")
+    return int(m[1]), float(m[2]), float(m[3])
+
+
+def play_rtf(repeats: int) -> float:
+    """``--rate 1`` of the 20 s graph bag: median bag seconds per wall second of publishing
+    (target >= 0.98); a run whose client's ``/clock`` pace is off by 1 % or more fails."""
+    out = []
+    for _ in range(max(1, repeats)):
+        client, proc = play_into_client(graph_bag(), 1.0, PLAY_TOPICS)
+        if proc.returncode != 0:
+            raise RuntimeError(proc.stderr[-300:])
+        _n, bag_s, pub_s = _play_report(proc.stderr)
+        if abs(client.pace() - 1.0) >= 0.01:
+            raise RuntimeError(f"/clock pace {client.pace():.4f} of wall time")
+        out.append(bag_s / pub_s)
+    return median(out)
 
 
 def play_msgs_per_s(repeats: int) -> float:
-    """Messages per second ``ros-fdsmc play --rate 0`` publishes into a recorder (median)."""
-    import rclpy
-    from rclpy.context import Context
+    """``--rate 0`` of the 20 s graph bag into a KEEP_ALL client of two topics: median
+    messages published per second of publishing (target >= 30,000); a run in which the
+    client misses a message fails."""
+    from ros_fdsmc.bag.reader import info
 
-    stream = sample_stream(N_SAMPLES)
-    with tempfile.TemporaryDirectory() as tmp_s:
-        tmp = Path(tmp_s)
-        lock = _domain()
-        dom = lock.domain_id
-        source = tmp / "source"
-        proc = start_recorder(source, dom)
-        ctx = Context()
-        rclpy.init(context=ctx, domain_id=dom)
-        pub = StreamPublisher(ctx)
-        try:
-            pub.wait_matched()
-            pub.publish(stream)
-            pub.wait_recorded(len(stream))
-        finally:
-            pub.destroy()
-            rclpy.shutdown(context=ctx)
-            proc.terminate()
-            proc.wait(20)
-            lock.release()
-        return median(_play_once(tmp, k, source, len(stream)) for k in range(repeats))
+    want = {t.name: t.count for t in info(graph_bag()).topics if t.name in PLAY_TOPICS}
+    out = []
+    for _ in range(max(1, repeats)):
+        client, proc = play_into_client(graph_bag(), 0.0, PLAY_TOPICS)
+        n, _bag_s, pub_s = _play_report(proc.stderr)
+        if proc.returncode != 0 or client.counts != want:
+            raise RuntimeError(f"client got {client.counts} of {want}: {proc.stderr[-300:]}")
+        out.append(n / pub_s)
+    return median(out)
 
 
 def graph_rtf_recording(repeats: int) -> float:
@@ -277,8 +282,94 @@ def graph_rtf_recording(repeats: int) -> float:
     return median(measure(bag=True)["rtf"] for _ in range(max(1, repeats)))
 
 
+class PlayClient:
+    """A plain rclpy client of ``ros-fdsmc play``: subscribed to ``topics`` only, RELIABLE,
+    KEEP_ALL (``depth=0``) or KEEP_LAST(``depth``); it notes each message's wall arrival and,
+    for ``/clock``, the stamp (to measure the player's pace).
+    """
+
+    def __init__(self, context: Any, topics: dict[str, str], depth: int = 0) -> None:
+        from rclpy.node import Node
+        from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+
+        from ros_fdsmc.nodes.messages import import_message
+        from ros_fdsmc.nodes.spin import make_executor
+
+        self.node = Node("play_client", context=context)
+        qos = (QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1) if depth == 0
+               else QoSProfile(depth=depth))
+        qos.reliability = ReliabilityPolicy.RELIABLE
+        self.counts = dict.fromkeys(topics, 0)
+        #: ``(wall monotonic s, /clock stamp ns)`` of every ``/clock`` received.
+        self.clock: list[tuple[float, int]] = []
+        for name, msgtype in topics.items():
+            self.node.create_subscription(import_message(msgtype), name,
+                                          lambda raw, n=name: self._on(n, raw), qos, raw=True)
+        self.executor = make_executor("events", context)
+        self.executor.add_node(self.node)
+
+    def _on(self, name: str, raw: bytes) -> None:
+        self.counts[name] += 1
+        if name == "/clock":
+            from ros_fdsmc.bag.stamps import stamp_from_header
+
+            self.clock.append((time.monotonic(), stamp_from_header(raw)))
+
+    def spin_while(self, proc: subprocess.Popen, timeout: float) -> None:
+        """Spin until ``proc`` has exited (and a little after); TimeoutError after ``timeout``."""
+        deadline = time.monotonic() + timeout
+        while proc.poll() is None:
+            if time.monotonic() > deadline:
+                proc.kill()
+                raise TimeoutError(f"ros-fdsmc play did not finish within {timeout:g} s")
+            self.executor.spin_once(timeout_sec=0.05)
+        end = time.monotonic() + 0.5
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+
+    def pace(self) -> float:
+        """Bag seconds of ``/clock`` per wall second between the first and last received."""
+        (w0, c0), (w1, c1) = self.clock[0], self.clock[-1]
+        return (c1 - c0) * 1e-9 / (w1 - w0)
+
+    def destroy(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def play_into_client(bag: Path, rate: float, topics: dict[str, str], depth: int = 0,
+                     extra: Sequence[str] = ()) -> tuple[PlayClient, subprocess.CompletedProcess]:
+    """Play ``bag`` (defaults but ``--rate``) into a :class:`PlayClient` on a fresh domain;
+    the timeout scales with the bag's length and message count."""
+    import rclpy
+    from rclpy.context import Context
+
+    from ros_fdsmc.bag.reader import info
+
+    summary = info(bag)
+    bag_s = summary.duration_s or 0.0
+    timeout = 30.0 + bag_s * 3.0 / max(rate, 1.0) + summary.message_count / 2000
+    lock = _domain()
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=lock.domain_id)
+    client = PlayClient(ctx, topics, depth)
+    try:
+        proc = subprocess.Popen([sys.executable, "-m", "ros_fdsmc", "play", str(bag), "--rate",
+                                 repr(float(rate)), "--quiet", *extra],
+                                env=bench_env(lock.domain_id), stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        client.spin_while(proc, timeout)
+        out, err = proc.communicate()
+        return client, subprocess.CompletedProcess(proc.args, proc.returncode, out, err)
+    finally:
+        client.destroy()
+        rclpy.shutdown(context=ctx)
+        lock.release()
+
+
 FIGURES = {
     "record_msgs_per_s": record_msgs_per_s,
     "play_msgs_per_s": play_msgs_per_s,
+    "play_rtf": play_rtf,
     "graph_rtf_recording": graph_rtf_recording,
 }

@@ -115,7 +115,8 @@ def run(args: argparse.Namespace) -> int:
         elif args.wait_subscribers:
             player.wait_for_subscribers(args.wait_subscribers, args.wait_timeout)
         n = player.play(stop=lambda: bool(stop), progress=None if args.quiet else print_progress)
-        print(f"play: {n}/{len(player.messages)} messages published in {player.elapsed:.6f} s",
+        print(f"play: {n}/{len(player.messages)} messages published in {player.elapsed:.6f} s "
+              f"({player.bag_s:.6f} bag s in {player.publish_s:.6f} s of publishing)",
               file=sys.stderr)
     finally:
         if player is not None:

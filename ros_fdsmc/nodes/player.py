@@ -4,11 +4,15 @@
 creates one publisher per topic on the QoS the bag recorded, and :meth:`Player.play` publishes
 the serialized bytes as they are (``Publisher.publish(bytes)``), in stamp order:
 
-- pacing: message ``k`` leaves at wall time ``t0 + (stamp_k - stamp_first) / rate``; wall
-  time is used for pacing only. ``rate=0`` publishes as fast as possible;
+- pacing: message ``k`` leaves at wall time ``t0 + (stamp_k - stamp_first) / rate``, ``t0``
+  one monotonic start time (no sleep per message: a message already due is published at
+  once, so a slow publish never accumulates drift); wall time is used for pacing only.
+  ``rate=0`` publishes as fast as possible;
 - ``/clock``: unless the bag's own ``/clock`` is played, a ``rosgraph_msgs/Clock`` holding the
   stamp is published before the first message of every new stamp;
-- no loss: :meth:`Player.wait_for_subscribers` waits for matched subscriptions first;
+- no loss: :meth:`Player.wait_for_graph` (the default of ``ros-fdsmc play``) waits until
+  the subscribers that exist in the graph are matched, :meth:`Player.wait_for_subscribers`
+  (``--wait-subscribers N``) for N matched subscriptions on every topic;
   publishers are KEEP_ALL and RELIABLE (unless the bag recorded best effort), and
   :meth:`Player.play` ends by waiting until every subscriber has acknowledged everything
   (``wait_for_all_acked``). Per-batch acknowledgement waits (``ack_every``, off by default)
@@ -134,6 +138,8 @@ class Player(Node):
         self.published = 0
         #: Wall seconds :meth:`play` took, first publish to last acknowledgement.
         self.elapsed = 0.0
+        #: Wall seconds from the first to the last publish, and the bag seconds they span.
+        self.publish_s = self.bag_s = 0.0
 
     def wait_for_subscribers(self, count: int, timeout: float) -> None:
         """Wait until every topic has ``count`` matched subscriptions (wall ``timeout`` s).
@@ -243,6 +249,8 @@ class Player(Node):
                 if progress is not None and now >= next_report:
                     progress(n, len(self.messages), (stamp - stamp0) * 1e-9)
                     next_report = now + 1.0
+        self.publish_s = time.monotonic() - wall0
+        self.bag_s = (self.messages[n - 1][1] - stamp0) * 1e-9 if n else 0.0
         self._wait_acked()
         self.published = n
         self.elapsed = time.monotonic() - wall0

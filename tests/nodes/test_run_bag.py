@@ -135,3 +135,40 @@ def test_existing_bag_is_refused(tmp_path):
     assert proc.returncode == 2
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and "exists already" in lines[0] and "--force" in lines[0]
+
+
+def _two_topic_counts(bag) -> dict[str, int]:
+    from ros_fdsmc.bench.recording import PLAY_TOPICS
+
+    return {t.name: t.count for t in info(bag).topics if t.name in PLAY_TOPICS}
+
+
+def test_play_default_waits_only_for_existing_subscribers(recorded):
+    """Default play (no --wait-subscribers) of the graph bag into a plain rclpy client
+    subscribed to /slave/joint_states and /clock only, KEEP_ALL, --rate 0: exit 0 and the
+    client gets every message of its two topics (reference: the bag's own counts). The
+    strict form --wait-subscribers 1 still demands a subscriber on every topic: exit 2 naming
+    one the client does not subscribe to."""
+    from ros_fdsmc.bench.recording import PLAY_TOPICS, play_into_client
+
+    bag, _logs, _ = recorded
+    client, proc = play_into_client(bag, 0.0, PLAY_TOPICS)
+    assert proc.returncode == 0, proc.stderr
+    assert client.counts == _two_topic_counts(bag)
+    _client, strict = play_into_client(bag, 0.0, PLAY_TOPICS,
+                                       extra=("--wait-subscribers", "1", "--wait-timeout", "3"))
+    assert strict.returncode == 2 and "/master/joint_states" in strict.stderr
+
+
+@pytest.mark.slow
+def test_play_rate_1_keeps_the_recorded_pace(recorded):
+    """--rate 1 of the 2 s graph bag into the two-topic client: every message arrives and the
+    client's /clock advances at wall pace. Tolerance 3 %: one late wake-up of ≤ 60 ms (a loaded
+    2-core machine) over the 2 s bag; the bench's ``play_rtf`` checks 1 % over a 20 s bag."""
+    from ros_fdsmc.bench.recording import PLAY_TOPICS, play_into_client
+
+    bag, _logs, _ = recorded
+    client, proc = play_into_client(bag, 1.0, PLAY_TOPICS)
+    assert proc.returncode == 0, proc.stderr
+    assert client.counts == _two_topic_counts(bag)
+    assert abs(client.pace() - 1.0) < 0.03, client.pace()
