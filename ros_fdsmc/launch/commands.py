@@ -52,7 +52,10 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
     p = {"scenario": opts.scenario, "controller": opts.controller,
          "delay_placement": opts.delay_placement, "duration": repr(float(sc.duration)),
          "L": repr(-1.0 if opts.L is None else float(opts.L)), "window": str(opts.window),
-         "executor": opts.executor, "record_path": str(workdir / f"{spec.name}.npz")}
+         "executor": opts.executor, "record_path": str(workdir / f"{spec.name}.npz"),
+         # no graph node reads its clock (every stamp is k h): no TimeSource /clock
+         # subscription, one delivery less per node and /clock
+         "use_sim_time": "false"}
     if opts.params:
         p["param_files"] = json.dumps(list(opts.params))
     if spec.name == "relay_master":
