@@ -14,25 +14,11 @@ from rclpy.task import Future
 
 from ros_fdsmc.errors import GraphError
 from ros_fdsmc.nodes.assemble import assemble
+from ros_fdsmc.nodes.container import node_class
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.spin import make_executor
 from ros_fdsmc.nodes.topology import nodes_for
 from ros_fdsmc.sim.result import SimResult
-
-_CLASSES = {}
-
-
-def node_class(module: str) -> type[GraphNode]:
-    """The node class a module of :mod:`ros_fdsmc.nodes` defines."""
-    if not _CLASSES:
-        from ros_fdsmc.nodes.clock import ClockNode
-        from ros_fdsmc.nodes.controller import SlaveControllerNode
-        from ros_fdsmc.nodes.master_pd import MasterPDNode
-        from ros_fdsmc.nodes.relay import DelayRelayNode
-        from ros_fdsmc.nodes.robot_sim import RobotSimNode
-        _CLASSES.update(clock=ClockNode, controller=SlaveControllerNode, master_pd=MasterPDNode,
-                        relay=DelayRelayNode, robot_sim=RobotSimNode)
-    return _CLASSES[module]
 
 
 def scenario_overrides(params: dict[str, Any]) -> list[Parameter]:
