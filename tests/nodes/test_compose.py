@@ -143,3 +143,18 @@ def test_composed_run_lists_the_same_node_names(tmp_path, domain_id, context):
     assert want <= seen, (want - seen, proc.returncode)
     pids = json.loads((tmp_path / "pids.json").read_text())
     assert {pids[n] for n in want} == {pids["graph"]}
+
+
+def test_launcher_names_the_node_that_failed_in_a_container(tmp_path):
+    """The launcher's error for a container: the node its status file names (and the
+    container), else every node of a container killed from outside."""
+    from ros_fdsmc.launch.supervise import died
+    from ros_fdsmc.nodes.status import write_status
+
+    members = {"slave_side": ("slave", "relay_slave", "controller")}
+    killed = died("slave_side", -9, tmp_path, members)
+    assert "'slave', 'relay_slave', 'controller'" in str(killed) and "signal 9" in str(killed)
+    write_status(tmp_path / "slave_side_status.json", {"failed": "controller", "status": 1})
+    failed = died("slave_side", 1, tmp_path, members)
+    assert failed.node == "controller" and "'slave_side'" in str(failed)
+    assert died("master", 2, tmp_path, members).node == "master"
