@@ -158,3 +158,15 @@ def test_launcher_names_the_node_that_failed_in_a_container(tmp_path):
     failed = died("slave_side", 1, tmp_path, members)
     assert failed.node == "controller" and "'slave_side'" in str(failed)
     assert died("master", 2, tmp_path, members).node == "master"
+
+
+def test_cli_choices_are_the_launchers():
+    """``ros-fdsmc run --compose`` offers exactly the launcher's modes; a bad mode is a
+    one-line parameter error naming ``compose``."""
+    from ros_fdsmc.cli.run import COMPOSE_MODES as CLI_MODES
+    from ros_fdsmc.errors import ParameterError
+    from ros_fdsmc.launch.compose import COMPOSE_MODES
+
+    assert CLI_MODES == COMPOSE_MODES
+    with pytest.raises(ParameterError, match="`compose`"):
+        GraphOptions(compose="some")
