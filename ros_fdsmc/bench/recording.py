@@ -132,7 +132,7 @@ class StreamPublisher:
         self.progress_seen = True
         self.recorded = max(self.recorded, int(sum(msg.data[1::2])))
 
-    def wait_matched(self, timeout: float = 15.0) -> None:
+    def wait_matched(self, timeout: float = 60.0) -> None:
         """Wait until every stream publisher has a subscriber; raises TimeoutError.
 
         Also waits for the recorder's first ``/recorder/progress`` (its 1 Hz timer): a
@@ -147,8 +147,11 @@ class StreamPublisher:
                 raise TimeoutError("the recorder did not subscribe in time")
             self.executor.spin_once(timeout_sec=0.02)
 
-    def wait_recorded(self, n: int, timeout: float = 15.0) -> None:
-        """Spin until ``/recorder/progress`` reports ``n`` messages; raises TimeoutError."""
+    def wait_recorded(self, n: int, timeout: float | None = None) -> None:
+        """Spin until ``/recorder/progress`` reports ``n`` messages; raises TimeoutError after
+        ``timeout`` s (default: 15 s plus 1 s per 2,000 messages still to come)."""
+        if timeout is None:
+            timeout = 15.0 + max(0, n - self.recorded) / 2000
         deadline = time.monotonic() + timeout
         while self.recorded < n:
             if time.monotonic() > deadline:
@@ -156,7 +159,7 @@ class StreamPublisher:
             self.executor.spin_once(timeout_sec=0.02)
 
     def publish(self, stream: Sequence[tuple[str, int, bytes]], window: int = WINDOW,
-                timeout: float = 15.0) -> None:
+                timeout: float | None = None) -> None:
         """Publish ``stream`` raw, never more than ``window`` ahead of the recorder."""
         sent0 = self.recorded
         for i, (topic, _t, raw) in enumerate(stream):
