@@ -47,6 +47,7 @@ def start(commands: list[tuple[str, list[str]]], env: dict[str, str], workdir: P
     procs: dict[str, subprocess.Popen] = {}
     try:
         for name, cmd in commands:
+            (workdir / f"{name}.log").unlink(missing_ok=True)  # may be an earlier run's link
             with open(workdir / f"{name}.log", "wb") as log:
                 procs[name] = subprocess.Popen(
                     cmd, env=env, stdin=subprocess.DEVNULL,
