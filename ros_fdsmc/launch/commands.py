@@ -59,7 +59,8 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
     if opts.params:
         p["param_files"] = json.dumps(list(opts.params))
     if spec.name == "relay_master":
-        p["dead_time"] = repr(sc.master.dead_time)
+        # node-specific (``node:name``), or the file's relay_master block would win over it
+        p["relay_master:dead_time"] = repr(sc.master.dead_time)
     if spec.name == "clock":
         p["progress_path"] = str(workdir / "progress")
         p["stride"] = str(opts.clock_stride)
