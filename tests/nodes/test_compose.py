@@ -170,3 +170,13 @@ def test_cli_choices_are_the_launchers():
     assert CLI_MODES == COMPOSE_MODES
     with pytest.raises(ParameterError, match="`compose`"):
         GraphOptions(compose="some")
+
+
+def test_chaos_through_the_launcher_is_exact(tmp_path, domain_id):
+    """`chaos` (four nodes, the master's dead time L = 15 ms from the scenario, not the
+    file's 5 ms) in the default composition equals the reference bit for bit."""
+    run = run_graph(GraphOptions(scenario="chaos", duration=DURATION, domain_id=domain_id))
+    ref = simulate(build_scenario("chaos", duration=DURATION)).columns()
+    got = run.result.columns()
+    for c in ref:
+        assert np.array_equal(got[c], ref[c], equal_nan=True), (c, _worst(got[c], ref[c]))
