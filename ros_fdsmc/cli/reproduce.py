@@ -64,7 +64,7 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     ctx = ReportContext(out=out, demo=args.demo, log=log, use_graph=not args.no_graph,
                         summary={"demo": args.demo})
-    ctx.shared["loop"] = args.loop
+    ctx.shared["loop"] = getattr(args, "loop", "digital")
     for section in SECTIONS:
         section(ctx)
     summary = ctx.summary

@@ -7,6 +7,7 @@ run configuration are all built from it, so a run and its reference are one flag
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
@@ -53,6 +54,14 @@ class RobotSetup:
     delay_steps: int
     substeps: int = 1
     delay: DelayModel | None = None
+
+    def __post_init__(self) -> None:
+        # a fixed model's delay *is* the dead time: keep it so when the dead time is replaced
+        # (``dataclasses.replace(setup, dead_time=..., delay_steps=...)``, as the atlas does)
+        d = self.delay
+        if d is not None and d.kind == "fixed" and (d.d_min, d.d_max) != (self.delay_steps,) * 2:
+            object.__setattr__(self, "delay", dataclasses.replace(
+                d, d_min=self.delay_steps, d_max=self.delay_steps))
 
 
 @dataclass(frozen=True)

@@ -8,10 +8,13 @@ from ros_fdsmc.cli import reproduce
 
 
 def test_sections_are_functions_of_the_context_in_report_order():
-    """The shipped list: the paper's steps in the order the report has always had them."""
+    """The shipped list: the paper's steps in the order the report has always had them, with
+    the later features' sections (continuous loop, delay robustness, adaptive FDSMC, atlas)
+    inserted where they belong."""
     names = [f.__name__ for f in reproduce.SECTIONS]
-    assert names == ["chaos_one_robot", "chaos_bifurcation", "chaos_benettin", "master_slave",
-                     "controller_comparison", "chaos_summary"]
+    assert names == ["chaos_one_robot", "chaos_bifurcation", "chaos_benettin",
+                     "chaos_continuous", "master_slave", "controller_comparison",
+                     "delay_robustness", "adaptive_fdsmc", "robustness_atlas", "chaos_summary"]
 
 
 def test_an_appended_section_lands_in_report_and_metrics(tmp_path, monkeypatch):

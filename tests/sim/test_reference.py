@@ -76,3 +76,20 @@ def test_csv_reads_back_bit_for_bit(tmp_path):
     data = np.array([[float(v) for v in row] for row in rows[1:]])
     np.testing.assert_array_equal(data[:, header.index("slave_theta2")], r.slave.theta[:, 1])
     np.testing.assert_array_equal(data[:, header.index("slave_tau1")], r.slave.tau_app[:, 0])
+
+
+def test_replaced_dead_time_is_the_delay_applied():
+    """A scenario whose slave dead time is replaced (as the atlas does with
+    ``dataclasses.replace``) applies that delay: the applied torque is the command of
+    ``d = 10`` samples earlier (zero before), not the files' 15 ms."""
+    from dataclasses import replace
+
+    from ros_fdsmc.sim import build_scenario, simulate
+    from ros_fdsmc.sim.controllers import controller_config
+
+    base = build_scenario("sync-nominal", duration=0.1, controller=controller_config("pd"))
+    sc = replace(base, slave=replace(base.slave, dead_time=0.010, delay_steps=10))
+    assert sc.slave_delay.d_min == sc.slave_delay.d_max == 10
+    s = simulate(sc).slave
+    assert np.array_equal(s.tau_app[10:], s.tau_cmd[:-10])
+    assert not s.tau_app[:10].any()
