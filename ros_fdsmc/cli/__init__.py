@@ -19,6 +19,7 @@ COMMAND_MODULES = (
     "simulate",
     "run",
     "play",
+    "record",
     "bag",
     "analyze",
     "reproduce",

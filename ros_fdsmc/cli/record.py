@@ -1,0 +1,110 @@
+"""``ros-fdsmc record``: record topics of any running ROS 2 graph into a bag.
+
+``ros-fdsmc record --all --bag DIR [--domain-id N]`` records every discovered topic (new ones
+as they appear); ``ros-fdsmc record TOPIC... --bag DIR`` only the named ones. The bag has the
+layout of the graph's bags (rosbag2 MCAP, ``metadata.yaml``), the publishers' QoS, stamps from
+``header.stamp`` (or ``clock``) where a message carries one and the receive time otherwise
+(:mod:`ros_fdsmc.nodes.graph_recorder`). SIGINT/SIGTERM (or ``--duration``) close the bag;
+the command prints per topic the messages received, written and lost, and exits 1 if any was
+lost, 0 otherwise, 2 for bad input.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import signal
+import sys
+import time
+from typing import Any
+
+from ros_fdsmc.errors import ParameterError
+
+#: Exit status when a message was lost.
+EXIT_LOST = 1
+
+
+def add_parser(subparsers: Any) -> None:
+    """Register ``record``."""
+    p = subparsers.add_parser(
+        "record",
+        help="record topics of any running ROS 2 graph into a bag (MCAP)",
+        description=__doc__.split("\n\n", 1)[1],
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    p.add_argument("topics", nargs="*", metavar="TOPIC", help="topics to record")
+    p.add_argument("--all", action="store_true",
+                   help="record every discovered topic, new ones as they appear")
+    p.add_argument("--bag", required=True, metavar="DIR", help="bag directory to create")
+    p.add_argument("--force", action="store_true", help="overwrite an existing bag")
+    p.add_argument("--compression", default="", choices=("", "zstd"),
+                   help="MCAP chunk compression (default none)")
+    p.add_argument("--domain-id", type=int, default=None, metavar="N",
+                   help="ROS_DOMAIN_ID to record from, 0..101 (default: the environment's)")
+    p.add_argument("--duration", type=float, default=None, metavar="S",
+                   help="stop after S wall seconds (default: until SIGINT/SIGTERM)")
+    p.set_defaults(func=run)
+
+
+def _check(args: argparse.Namespace) -> None:
+    from ros_fdsmc.launch.options import MAX_DOMAIN_ID
+
+    if bool(args.all) == bool(args.topics):
+        raise ParameterError("give either `--all` or one or more TOPIC names, not both")
+    bad = [t for t in args.topics if not t.startswith("/")]
+    if bad:
+        raise ParameterError(f"TOPIC {bad[0]!r}; allowed: an absolute name such as /chatter")
+    if args.domain_id is not None and not 0 <= args.domain_id <= MAX_DOMAIN_ID:
+        raise ParameterError(f"`--domain-id` = {args.domain_id}; allowed: 0..{MAX_DOMAIN_ID}")
+    if args.duration is not None and not args.duration > 0:
+        raise ParameterError(f"`--duration` = {args.duration}; allowed: > 0 (s)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """Record until a signal (or ``--duration``); returns the exit status."""
+    _check(args)
+    if args.domain_id is not None:
+        os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
+    os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from ros_fdsmc.nodes.graph_recorder import GraphRecorder
+    from ros_fdsmc.nodes.spin import StopFlag, make_executor
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = None
+    try:
+        node = GraphRecorder(args.bag, args.topics or None, force=args.force,
+                             compression=args.compression)
+        stop.install()
+        print(f"record: recording {'every topic' if args.all else ' '.join(args.topics)} "
+              f"into {node.writer.path}", file=sys.stderr, flush=True)
+        executor = make_executor("events")
+        executor.add_node(node)
+        end = None if args.duration is None else time.monotonic() + args.duration
+        while not stop and rclpy.ok() and (end is None or time.monotonic() < end):
+            executor.spin_once(timeout_sec=0.1)
+        node.publish_progress()
+    finally:
+        if node is not None:
+            node.destroy_node()  # closes the bag
+        rclpy.try_shutdown()
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+    return _report(node)
+
+
+def _report(node: Any) -> int:
+    for line in node.report():
+        print(f"record: {line}", file=sys.stderr)
+    for name in node.missing():
+        print(f"record: {name}: never published", file=sys.stderr)
+    lost = node.lost_any()
+    total = sum(node.counts.values())
+    print(f"record: closed {node.writer.path}: {total} messages on {len(node.counts)} topics"
+          + ("; MESSAGES LOST" if lost else ""), file=sys.stderr)
+    return EXIT_LOST if lost else 0
