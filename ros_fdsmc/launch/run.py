@@ -27,6 +27,7 @@ from ros_fdsmc.launch.commands import (
     recorder_parameters,
 )
 from ros_fdsmc.launch.domain import allocate_domain
+from ros_fdsmc.launch.liveliness import WATCH, watch_command
 from ros_fdsmc.launch.options import GraphOptions, plan_part
 from ros_fdsmc.launch.recording import finish_recording
 from ros_fdsmc.launch.records import GraphRun, collect
@@ -34,7 +35,7 @@ from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
 from ros_fdsmc.nodes.topology import RECORDER, nodes_for
 
 #: Status files a previous run in the same ``log_dir`` may have left.
-STALE_STATUS = ("progress", "peers.json", "recorder_status.json")
+STALE_STATUS = ("progress", "peers.json", "recorder_status.json", "abort.json", "watch.error")
 
 
 def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = None
@@ -69,6 +70,7 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
         commands.insert(0, (RECORDER, recorder_command(params, workdir)))
     if part.split:
         commands.insert(0, (PROBE, probe_command(part, sc, workdir)))
+        commands.insert(0, (WATCH, watch_command(part, opts, sc, workdir)))
     procs = {}
     ok = False
     try:

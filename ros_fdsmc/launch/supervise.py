@@ -16,6 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ros_fdsmc.errors import GraphError, NodeDiedError, PeersMissingError
+from ros_fdsmc.launch.liveliness import WATCH, notify_peers, watch_error
 from ros_fdsmc.launch.options import GraphOptions
 from ros_fdsmc.nodes.status import read_progress, read_status, write_status
 from ros_fdsmc.nodes.topology import RECORDER
@@ -88,10 +89,16 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
             rc = p.poll()
             if rc is None:
                 # the probe has done its job once t_n was seen (its DDS teardown may linger)
-                running += name != RECORDER and not (name == PROBE and last_k >= n)
-            elif rc != 0 or name == RECORDER:
+                running += (name not in (RECORDER, WATCH)
+                            and not (name == PROBE and last_k >= n))
+            elif name == WATCH:  # a peer differs, died or was lost (docs/multihost.md)
+                err = watch_error(workdir, rc, tail(workdir / f"{name}.log"))
                 stop(procs)
+                raise err
+            elif rc != 0 or name == RECORDER:
                 why = f"signal {-rc}" if rc < 0 else f"status {rc}"
+                notify_peers(procs, workdir, name, why)  # the other parts stop too
+                stop(procs)
                 raise NodeDiedError(f"node {name!r} died ({why}); the other nodes were stopped",
                                     name, tail(workdir / f"{name}.log"))
         if not running:

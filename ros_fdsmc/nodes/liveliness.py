@@ -1,0 +1,271 @@
+"""The part watch of a split run: announcements, configuration check, heartbeats, aborts.
+
+``python -m ros_fdsmc.nodes.liveliness --config FILE --abort FILE --error FILE`` runs one rclpy
+node (hidden name ``_fdsmc_watch_<pid>``) per part of a split run (``docs/multihost.md``,
+*Liveliness*). Its messages are ``std_msgs/String`` holding JSON:
+
+:data:`PARTS_TOPIC` (RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 32)
+    ``{"kind": "announce", "part": LABEL, "fingerprint": [[option, value], ...]}`` once at
+    start (a part that starts later still gets it from the history); ``{"kind": "abort",
+    "part", "node", "why"}`` when a node of the part died; ``{"kind": "bye", "part"}`` when
+    the part's launcher stops it (the run is over for that part).
+:data:`HEARTBEAT_TOPIC` (BEST_EFFORT, VOLATILE, depth 1)
+    ``{"part": LABEL}`` every :data:`HEARTBEAT_PERIOD_S` s.
+
+The watch exits
+
+* :data:`EXIT_MISMATCH` (2) as soon as a peer's fingerprint differs from its own, naming the
+  first option that differs;
+* 1 when a peer reports a dead node (naming it), or when an announced peer that has not said
+  bye sends no heartbeat for :data:`HEARTBEAT_LOSS_S` s (its host is gone or the link is down
+  for that long);
+* 0 after it has told the peers (``abort``) that a node of its own part died: the launcher
+  writes ``--abort`` (JSON ``node``, ``why``) and waits for that exit;
+* 130 when stopped (SIGINT/SIGTERM), after a ``bye``.
+
+Before a non-zero exit it writes ``--error`` (JSON ``message``, ``node``), which the launcher
+reports (:func:`ros_fdsmc.launch.liveliness.watch_error`). :class:`PartWatch` is the rule,
+without rclpy.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+#: Announcements, aborts and byes of the parts.
+PARTS_TOPIC = "/fdsmc/parts"
+#: Heartbeats of the parts.
+HEARTBEAT_TOPIC = "/fdsmc/heartbeat"
+#: Wall seconds between two heartbeats of a part.
+HEARTBEAT_PERIOD_S = 0.25
+#: Wall seconds without a heartbeat after which a peer counts as lost. Below Fast DDS's
+#: participant lease (20 s), above the short link cuts that a run rides out (1.5 s tested)
+#: and any scheduling pause of a loaded machine.
+HEARTBEAT_LOSS_S = 10.0
+#: Exit status when a peer's fingerprint differs.
+EXIT_MISMATCH = 2
+#: Wall seconds a refusing watch waits at most for its peers to have its announcement.
+LINGER_S = 2.0
+#: Exit status when a peer died or was lost.
+EXIT_PEER_FAILED = 1
+
+
+def first_difference(ours: list[list[str]], theirs: list[list[str]]) -> tuple[str, str, str]:
+    """The first option (in ``ours``' order, then ``theirs``') whose values differ:
+    ``(option, our value, their value)``; ``('', '', '')`` if none does."""
+    mine, other = dict(map(tuple, ours)), dict(map(tuple, theirs))
+    for key in list(mine) + [k for k in other if k not in mine]:
+        a, b = mine.get(key, "(unset)"), other.get(key, "(unset)")
+        if a != b:
+            return key, a, b
+    return "", "", ""
+
+
+@dataclass
+class Verdict:
+    """Why the watch stops its part: exit ``status``, the ``message`` line, the ``node``."""
+
+    status: int
+    message: str
+    node: str = ""
+
+
+@dataclass
+class PartWatch:
+    """What one part knows of its peers (no rclpy; ``now`` is a monotonic wall time, s)."""
+
+    label: str
+    fingerprint: list[list[str]]
+    loss_s: float = HEARTBEAT_LOSS_S
+    #: Per peer label: monotonic time of its last heartbeat or announcement.
+    last_seen: dict[str, float] = field(default_factory=dict)
+    #: Peers that announced themselves, and those that said bye.
+    announced: set[str] = field(default_factory=set)
+    left: set[str] = field(default_factory=set)
+
+    def on_part(self, msg: dict[str, Any], now: float) -> Verdict | None:
+        """A message of :data:`PARTS_TOPIC`; the verdict if it stops this part."""
+        peer = str(msg.get("part", ""))
+        if not peer or peer == self.label:
+            return None
+        kind = msg.get("kind")
+        if kind == "announce":
+            self.announced.add(peer)
+            self.last_seen[peer] = now
+            key, ours, theirs = first_difference(self.fingerprint, msg.get("fingerprint", []))
+            if key:
+                return Verdict(EXIT_MISMATCH, (
+                    f"part {peer} was started with {key} = {theirs}, this part "
+                    f"({self.label}) with {ours}: every part of a split run needs the same "
+                    "scenario options"))
+        elif kind == "abort":
+            node = str(msg.get("node", "?"))
+            return Verdict(EXIT_PEER_FAILED, (
+                f"node {node!r} of part {peer} died ({msg.get('why', '?')}); this part "
+                "stops too"), node)
+        elif kind == "bye":
+            self.left.add(peer)
+        return None
+
+    def on_heartbeat(self, msg: dict[str, Any], now: float) -> None:
+        """A heartbeat of :data:`HEARTBEAT_TOPIC`."""
+        peer = str(msg.get("part", ""))
+        if peer and peer != self.label:
+            self.last_seen[peer] = now
+
+    def check(self, now: float) -> Verdict | None:
+        """The verdict if an announced peer that has not left is silent for ``loss_s``."""
+        for peer in sorted(self.announced - self.left):
+            silent = now - self.last_seen.get(peer, now)
+            if silent > self.loss_s:
+                return Verdict(EXIT_PEER_FAILED, (
+                    f"lost part {peer}: no heartbeat for {self.loss_s:g} s (its host or the "
+                    "link to it is down, or it was killed); this part stops"), peer)
+        return None
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    """The watch's command line."""
+    ap = argparse.ArgumentParser(prog="python -m ros_fdsmc.nodes.liveliness",
+                                 description=__doc__.split("\n\n")[0])
+    ap.add_argument("--config", required=True, help="JSON: label and fingerprint")
+    ap.add_argument("--abort", required=True, help="file the launcher writes when a node died")
+    ap.add_argument("--error", required=True, help="JSON file written before a failing exit")
+    ap.add_argument("--loss", type=float, default=HEARTBEAT_LOSS_S,
+                    help="seconds without a heartbeat before a peer is lost")
+    return ap.parse_args(argv)
+
+
+def _read_json(path: str) -> Any:
+    try:
+        with open(path) as fh:
+            return json.load(fh)
+    except (OSError, ValueError):
+        return None
+
+
+class _Wire:
+    """The watch's rclpy node, publishers and subscriptions."""
+
+    def __init__(self, watch: PartWatch, inbox: list) -> None:
+        import rclpy
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from std_msgs.msg import String
+
+        from ros_fdsmc.nodes.spin import make_executor
+
+        self.String = String
+        self.node = rclpy.create_node(f"_fdsmc_watch_{os.getpid()}")
+        parts = QoSProfile(depth=32, reliability=ReliabilityPolicy.RELIABLE,
+                           durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        beat = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
+                          durability=DurabilityPolicy.VOLATILE)
+        self.parts = self.node.create_publisher(String, PARTS_TOPIC, parts)
+        self.beat = self.node.create_publisher(String, HEARTBEAT_TOPIC, beat)
+        self.node.create_subscription(String, PARTS_TOPIC,
+                                      lambda m: inbox.append(("part", m.data)), parts)
+        self.node.create_subscription(String, HEARTBEAT_TOPIC,
+                                      lambda m: inbox.append(("beat", m.data)), beat)
+        self.executor = make_executor("single")
+        self.executor.add_node(self.node)
+        self.beat_msg = String(data=json.dumps({"part": watch.label}))
+
+    def send(self, **msg: Any) -> None:
+        self.parts.publish(self.String(data=json.dumps(msg)))
+
+    def flush(self, timeout_s: float, readers: int = 0) -> None:
+        """Wait until at least ``readers`` subscriptions (this one included) have matched the
+        parts topic and acknowledged its messages (at most ``timeout_s`` in all).
+
+        A peer's reader can match this writer a little after this reader matched the peer's
+        writer; a watch that exits at once would take its announcement with it."""
+        from rclpy.duration import Duration
+
+        end = time.monotonic() + timeout_s
+        while self.parts.get_subscription_count() < readers and time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.05)
+        left = max(end - time.monotonic(), 0.1)
+        self.parts.wait_for_all_acked(Duration(nanoseconds=int(left * 1e9)))
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+
+
+def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, stop: Any
+          ) -> Verdict | None:
+    """Spin until a verdict, an abort request (returns ``Verdict(0, ...)``) or ``stop``."""
+    next_beat = 0.0
+    while not stop:
+        wire.executor.spin_once(timeout_sec=0.05)
+        now = time.monotonic()
+        while inbox:
+            kind, data = inbox.pop(0)
+            try:
+                msg = json.loads(data)
+            except ValueError:
+                continue
+            verdict = (watch.on_part(msg, now) if kind == "part"
+                       else watch.on_heartbeat(msg, now))
+            if verdict is not None:
+                return verdict
+        if now >= next_beat:
+            wire.beat.publish(wire.beat_msg)
+            next_beat = now + HEARTBEAT_PERIOD_S
+        abort = _read_json(a.abort)
+        if isinstance(abort, dict):
+            wire.send(kind="abort", part=watch.label, node=abort.get("node", "?"),
+                      why=abort.get("why", "?"))
+            return Verdict(0, "told the peers", str(abort.get("node", "")))
+        verdict = watch.check(now)
+        if verdict is not None:
+            return verdict
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the watch; the exit status as documented in the module docstring."""
+    a = parse_args(argv)
+    config = _read_json(a.config) or {}
+    watch = PartWatch(str(config.get("label", os.getpid())), config.get("fingerprint", []),
+                      loss_s=a.loss)
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from ros_fdsmc.nodes.spin import EXIT_INTERRUPTED, StopFlag
+    from ros_fdsmc.nodes.status import write_status
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag().install()
+    inbox: list = []
+    wire = _Wire(watch, inbox)
+    status = EXIT_INTERRUPTED
+    try:
+        wire.send(kind="announce", part=watch.label, fingerprint=watch.fingerprint)
+        verdict = _loop(a, watch, wire, inbox, stop)
+        if verdict is None:  # stopped by the launcher: this part is done
+            wire.send(kind="bye", part=watch.label)
+            wire.flush(0.5)
+        elif verdict.status == 0:
+            wire.flush(1.0)
+            status = 0
+        else:
+            write_status(a.error, {"message": verdict.message, "node": verdict.node})
+            print(f"watch: {verdict.message}", file=sys.stderr, flush=True)
+            status = verdict.status
+            if status == EXIT_MISMATCH:  # let the peer see our announcement too
+                wire.flush(LINGER_S, readers=1 + len(watch.announced))
+    finally:
+        wire.close()
+        rclpy.try_shutdown()
+    return status
+
+
+if __name__ == "__main__":  # pragma: no cover - the watch process
+    sys.exit(main())
