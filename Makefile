@@ -1,6 +1,7 @@
 # ros_fdsmc: two commands do all set-up on a fresh machine with Python 3.11 and make.
 #   make demo   create .venv, install, run the default master-slave scenario end to end
-#   make test   create .venv, install with the test extra, run the tests
+#   make test   create .venv, install with the test extra, run the tests (not the soak)
+#   make soak   the 600 s soak run (tests/soak, marker soak; tens of minutes)
 PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   ?= .venv
 BIN    := $(VENV)/bin
@@ -9,7 +10,7 @@ PIP    := $(BIN)/python -m pip
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE = 1
 
-.PHONY: demo test bench lint clean venv
+.PHONY: demo test soak bench lint clean venv
 
 $(BIN)/python:
 	$(PYTHON) -m venv $(VENV)
@@ -29,7 +30,10 @@ demo: $(VENV)/.installed
 	$(BIN)/ros-fdsmc reproduce --demo
 
 test: $(VENV)/.installed-test
-	$(BIN)/python -m pytest -q
+	$(BIN)/python -m pytest -q -m "not soak"
+
+soak: $(VENV)/.installed-test
+	$(BIN)/python -m pytest -q -s -m soak tests/soak
 
 bench: $(VENV)/.installed
 	$(BIN)/ros-fdsmc bench --json

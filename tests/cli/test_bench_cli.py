@@ -24,7 +24,8 @@ def test_bench_lists_every_issue_key():
     for k in ("reference_steps_per_s", "batch_robot_steps_per_s", "fractional_update_us_1e3",
               "fractional_update_us_1e6", "fdsmc_run_20s_s", "graph_rtf", "graph_msgs_per_s",
               "record_msgs_per_s", "play_msgs_per_s", "analyze_100s_bag_s",
-              "rosenstein_1e5_s", "bifurcation_200x100s_s", "graph_rtf_two_hosts"):
+              "rosenstein_1e5_s", "bifurcation_200x100s_s", "graph_rtf_two_hosts",
+              "soak_rss_growth_mb"):
         assert k in keys, k
 
 

@@ -129,6 +129,7 @@ def test_mismatched_part_refuses(tmp_path, domain_id):
         assert rc == 2, err
         assert "--duration" in err and "2.0" in err and "3.0" in err, err
         refused = (tmp_path / d / "watch.error").stat().st_mtime
+        print(f"part {d} refused {refused - started:.2f} s after the later part's start")
         assert refused - started < 8.0, (d, refused - started)
 
 
@@ -163,6 +164,8 @@ def test_node_killed_in_one_part_stops_every_part(tmp_path, domain_id):
         assert "'controller'" in err, err
         assert t_exit - t_kill < 9.0, t_exit - t_kill
     decided = (dir_a / "watch.error").stat().st_mtime - wall_kill
+    print(f"host a decided {decided:.2f} s after the kill; exits "
+          f"{', '.join(f'{t - t_kill:.2f}' for _r, _e, t in results)} s after it")
     assert decided < 4.0, decided
     assert "of part" in results[0][1] and "died" in results[0][1]
 
@@ -195,6 +198,7 @@ def test_link_cut_past_lease_fails_clearly(tmp_path, domain_id):
             for p in (a, b):
                 if p.poll() is None:
                     p.kill()
+    print(f"exits {', '.join(f'{t - t_cut:.2f}' for _r, _e, t in results)} s into the cut")
     for rc, err, t_exit in results:
         assert rc == 1, err
         assert f"no heartbeat for {HEARTBEAT_LOSS_S:g} s" in err, err
