@@ -27,6 +27,7 @@ from ros_fdsmc.nodes.messages import (
     RejectedMessage,
 )
 from ros_fdsmc.nodes.qos import stream_qos
+from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
 
 
@@ -44,8 +45,8 @@ class SlaveControllerNode(GraphNode):
         self.inbox = {"master": deque(), "slave": deque()}
         self.expect = {"master": NextIndex(), "slave": NextIndex()}
         self.k = 0
-        self.cmds: list[tuple[float, float]] = []
-        self.diag: list[tuple[float, ...]] = []
+        self.cmds = RowLog(2)  # constant memory (nodes/rowlog.py)
+        self.diag = RowLog(len(self.labels))
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.diag_writer = RawArrayWriter(("k", *self.labels)) if self.labels else None
         self.read_state = RawJointStateReader(self.h_ns)
@@ -96,8 +97,8 @@ class SlaveControllerNode(GraphNode):
     def record(self) -> dict[str, np.ndarray]:
         """``tau_cmd``, ``diagnostics``, ``diagnostic_labels``, ``events`` (JSON)."""
         import json
-        return {"tau_cmd": np.asarray(self.cmds, dtype=float).reshape(-1, 2),
-                "diagnostics": (np.asarray(self.diag, dtype=float) if self.labels
+        return {"tau_cmd": self.cmds.array(),
+                "diagnostics": (self.diag.array() if self.labels
                                 else np.zeros((len(self.cmds), 0))),
                 "diagnostic_labels": np.asarray(self.labels, dtype=str),
                 "events": np.asarray(json.dumps(dict(getattr(self.ctrl, "events", {}))))}

@@ -23,6 +23,7 @@ from ros_fdsmc.nodes.messages import (
     RejectedMessage,
 )
 from ros_fdsmc.nodes.qos import stream_qos
+from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
 
 
@@ -35,7 +36,7 @@ class MasterPDNode(GraphNode):
         self.ref, self.gains = sc.reference, sc.master_pd
         self.mirror_parameters({"K_p": self.gains.K_p, "K_d": self.gains.K_d})
         self.expect = NextIndex()
-        self.cmds: list[tuple[float, float]] = []
+        self.cmds = RowLog(2)  # constant memory (nodes/rowlog.py)
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.read_state = RawJointStateReader(self.h_ns)
         self.pub = self.publisher(Float64MultiArray, "master/tau_cmd", stream_qos(self.depth))
@@ -60,7 +61,7 @@ class MasterPDNode(GraphNode):
 
     def record(self) -> dict[str, np.ndarray]:
         """``tau_cmd``: the master's command per sample (N*m)."""
-        return {"tau_cmd": np.asarray(self.cmds, dtype=float).reshape(-1, 2)}
+        return {"tau_cmd": self.cmds.array()}
 
 
 def main(args: list[str] | None = None) -> None:

@@ -29,6 +29,7 @@ from ros_fdsmc.nodes.messages import (
     raw_clock_ns,
 )
 from ros_fdsmc.nodes.qos import latest_qos, stream_qos
+from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
 
 
@@ -51,7 +52,7 @@ class RobotSimNode(GraphNode):
         self.x: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         self.gate = AdvanceGate(self.n, self.window)
         self.expect = NextIndex("applied torque of sample")
-        self.rows: list[tuple[float, ...]] = []
+        self.rows = RowLog(6)  # constant memory (nodes/rowlog.py)
         self.writer = RawJointStateWriter(self.h_ns)
         self.read_applied = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))
@@ -90,7 +91,7 @@ class RobotSimNode(GraphNode):
 
     def record(self) -> dict[str, np.ndarray]:
         """``rows``: (theta1, theta2, dtheta1, dtheta2, tau_app1, tau_app2) per sample."""
-        return {"rows": np.asarray(self.rows, dtype=float).reshape(-1, 6)}
+        return {"rows": self.rows.array()}
 
 
 def main(args: list[str] | None = None) -> None:

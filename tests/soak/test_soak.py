@@ -7,7 +7,10 @@ bag, ``ros_fdsmc.launch.recording``) for the bag's completeness.
 
 Memory bound: the issue's 50 MB of RSS growth per node after the first 30 s of sim time. The
 streams are bounded by the protocol (``docs/graph.md``) and the fractional operators by their
-fixed memory, so a node that grows by more than that leaks. ``test_soak_600s`` is the
+fixed memory, so a node that grows by more than that leaks. The short run scales the bound to
+its length (50 MB x 30 / 570 = 2.6 MB over its 30 s after the settle time): it fails a
+steady leak that the 600 s run would fail (the records kept as Python tuples grew by 0.3 MB
+per sim-second, 10 MB over those 30 s, before ``nodes/rowlog.py``). ``test_soak_600s`` is the
 issue's 600 s run (``make soak``, marker ``soak``, deselected by ``make test``: about 35 min
 of wall time on a loaded 2-core machine); ``test_soak_short`` is the same check over 60 s
 (marker ``slow``, in ``make test``).
@@ -27,10 +30,14 @@ from ros_fdsmc.sim import simulate  # noqa: E402
 
 pytestmark = pytest.mark.graph
 RSS_LIMIT_MB = 50.0
+SOAK_S = 600.0
 
 
 def _check(tmp_path, duration: float, domain_id: int) -> None:
+    """The run's checks; the RSS bound is the issue's 50 MB over 600 - 30 s, scaled to the
+    run's ``duration - 30`` s (a node that grows steadily would cross 50 MB by 600 s)."""
     res = soak(duration, workdir=tmp_path, domain_id=domain_id)
+    limit = RSS_LIMIT_MB * (duration - SETTLE_S) / (SOAK_S - SETTLE_S)
     growth = res.growth_mb()
     name, worst = res.worst()
     print(f"soak {duration:g} s sim in {res.wall_s:.0f} s wall: worst RSS growth {worst:.2f} MB "
@@ -40,7 +47,7 @@ def _check(tmp_path, duration: float, domain_id: int) -> None:
     for node, rows in res.samples.items():
         late = [t for t, _kb in rows if t >= SETTLE_S]
         assert len(late) >= 10 and max(late) >= 0.9 * duration, (node, len(late))
-    assert worst < RSS_LIMIT_MB, (name, worst)
+    assert worst < limit, (name, worst, limit)
     ref = simulate(res.scenario)
     for col, want in ref.columns().items():
         assert np.array_equal(res.run.result.columns()[col], want), col
@@ -54,11 +61,12 @@ def _check(tmp_path, duration: float, domain_id: int) -> None:
 
 @pytest.mark.slow
 def test_soak_short(tmp_path, domain_id):
-    """60 s of sim time, recorded: RSS flat after 30 s, bag complete, graph == reference."""
+    """60 s of sim time, recorded: RSS flat after 30 s (bound scaled), bag complete, graph ==
+    reference."""
     _check(tmp_path, 60.0, domain_id)
 
 
 @pytest.mark.soak
 def test_soak_600s(tmp_path, domain_id):
     """The issue's soak: 600 s of sim time, recorded (``make soak``)."""
-    _check(tmp_path, 600.0, domain_id)
+    _check(tmp_path, SOAK_S, domain_id)
