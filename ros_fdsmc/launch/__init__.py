@@ -8,6 +8,7 @@
 ``recording``      the recording-completion check at the end of a recorded run
 ``records``        the nodes' records and :class:`GraphRun`
 ``run``            :func:`run_graph`
+``liveliness``     the part watch of a split run: fingerprint, command line, its errors
 =================  ===========================================================================
 
 The status files the processes share are read and written by :mod:`ros_fdsmc.nodes.status`,
