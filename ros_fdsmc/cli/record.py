@@ -7,6 +7,10 @@ layout of the graph's bags (rosbag2 MCAP, ``metadata.yaml``), the publishers' Qo
 (:mod:`ros_fdsmc.nodes.graph_recorder`). SIGINT/SIGTERM (or ``--duration``) close the bag;
 the command prints per topic the messages received, written and lost, and exits 1 if any was
 lost, 0 otherwise, 2 for bad input.
+
+A VOLATILE publisher can send before the recorder's reader has matched it. Those messages
+never reach the recorder, so they count neither as received nor as lost. A TRANSIENT_LOCAL
+publisher's history covers them, as with ``ros2 bag record``.
 """
 
 from __future__ import annotations

@@ -175,10 +175,13 @@ def test_node_killed_in_one_part_stops_every_part(tmp_path, domain_id):
 @pytest.mark.slow
 def test_link_cut_past_lease_fails_clearly(tmp_path, domain_id):
     """The link goes down for 30 s (past the DDS lease, 20 s) with the default stall timeout
-    (30 s): the run does not try to resume; both parts exit 1 with "no heartbeat for 10 s"
-    after ``HEARTBEAT_LOSS_S`` (10 s) of the cut — asserted between 10 s and 10 + 8 s (margin:
-    heartbeats of a loaded machine, the nodes' stop grace of 3 s). Nothing is ever finished
-    with a different result."""
+    (30 s): the run does not try to resume; both parts exit 1 with "no heartbeat for 10 s".
+    Each watch decides after ``HEARTBEAT_LOSS_S`` (10 s) of the cut: asserted between 10 - 0.5 s
+    (the last heartbeat can be one period, 0.25 s, older than the cut; file times) and
+    10 + 4 s (margin: the watch's poll, a loaded machine); the
+    launchers exit within 10 + 15 s (the nodes' stop grace of 3 s and process teardown took
+    up to 9 s more under a full test suite beside a soak). Nothing is ever finished with a
+    different result."""
     dir_a, dir_b = tmp_path / "a", tmp_path / "b"
     common = ("--duration", "120", "--domain-id", str(domain_id), "--peer-timeout", "40")
     with TestHosts() as hosts:
@@ -189,8 +192,8 @@ def test_link_cut_past_lease_fails_clearly(tmp_path, domain_id):
             while not (_progress(dir_a) > 200 and _progress(dir_b) > 200):
                 assert time.monotonic() < end, "the split graph never stepped"
                 time.sleep(0.05)
+            t_cut, wall_cut = time.monotonic(), time.time()
             hosts.link(False)
-            t_cut = time.monotonic()
             results = [_wait_exit(p, 40) for p in (a, b)]
             time.sleep(max(0.0, t_cut + 30.0 - time.monotonic()))  # the cut lasts 30 s
             hosts.link(True)
@@ -198,8 +201,11 @@ def test_link_cut_past_lease_fails_clearly(tmp_path, domain_id):
             for p in (a, b):
                 if p.poll() is None:
                     p.kill()
-    print(f"exits {', '.join(f'{t - t_cut:.2f}' for _r, _e, t in results)} s into the cut")
-    for rc, err, t_exit in results:
+    decided = [(d / "watch.error").stat().st_mtime - wall_cut for d in (dir_a, dir_b)]
+    print(f"decided {', '.join(f'{t:.2f}' for t in decided)} s, exited "
+          f"{', '.join(f'{t - t_cut:.2f}' for _r, _e, t in results)} s into the cut")
+    for (rc, err, t_exit), t_decided in zip(results, decided, strict=True):
         assert rc == 1, err
         assert f"no heartbeat for {HEARTBEAT_LOSS_S:g} s" in err, err
-        assert HEARTBEAT_LOSS_S <= t_exit - t_cut < HEARTBEAT_LOSS_S + 8.0, t_exit - t_cut
+        assert HEARTBEAT_LOSS_S - 0.5 <= t_decided < HEARTBEAT_LOSS_S + 4.0, t_decided
+        assert t_exit - t_cut < HEARTBEAT_LOSS_S + 15.0, t_exit - t_cut

@@ -68,8 +68,10 @@ def test_plain_publisher_all(tmp_path, domain_id):
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain_id)
     node = rclpy.create_node("plain_pub", context=ctx)
+    # transient local: the recorder follows it and gets what was published before its reader
+    # matched (a volatile writer can send before the reader side has matched: lost for good)
     qos = QoSProfile(depth=N, history=HistoryPolicy.KEEP_LAST,
-                     durability=DurabilityPolicy.VOLATILE)
+                     durability=DurabilityPolicy.TRANSIENT_LOCAL)
     try:
         js_pub = node.create_publisher(JointState, "/plain/js", qos)
         wait_for(lambda: js_pub.get_subscription_count() > 0, 30, "the recorder on /plain/js")
@@ -102,10 +104,11 @@ def test_plain_publisher_all(tmp_path, domain_id):
     assert [deserialize_message(r, JointState) for _s, r in got["/plain/js"]] == sent_js
     assert [s for s, _r in got["/plain/js"]] == [10**9 + k * 5_000_000 for k in range(N)]
     assert [deserialize_message(r, String) for _s, r in got["/plain/late"]] == sent_s
-    # receive time (wall clock of the recorder): between the first publish and the last ack
+    # receive time (wall clock of the recorder): between the publisher's creation and the
+    # last acknowledgement
     assert all(t_before <= s <= t_after for s, _r in got["/plain/late"])
     offered = {t.name: t.qos for t in info(bag).topics}["/plain/js"]
-    assert offered and offered[0]["durability"] == "volatile"
+    assert offered and offered[0]["durability"] == "transient_local"
     assert offered[0]["reliability"] == "reliable"
 
 
