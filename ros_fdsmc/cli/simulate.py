@@ -28,6 +28,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="write every sample: t, per robot theta1..2, dtheta1..2, applied torque "
                         "tau1..2 (over [t, t+h)), commanded torque tau_cmd1..2, diagnostics; CSV "
                         "values at full double precision (they read back bit for bit)")
+    p.add_argument("--schedule", metavar="FILE.csv|FILE.yaml",
+                   help="gain changes (k or t, param, value) applied at those samples, as a "
+                        "live `ros2 param set /controller ...` is in the graph (docs/protocol.md, "
+                        "Live tuning; `ros-fdsmc bag schedule BAG` writes one from a bag)")
     p.add_argument("--json", action="store_true", help="print a metrics object to stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
@@ -39,9 +43,13 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.sim.reference import simulate
 
     sc = scenario_from_args(args)
+    schedule = None
+    if getattr(args, "schedule", None):
+        from ros_fdsmc.sim.schedule import load_schedule
+        schedule = load_schedule(args.schedule, sc)
     progress = ProgressLine("simulate", sc.control_period, enabled=not args.quiet)
     t0 = time.perf_counter()
-    res = simulate(sc, progress=progress)
+    res = simulate(sc, progress=progress, schedule=schedule)
     wall = time.perf_counter() - t0
     metrics: dict = {"scenario": sc.name, "duration": sc.duration,
                      "control_period": sc.control_period, "wall_s": wall,
@@ -53,6 +61,8 @@ def run(args: argparse.Namespace) -> int:
                         "slave_delay": sc.slave_delay.to_dict(sc.control_period)})
         metrics.update(sync_metrics(res))
         metrics["events"] = res.events
+        if res.param_changes:
+            metrics["param_changes"] = [list(c) for c in res.param_changes]
     if args.out:
         path = res.save(args.out)
         metrics["out"] = str(path)

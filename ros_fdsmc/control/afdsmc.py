@@ -151,10 +151,17 @@ class AFDSMCController(FDSMCController):
 
     def __init__(self, config: AFDSMCConfig, h: float, reference: ReferenceTrajectory,
                  pd: PDGains, model: RobotParams = NOMINAL, master_model: RobotParams = NOMINAL,
-                 delay_steps: int = 0) -> None:
+                 delay_steps: int = 0, keep_history: bool = False) -> None:
         self._nominal = np.asarray(model.coeffs, dtype=float)
         super().__init__(config, h, reference, pd, model=model, master_model=master_model,
-                         delay_steps=delay_steps)
+                         delay_steps=delay_steps, keep_history=keep_history)
+
+    def retune(self, config: AFDSMCConfig) -> None:
+        """:meth:`FDSMCController.retune`, and the estimator's gains: a new ``filter_time``
+        changes the filter pole from the next sample on (its state is kept); ``forgetting``,
+        ``p_max``, ``excitation`` and the bounds act from the next RLS update."""
+        super().retune(config)
+        self._alpha = math.exp(-self.h / config.filter_time)
 
     def _reset_state(self) -> None:
         super()._reset_state()

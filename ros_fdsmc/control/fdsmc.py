@@ -58,6 +58,7 @@ from ros_fdsmc.core.robot import (
 from ros_fdsmc.core.validate import choice, in_open_interval, non_negative, positive
 from ros_fdsmc.errors import DataError, ParameterError
 from ros_fdsmc.fractional import StreamingDifferintegral
+from ros_fdsmc.fractional.replay import HistoryOperator
 
 SURFACES = ("paper", "position")
 SWITCHES = ("sgn", "sat")
@@ -177,14 +178,19 @@ class FDSMCController:
     delay_bounds : (int, int), optional
         Delay bounds (periods) the controller is told; with ``d_min < d_max`` the predictor
         uses the newest-arrival rule over its commands in flight.
+    keep_history : bool
+        Keep the fractional operators' input history, so that :meth:`retune` can change
+        ``lam`` exactly (:mod:`ros_fdsmc.fractional.replay`); the outputs are the same.
     """
 
     diagnostic_labels = ("surface1", "surface2", "dT1", "dT2")
 
     def __init__(self, config: FDSMCConfig, h: float, reference: ReferenceTrajectory,
                  pd: PDGains, model: RobotParams = NOMINAL, master_model: RobotParams = NOMINAL,
-                 delay_steps: int = 0, delay_bounds: tuple[int, int] | None = None) -> None:
+                 delay_steps: int = 0, delay_bounds: tuple[int, int] | None = None,
+                 keep_history: bool = False) -> None:
         self.cfg = config
+        self.keep_history = keep_history
         self.h = positive("control_period", h)
         self.ref, self.pd = reference, pd
         self.c_hat = model.coeffs
@@ -219,13 +225,15 @@ class FDSMCController:
         self._kp, self._kd, self._ks = c.K_p / c.K_f, c.K_d / c.K_f, c.K_s / c.K_f
         self._reset_state()
 
+    def _operator(self, q: float, channels: int):
+        cls = HistoryOperator if self.keep_history else StreamingDifferintegral
+        return cls(q, dt=self.h, channels=channels, kind="gl", method=self.cfg.method)
+
     def _reset_state(self) -> None:
         c = self.cfg
-        mk = dict(dt=self.h, kind="gl", method=c.method)
-        self._op_s = StreamingDifferintegral(self._q_surface, channels=4, **mk)  # [de, dde]
-        self._op_law = StreamingDifferintegral(self._q_law, channels=4, **mk)  # [de|?, sw]
-        self._op_p = (StreamingDifferintegral(self._q_pterm, channels=2, **mk)
-                      if c.surface == "paper" else None)
+        self._op_s = self._operator(self._q_surface, 4)  # [de, dde]
+        self._op_law = self._operator(self._q_law, 4)  # [de|?, sw]
+        self._op_p = self._operator(self._q_pterm, 2) if c.surface == "paper" else None
         self._active = False
         self._T = (0.0, 0.0)
         self._out = (0.0, 0.0)
@@ -238,6 +246,36 @@ class FDSMCController:
     def diagnostics(self) -> tuple[float, ...]:
         """``(S1, S2, dT1, dT2)`` of the last step."""
         return self._diag
+
+    def retune(self, config: FDSMCConfig) -> None:
+        """Run with ``config`` from the next :meth:`step` on (a live gain change).
+
+        The state (torque integral, operators' memory, predictor) is kept. A new ``lam``
+        replaces each fractional operator by the one of the new order over the same input
+        history since activation (:meth:`HistoryOperator.with_order`), which needs
+        ``keep_history``. Only :data:`ros_fdsmc.control.tuning.TUNABLE` fields may differ.
+
+        Raises
+        ------
+        ParameterError
+            A ``lam`` change without ``keep_history`` or on the integer-order law.
+        """
+        c = config
+        if c.lam != self.cfg.lam:
+            if self.cfg.integer:
+                raise ParameterError(f"`lam` = {c.lam!r}: the integer-order law (dsmc) has "
+                                     "no fractional order to change")
+            if not self.keep_history:
+                raise ParameterError(f"`lam` = {c.lam!r}: this controller keeps no operator "
+                                     "history, so a new order cannot be exact (keep_history)")
+            self._q_surface, self._q_law = c.lam, -c.lam
+            self._op_s = self._op_s.with_order(c.lam)
+            self._op_law = self._op_law.with_order(-c.lam)
+            if self._op_p is not None:
+                self._q_pterm = 1.0 - c.lam
+                self._op_p = self._op_p.with_order(1.0 - c.lam)
+        self.cfg = c
+        self._kp, self._kd, self._ks = c.K_p / c.K_f, c.K_d / c.K_f, c.K_s / c.K_f
 
     def step(self, k: int, t: float, master: JointSample, slave: JointSample
              ) -> tuple[float, float]:

@@ -77,8 +77,10 @@ def resolved_config(scenario: Scenario) -> FDSMCConfig | SMCConfig | None:
     return replace(base, **overrides)
 
 
-def make_controller(scenario: Scenario) -> SlaveController:
-    """Return a fresh controller for ``scenario.controller``."""
+def make_controller(scenario: Scenario, keep_history: bool = False) -> SlaveController:
+    """Return a fresh controller for ``scenario.controller``; ``keep_history``: an FDSMC
+    keeps its operators' input history, so that a live ``lam`` change is exact
+    (:mod:`ros_fdsmc.control.tuning`)."""
     cfg = resolved_config(scenario)
     if cfg is None:
         return PDSlaveController(scenario.reference, scenario.master_pd)
@@ -98,7 +100,8 @@ def make_controller(scenario: Scenario) -> SlaveController:
                                  "`delay_min`/`delay_max` (use 'fdsmc' or 'dsmc' with bounds)")
         return AFDSMCController(cfg, scenario.control_period, scenario.reference,
                                 scenario.master_pd, model=NOMINAL,
-                                master_model=scenario.master.params, delay_steps=steps)
+                                master_model=scenario.master.params, delay_steps=steps,
+                                keep_history=keep_history)
     return FDSMCController(cfg, scenario.control_period, scenario.reference, scenario.master_pd,
                            model=NOMINAL, master_model=scenario.master.params,
-                           delay_steps=steps, delay_bounds=bounds)
+                           delay_steps=steps, delay_bounds=bounds, keep_history=keep_history)

@@ -23,6 +23,7 @@ from collections.abc import Callable
 import numpy as np
 
 from ros_fdsmc.control.base import SlaveController
+from ros_fdsmc.control.tuning import Tuner
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.delay_model import make_line
 from ros_fdsmc.core.integrator import rk4_period
@@ -30,12 +31,13 @@ from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.sim.result import RobotTrace, SimResult
 from ros_fdsmc.sim.scenario import Scenario
+from ros_fdsmc.sim.schedule import Schedule
 
 Progress = Callable[[int, int], None]
 
 
 def simulate(scenario: Scenario, controller: SlaveController | None = None,
-             progress: Progress | None = None) -> SimResult:
+             progress: Progress | None = None, schedule: Schedule | None = None) -> SimResult:
     """Run ``scenario`` and return its :class:`SimResult`.
 
     Parameters
@@ -46,6 +48,10 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
         The slave controller; by default the one ``scenario.controller`` names.
     progress : callable, optional
         Called as ``progress(k, n)`` every 1000 steps.
+    schedule : Schedule, optional
+        Gain changes: those of sample ``k`` are applied just before the controller's step
+        of sample ``k`` (:mod:`ros_fdsmc.sim.schedule`), as the graph's controller node
+        applies a live change.
     """
     h = scenario.control_period
     n = scenario.n_steps
@@ -60,7 +66,9 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
     diag: list[tuple[float, ...]] = []
     s = scenario.slave
     if s is not None:
-        ctrl = controller if controller is not None else make_controller(scenario)
+        ctrl = controller if controller is not None else make_controller(
+            scenario, keep_history=bool(schedule))
+        tuner, changes = (Tuner(ctrl), schedule.by_sample()) if schedule else (None, {})
         cs = s.params.coeffs
         line_s = make_line(scenario.slave_delay, n)
         xs = (0.0, 0.0, 0.0, 0.0)
@@ -71,6 +79,9 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
         am = line_m.push(um)
         rec_m.append((*xm, *um, *am))
         if s is not None:
+            if k in changes:
+                tuner.accept(changes[k])
+                tuner.apply(k)
             us = ctrl.step(k, t, (*xm, *em), (*xs, *es))
             a_s = line_s.push(us)
             rec_s.append((*xs, *us, *a_s))
@@ -92,7 +103,8 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
                      slave=_trace(rec_s) if s is not None else None,
                      diagnostics=diag_arr, diagnostic_labels=labels,
                      scenario=scenario.to_dict(),
-                     events=dict(ctrl.events) if s is not None else {})
+                     events=dict(ctrl.events) if s is not None else {},
+                     param_changes=schedule.rows() if schedule else ())
 
 
 def _trace(rows: list[tuple[float, ...]]) -> RobotTrace:

@@ -51,6 +51,9 @@ class SimResult:
         ``diagnostic_labels``.
     scenario : dict
         The scenario's record (:meth:`Scenario.to_dict`).
+    param_changes : tuple of (int, str, float)
+        Live gain changes ``(k, name, value)``, applied from sample ``k`` on (a tuned graph
+        run's ``/controller/param_changes``, or the reference's ``--schedule``).
     """
 
     t: np.ndarray
@@ -60,6 +63,7 @@ class SimResult:
     diagnostic_labels: tuple[str, ...] = ()
     scenario: dict[str, Any] = field(default_factory=dict)
     events: dict[str, int] = field(default_factory=dict)
+    param_changes: tuple[tuple[int, str, float], ...] = ()
 
     @property
     def error(self) -> np.ndarray:
