@@ -17,6 +17,7 @@ from ros_fdsmc.nodes.topology import (
     RECORDER,
     RECORDER_ACK,
     NodeSpec,
+    event_topics,
     published_topics,
 )
 from ros_fdsmc.sim.scenario import Scenario
@@ -90,11 +91,13 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
     ``window // 8`` samples' worth of messages (so ≥ 8 acknowledgements per window).
     """
     topics = [t for ts in published_topics(sc).values() for t in ts]
+    events = event_topics(sc)  # e.g. the live gain changes: recorded, not lockstep
     h_ns = period_ns(sc.control_period)
-    arrays = [n for n, t in topics if t.endswith("Float64MultiArray")]
+    arrays = [n for n, t in topics + events if t.endswith("Float64MultiArray")]
     return {
         "bag": str(bag), "force": bool(opts.force), "compression": opts.compression,
-        "topics": [f"{n}:{t}" for n, t in topics],
+        "topics": [f"{n}:{t}" for n, t in topics + events],
+        "optional_topics": [n for n, _ in events],
         "stamp_policy": [f"{n}=index:{h_ns}" for n in arrays],
         # the graph's streams are 0, h, 2h, ... (/clock: 0, then steps of at most the
         # stride): anything else on them (a foreign publisher's garbage, stale or future

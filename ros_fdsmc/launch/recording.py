@@ -18,7 +18,7 @@ from ros_fdsmc.launch.options import Part
 from ros_fdsmc.launch.supervise import tail
 from ros_fdsmc.nodes.lockstep import period_ns
 from ros_fdsmc.nodes.status import read_int_map
-from ros_fdsmc.nodes.topology import RECORDER, published_topics
+from ros_fdsmc.nodes.topology import PARAM_CHANGES, RECORDER, event_topics, published_topics
 from ros_fdsmc.sim.scenario import Scenario
 
 #: Wall seconds the recorder gets to close the bag after SIGINT at the end of a run.
@@ -39,6 +39,10 @@ def _expected_counts(sc: Scenario, workdir: Path, local: tuple[str, ...]
                 expected[node] = (int(z["n_published"]), names)
         else:
             expected[node] = (-1 if node == "clock" else (sc.n_steps + 1) * len(names), names)
+    if event_topics(sc) and "controller" in local:  # live gain changes: as many as applied
+        with np.load(workdir / "controller.npz") as z:
+            n = len(z["param_changes"]) if "param_changes" in z.files else 0
+        expected[PARAM_CHANGES] = (n, [PARAM_CHANGES])
     return expected
 
 

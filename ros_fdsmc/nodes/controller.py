@@ -3,7 +3,8 @@
 Subscribes ``master/joint_states`` and ``slave/joint_states``; when both samples ``k`` are there
 it publishes the command ``u_s[k]`` on ``slave/tau_cmd`` (through ``relay_slave``, depth 0 for
 ``at-actuator``) and, if the controller has diagnostics (e.g. the sliding surface per joint),
-``[k, *diagnostics]`` on ``~/diagnostics``.
+``[k, *diagnostics]`` on ``~/diagnostics``. Its gains can be changed while it runs
+(``ros2 param set /controller lam 0.3``): :mod:`ros_fdsmc.nodes.tuning`.
 """
 
 from __future__ import annotations
@@ -13,6 +14,7 @@ from collections import deque
 from typing import Any
 
 import numpy as np
+from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -27,6 +29,7 @@ from ros_fdsmc.nodes.messages import (
 )
 from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.nodes.tuning import LiveTuning
 from ros_fdsmc.sim.controllers import make_controller
 
 
@@ -39,7 +42,11 @@ class SlaveControllerNode(GraphNode):
             raise ParameterError(f"`scenario` = {self.scenario.name!r} has no slave: the "
                                  "controller node runs only in sync scenarios")
         self.mirror_parameters({})
-        self.ctrl = make_controller(self.scenario)
+        history = self.declare_parameter("tuning_history", True, ParameterDescriptor(
+            description="keep the fractional operators' input history, so that a live lam "
+                        "change is exact (8 B per channel and sample); false: lam is fixed"
+        )).value
+        self.ctrl = make_controller(self.scenario, keep_history=bool(history))
         self.labels = tuple(self.ctrl.diagnostic_labels)
         self.inbox = {"master": deque(), "slave": deque()}
         self.expect = {"master": NextIndex(), "slave": NextIndex()}
@@ -55,6 +62,7 @@ class SlaveControllerNode(GraphNode):
                          if self.labels else None)
         self.create_subscription(JointState, "master/joint_states", self.on_master, q, raw=True)
         self.create_subscription(JointState, "slave/joint_states", self.on_slave, q, raw=True)
+        self.tuning = LiveTuning(self, self.ctrl)  # last: after every parameter is declared
 
     def on_master(self, msg: bytes) -> None:
         """A master sample (serialised)."""
@@ -75,6 +83,7 @@ class SlaveControllerNode(GraphNode):
         m, s = self.inbox["master"], self.inbox["slave"]
         while m and s and not self.done:
             k = self.k
+            self.tuning.before_step(k)
             u = self.ctrl.step(k, k * self.h, m.popleft(), s.popleft())
             self.cmds.append(u)
             self.publish(self.pub, self.writer.fill(k, u))
@@ -94,13 +103,15 @@ class SlaveControllerNode(GraphNode):
             self.get_logger().info(f"controller events: {events}")
 
     def record(self) -> dict[str, np.ndarray]:
-        """``tau_cmd``, ``diagnostics``, ``diagnostic_labels``, ``events`` (JSON)."""
+        """``tau_cmd``, ``diagnostics``, ``diagnostic_labels``, ``events`` (JSON),
+        ``param_changes`` (rows ``[k, param_id, value]``)."""
         import json
         return {"tau_cmd": np.asarray(self.cmds, dtype=float).reshape(-1, 2),
                 "diagnostics": (np.asarray(self.diag, dtype=float) if self.labels
                                 else np.zeros((len(self.cmds), 0))),
                 "diagnostic_labels": np.asarray(self.labels, dtype=str),
-                "events": np.asarray(json.dumps(dict(getattr(self.ctrl, "events", {}))))}
+                "events": np.asarray(json.dumps(dict(getattr(self.ctrl, "events", {})))),
+                "param_changes": self.tuning.record()}
 
 
 def main(args: list[str] | None = None) -> None:

@@ -301,7 +301,9 @@ class Recorder(Node):
 
     def _all_matched(self) -> bool:
         """Every subscription has met its publisher and the acknowledgement its subscriber."""
-        return all(sub.get_publisher_count() > 0 for sub in self._subs.values()) and (
+        optional = self.params.optional_topics
+        return all(sub.get_publisher_count() > 0 for name, sub in self._subs.items()
+                   if name not in optional) and (
             self._ack_pub.get_subscription_count() > 0)
 
     def _write_status(self) -> None:

@@ -34,6 +34,8 @@ class RecorderParams:
     bag: str = field(default="", metadata={"doc": "bag directory to create"})
     topics: tuple[str, ...] = field(default=(), metadata={
         "doc": "'/name:pkg/msg/Type' entries; [] = discover"})
+    optional_topics: tuple[str, ...] = field(default=(), metadata={
+        "doc": "topics the start-up handshake does not wait on (may have no publisher)"})
     exclude: tuple[str, ...] = field(default=DEFAULT_EXCLUDE,
                                      metadata={"doc": "topics not discovered"})
     compression: str = field(default="", metadata={"doc": "'' or 'zstd'"})

@@ -30,6 +30,8 @@ RECORDER_ACK = "/recorder/ack"
 CLOCK = "/clock"
 #: The controller's diagnostics (only when the controller has diagnostic labels).
 DIAGNOSTICS = "/controller/diagnostics"
+#: The controller's live gain changes (``nodes/tuning.py``): not a lockstep stream.
+PARAM_CHANGES = "/controller/param_changes"
 #: Message types of the graph's topics.
 JOINT_STATE = "sensor_msgs/msg/JointState"
 ARRAY = "std_msgs/msg/Float64MultiArray"
@@ -103,6 +105,18 @@ def published_topics(sc: Scenario) -> dict[str, list[tuple[str, str]]]:
             out[node] = [(name, t) for name, (t, _q, pub) in TOPICS.items()
                          if pub == node and (name != DIAGNOSTICS or with_diag)]
     return out
+
+
+def event_topics(sc: Scenario) -> list[tuple[str, str]]:
+    """Recorded topics outside the lockstep streams, as ``(name, type)``: the controller's
+    :data:`PARAM_CHANGES` when its controller has tunable gains (any number of messages,
+    stamped ``k h``; not covered by the recorder's acknowledgement nor its strict stamps)."""
+    from ros_fdsmc.control.tuning import tunable
+    from ros_fdsmc.sim.controllers import make_controller
+
+    if sc.slave is None or not tunable(make_controller(sc, keep_history=True)):
+        return []
+    return [(PARAM_CHANGES, ARRAY)]
 
 
 _RECORD_ORDER = ("clock", "master", "relay_master", "slave", "relay_slave", "master_pd",

@@ -1,0 +1,112 @@
+"""Live tuning: a plain rclpy client changes the controller's gains through the standard
+SetParameters service while the graph runs; the reference with the same changes as a schedule
+reproduces the run bit for bit."""
+
+import threading
+
+import numpy as np
+import pytest
+
+from ros_fdsmc.sim import build_scenario, simulate
+
+pytestmark = pytest.mark.graph
+
+
+class _Client:
+    """A plain rclpy node (no ros_fdsmc import) in its own context: it follows
+    ``/slave/tau_cmd`` and, past given samples, calls ``/controller/set_parameters``."""
+
+    def __init__(self, domain_id, plan):
+        import rclpy
+        from rclpy.context import Context
+
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain_id)
+        self.plan, self.replies, self.error = plan, [], None
+        self.thread = threading.Thread(target=self._run, daemon=True)
+
+    def _run(self):
+        from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+        from rcl_interfaces.srv import SetParameters
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.task import Future
+        from std_msgs.msg import Float64MultiArray
+
+        node = __import__("rclpy").create_node("tuner_client", context=self.ctx)
+        ex = SingleThreadedExecutor(context=self.ctx)
+        ex.add_node(node)
+        seen = [-1]
+        waiting: list = []
+
+        def on_cmd(msg):
+            seen[0] = int(msg.data[0])
+            for k, fut in list(waiting):
+                if seen[0] >= k and not fut.done():
+                    fut.set_result(True)
+
+        qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+        node.create_subscription(Float64MultiArray, "/slave/tau_cmd", on_cmd, qos)
+        cli = node.create_client(SetParameters, "/controller/set_parameters")
+        try:
+            for k, changes in self.plan:
+                fut = Future()
+                waiting.append((k, fut))
+                ex.spin_until_future_complete(fut, timeout_sec=60.0)
+                req = SetParameters.Request(parameters=[
+                    Parameter(name=n, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
+                                                           double_value=v))
+                    for n, v in changes.items()])
+                assert cli.wait_for_service(timeout_sec=10.0)
+                call = cli.call_async(req)
+                ex.spin_until_future_complete(call, timeout_sec=10.0)
+                self.replies.append((seen[0], call.result().results))
+        except Exception as exc:  # noqa: BLE001 - reported by the test
+            self.error = exc
+        finally:
+            ex.shutdown()
+            node.destroy_node()
+
+    def close(self):
+        import rclpy
+
+        self.thread.join(timeout=30.0)
+        rclpy.try_shutdown(context=self.ctx)
+
+
+def test_live_change_equals_reference_with_schedule(context, domain_id):
+    """A bad value (lam = 1.5) is refused with the reason and changes nothing; lam and K_p
+    changed mid-run apply from the next stepped sample, which the node logs; the reference
+    given those (k, param, value) as a schedule is equal to the graph, == 0.0 (the same
+    retune on the same floats at the same sample), and differs from the untuned reference
+    (the change had an effect)."""
+    from ros_fdsmc.control.tuning import parameter_name
+    from ros_fdsmc.nodes.local import run_in_process
+    from ros_fdsmc.sim.schedule import Change, Schedule
+
+    params = {"scenario": "sync-nominal", "duration": 3.0, "controller": "fdsmc"}
+    client = _Client(domain_id, [(200, {"lam": 1.5}), (200, {"lam": 0.3, "K_p": 40.0}),
+                                 (900, {"phi": 0.05})])
+    client.thread.start()
+    try:
+        graph, nodes = run_in_process(params, context, timeout_s=120.0)
+    finally:
+        client.close()
+    assert client.error is None, client.error
+    bad, good, late = (r for _, r in client.replies)
+    assert not bad[0].successful and "`lam` = 1.5" in bad[0].reason
+    assert good[0].successful and late[0].successful
+    rec = nodes["controller"].record()["param_changes"]
+    rows = [(int(k), parameter_name(p), float(v)) for k, p, v in rec]
+    assert [r[1:] for r in rows] == [("lam", 0.3), ("K_p", 40.0), ("phi", 0.05)]
+    n = graph.t.shape[0] - 1
+    assert 200 < rows[0][0] == rows[1][0] < rows[2][0] < n  # mid-run, after the client saw k
+    sc = build_scenario("sync-nominal", duration=3.0,
+                        controller={"type": "fdsmc", "delay_placement": "through-relay"})
+    ref = simulate(sc, schedule=Schedule(tuple(Change(*r) for r in rows)))
+    for f in ("theta", "dtheta", "tau_cmd", "tau_app"):
+        assert np.abs(getattr(graph.slave, f) - getattr(ref.slave, f)).max() == 0.0
+    assert np.array_equal(graph.diagnostics, ref.diagnostics)
+    plain = simulate(sc)
+    assert np.abs(plain.slave.theta - ref.slave.theta).max() > 1e-6
