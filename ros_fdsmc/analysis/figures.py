@@ -113,9 +113,23 @@ def _circle(r: float) -> Any:
     return Circle((0.0, 0.0), r, fill=False, ls=":", color="0.5", label="reach")
 
 
+def mark_changes(axes: Sequence[Any], marks: Sequence[tuple[float, str]]) -> None:
+    """Vertical dotted lines at ``marks`` ``(t in s, label)`` (live gain changes) on each
+    of ``axes``, the labels on the first."""
+    for i, ax in enumerate(axes):
+        for t, label in marks:
+            ax.axvline(t, color="0.35", ls=":", lw=0.8)
+            if i == 0:
+                ax.annotate(label, (t, 1.0), xycoords=("data", "axes fraction"),
+                            xytext=(2, -2), textcoords="offset points", va="top",
+                            fontsize=7, color="0.25", rotation=90)
+
+
 def time_series(t: object, y: object, path: str | Path, *, ylabel: str = "θ2 (rad)",
-                labels: Sequence[str] | None = None, title: str | None = None) -> Path:
-    """One or more series against time (s); ``y`` shape (n,) or (n, k)."""
+                labels: Sequence[str] | None = None, title: str | None = None,
+                marks: Sequence[tuple[float, str]] = ()) -> Path:
+    """One or more series against time (s); ``y`` shape (n,) or (n, k); ``marks``:
+    :func:`mark_changes`."""
     tt, Y = _arr("t", t), _columns(_arr("y", y, (1, 2)))
     _same_len(t=tt, y=Y)
     with figure_style():
@@ -128,6 +142,7 @@ def time_series(t: object, y: object, path: str | Path, *, ylabel: str = "θ2 (r
             ax.set_title(title)
         if labels:
             ax.legend()
+        mark_changes([ax], marks)
         return _save(fig, path)
 
 
@@ -202,8 +217,10 @@ def poincare_map(t: object, theta1: object, theta2: object, dtheta2: object,
 
 
 def tracking_error(t: object, e2: object, path: str | Path, *,
-                   title: str = "link 2 tracking error") -> Path:
-    """Link-2 error e2 = θ2,s − θ2,m (rad), linear and log10 |e2| panels."""
+                   title: str = "link 2 tracking error",
+                   marks: Sequence[tuple[float, str]] = ()) -> Path:
+    """Link-2 error e2 = θ2,s − θ2,m (rad), linear and log10 |e2| panels; ``marks``:
+    :func:`mark_changes`."""
     tt, e = _arr("t", t), _arr("e2", e2)
     _same_len(t=tt, e2=e)
     with figure_style():
@@ -215,6 +232,7 @@ def tracking_error(t: object, e2: object, path: str | Path, *,
             a1.plot(tt, np.log10(np.abs(e)))
         a1.set_ylabel("log10(|e2| / 1 rad)")
         a1.set_xlabel("time (s)")
+        mark_changes([a0, a1], marks)
         return _save(fig, path)
 
 
@@ -226,12 +244,14 @@ def sliding_surfaces(t: object, S: object, path: str | Path, *, unit: str = "rad
                        title="sliding surfaces")
 
 
-def control_inputs(t: object, tau: object, path: str | Path) -> Path:
-    """Joint torques τ1, τ2 (N·m) against time; ``tau`` shape (n, 2) or (n,)."""
+def control_inputs(t: object, tau: object, path: str | Path, *,
+                   marks: Sequence[tuple[float, str]] = ()) -> Path:
+    """Joint torques τ1, τ2 (N·m) against time; ``tau`` shape (n, 2) or (n,); ``marks``:
+    :func:`mark_changes`."""
     Y = _columns(_arr("tau", tau, (1, 2)))
     return time_series(t, Y, path, ylabel="torque (N·m)",
                        labels=[f"τ{j + 1}" for j in range(Y.shape[1])],
-                       title="control inputs")
+                       title="control inputs", marks=marks)
 
 
 def rosenstein_curve(time: object, divergence: object, fit: tuple[float, float],

@@ -92,6 +92,8 @@ def analyze_result(res: SimResult, out: str | Path, *, source: str = "",
 
         figs = run_figures(res, out, lyap=lyap_s.get("result") if res.slave is not None
                            else lyap_m.get("result"))
+    if res.param_changes:  # live gain changes (k, name, value), marked on the figures
+        metrics["param_changes"] = [list(c) for c in res.param_changes]
     metrics["figures"] = [p for _, p in figs]
     (out / "metrics.json").write_text(json.dumps(metrics, indent=2, default=str))
     (out / "report.md").write_text(render(

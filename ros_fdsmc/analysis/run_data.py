@@ -20,6 +20,7 @@ from ros_fdsmc.sim.result import RobotTrace, SimResult
 
 ROBOTS = ("master", "slave")
 DIAG_TOPIC = "/controller/diagnostics"
+CHANGES_TOPIC = "/controller/param_changes"
 
 
 def _robot_topics(robot: str) -> dict[str, str]:
@@ -75,9 +76,13 @@ def load_run(bag: str | Path, workers: int | None = None) -> SimResult:
     diag = (_place(rows[DIAG_TOPIC], n1, tuple(range(1, 1 + len(labels))))
             if labels else np.zeros((n1, 0)))
     scenario = _run_config(meta)
+    changes = ()
+    if CHANGES_TOPIC in present:  # live gain changes (marked on the figures)
+        from ros_fdsmc.analysis.param_changes import read_changes
+        changes = read_changes(bag)
     return SimResult(t=np.arange(n1) * (h_ns * 1e-9), master=traces["master"],
                      slave=traces.get("slave"), diagnostics=diag, diagnostic_labels=labels,
-                     scenario=scenario)
+                     scenario=scenario, param_changes=changes)
 
 
 def _decode(bag: str, topics: list[str]) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:

@@ -16,6 +16,15 @@ def _params(res: SimResult, robot: str) -> RobotParams:
     return RobotParams(**p) if p else PRESETS["nominal"]
 
 
+def change_marks(res: SimResult) -> list[tuple[float, str]]:
+    """``(t_k, "name=value, ...")`` per sample with live gain changes (``param_changes``)."""
+    h = float(res.t[1] - res.t[0]) if len(res.t) > 1 else 0.0
+    by_k: dict[int, list[str]] = {}
+    for k, name, value in res.param_changes:
+        by_k.setdefault(int(k), []).append(f"{name}={value:g}")
+    return [(k * h, ", ".join(v)) for k, v in sorted(by_k.items())]
+
+
 def run_figures(res: SimResult, out: Path, lyap=None) -> list[tuple[str, str]]:
     """Write the run's PNGs under ``out``; return ``(caption, file name)`` pairs."""
     figs: list[tuple[str, str]] = []
@@ -43,14 +52,16 @@ def run_figures(res: SimResult, out: Path, lyap=None) -> list[tuple[str, str]]:
         add(f"{name}: Poincaré map on θ1 = 0.5 rad (Fig. 4b)", f"{name}_poincare.png",
             fig.poincare_map, t, q1, q2, r.dtheta[:, 1])
     if res.slave is not None:
+        marks = change_marks(res)
+        note = " (dotted: live gain changes)" if marks else ""
         e2 = res.slave.theta[:, 1] - res.master.theta[:, 1]
         if np.isfinite(e2).all():
-            add("tracking error of link 2 (Figs. 5b, 8a)", "tracking_error.png",
-                fig.tracking_error, t, e2)
+            add(f"tracking error of link 2 (Figs. 5b, 8a){note}", "tracking_error.png",
+                fig.tracking_error, t, e2, marks=marks)
         tau = res.slave.tau_app
         if np.isfinite(tau).all():
-            add("control inputs: torque at the slave's joints (Figs. 6, 8b)",
-                "control_inputs.png", fig.control_inputs, t, tau)
+            add(f"control inputs: torque at the slave's joints (Figs. 6, 8b){note}",
+                "control_inputs.png", fig.control_inputs, t, tau, marks=marks)
         labels = list(res.diagnostic_labels)
         if "surface1" in labels and np.isfinite(res.diagnostics).all():
             i = labels.index("surface1")

@@ -50,11 +50,30 @@ def add_parser(subparsers: Any) -> None:
         help="check every CRC (chunks, data section, summary) and the message counts against "
         "the summary and metadata.yaml; exit 1 and name the first corrupt chunk if corrupt",
     )
+    p_sched = sub.add_parser(
+        "schedule",
+        help="write the live gain changes a bag recorded as a `simulate --schedule` file",
+        description=(
+            "Read /controller/param_changes of a live-tuned graph run and write them as a "
+            "k,param,value CSV: `ros-fdsmc simulate --schedule FILE` (same scenario options) "
+            "then applies them at the same samples and reproduces the run bit for bit."
+        ),
+    )
+    p_sched.add_argument("bag", metavar="BAG", help="bag directory (or one .mcap file)")
+    p_sched.add_argument("--out", required=True, metavar="FILE.csv", help="schedule to write")
     parser.set_defaults(func=run, _bag_parser=parser)
 
 
 def run(args: argparse.Namespace) -> int:
     """Run ``ros-fdsmc bag ...``; returns the exit status."""
+    if getattr(args, "bag_command", None) == "schedule":
+        import sys
+
+        from ros_fdsmc.analysis.param_changes import bag_schedule
+
+        path, n = bag_schedule(args.bag, args.out)
+        print(f"wrote {path} ({n} change{'s' if n != 1 else ''})", file=sys.stderr)
+        return 0
     if getattr(args, "bag_command", None) != "info":
         args._bag_parser.print_help()
         return 2

@@ -110,3 +110,46 @@ def test_live_change_equals_reference_with_schedule(context, domain_id):
     assert np.array_equal(graph.diagnostics, ref.diagnostics)
     plain = simulate(sc)
     assert np.abs(plain.slave.theta - ref.slave.theta).max() > 1e-6
+
+
+def test_recorded_live_change_replays_from_the_bag(tmp_path, domain_id):
+    """Multi-process recorded run (``ros-fdsmc run --bag``) tuned mid-run by the client: the
+    run finishes with the recorder's no-loss check (the change topic counted apart), the bag
+    holds the change; ``bag schedule`` + ``simulate --schedule`` reproduce the bag == 0.0
+    (reference: the reference simulation with that schedule); ``analyze`` marks it."""
+    import subprocess
+    import sys
+
+    from ros_fdsmc.analysis.run_analysis import analyze_result
+    from ros_fdsmc.analysis.run_data import load_run
+    from ros_fdsmc.sim.schedule import load_schedule
+
+    bag = tmp_path / "bag"
+    client = _Client(domain_id, [(300, {"lam": 0.25, "K_d": 1.5})])
+    client.thread.start()
+    try:
+        proc = subprocess.run(
+            [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", "3",
+             "--controller", "fdsmc", "--bag", str(bag), "--domain-id", str(domain_id)],
+            capture_output=True, text=True, timeout=240, cwd=tmp_path)
+    finally:
+        client.close()
+    assert proc.returncode == 0, proc.stderr
+    assert client.error is None, client.error
+    assert client.replies and client.replies[0][1][0].successful
+    sched = tmp_path / "schedule.csv"
+    out = subprocess.run([sys.executable, "-m", "ros_fdsmc", "bag", "schedule", str(bag),
+                          "--out", str(sched)], capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    sc = build_scenario("sync-nominal", duration=3.0,
+                        controller={"type": "fdsmc", "delay_placement": "through-relay"})
+    schedule = load_schedule(sched, sc)
+    assert [(c.param, c.value) for c in schedule.changes] == [("lam", 0.25), ("K_d", 1.5)]
+    assert 300 < schedule.changes[0].k < sc.n_steps
+    graph, ref = load_run(bag), simulate(sc, schedule=schedule)
+    for f in ("theta", "dtheta", "tau_cmd", "tau_app"):
+        assert np.abs(getattr(graph.slave, f) - getattr(ref.slave, f)).max() == 0.0
+    assert graph.param_changes == ref.param_changes
+    m = analyze_result(graph, tmp_path / "report")
+    assert m["param_changes"] == [list(c) for c in ref.param_changes]
+    assert (tmp_path / "report" / "tracking_error.png").stat().st_size > 0
