@@ -20,9 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from ros_fdsmc.analysis.sync_metrics import sync_metrics, window_key
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.sim import build_scenario, simulate
-from ros_fdsmc.analysis.sync_metrics import sync_metrics, window_key
 
 #: Relative half-width of the uncertainty box.
 BOX_U = 0.6

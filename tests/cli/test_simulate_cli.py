@@ -21,8 +21,8 @@ def test_json_metrics_and_csv(tmp_path):
     import csv
 
     import numpy as np
-    from ros_fdsmc.analysis.sync_metrics import sync_metrics
 
+    from ros_fdsmc.analysis.sync_metrics import sync_metrics
     from ros_fdsmc.sim import build_scenario, simulate
 
     out = tmp_path / "r.csv"

@@ -64,7 +64,6 @@ def test_reproduce_demo_writes_the_report(tmp_path):
       motion at 9–11 ms (prototype: abrupt near 9.5–10 ms, docs/paper-reading);
     * report.md prints the paper's four numbers and links only figures that exist."""
     from ros_fdsmc.analysis.sync_metrics import sync_metrics
-
     from ros_fdsmc.sim import build_scenario, simulate
 
     out = tmp_path / "out"
