@@ -52,7 +52,7 @@ class HistoryOperator:
             grown = np.zeros((2 * n, self._hist.shape[1]))
             grown[:n] = self._hist
             self._hist = grown
-        self._hist[n] = np.asarray(x, dtype=float).reshape(-1)
+        self._hist[n] = x  # shape (channels,) (or a scalar for one channel): checked above
         self._n = n + 1
         return out
 
