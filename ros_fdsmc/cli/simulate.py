@@ -32,6 +32,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="digital: PD sampled and held over h, as the node graph (default); "
                         "continuous: the paper's delay-differential equation (chaos scenario "
                         "only; docs/semantics.md)")
+    p.add_argument("--schedule", metavar="FILE.csv|FILE.yaml",
+                   help="gain changes (k or t, param, value) applied at those samples, as a "
+                        "live `ros2 param set /controller ...` is in the graph (docs/protocol.md, "
+                        "Live tuning; `ros-fdsmc bag schedule BAG` writes one from a bag)")
     p.add_argument("--json", action="store_true", help="print a metrics object to stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
@@ -43,14 +47,22 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.sim.reference import simulate
 
     sc = scenario_from_args(args)
+    schedule = None
+    if getattr(args, "schedule", None):
+        from ros_fdsmc.sim.schedule import load_schedule
+        schedule = load_schedule(args.schedule, sc)
     progress = ProgressLine("simulate", sc.control_period, enabled=not args.quiet)
     t0 = time.perf_counter()
     if getattr(args, "loop", "digital") == "continuous":
+        if schedule:
+            from ros_fdsmc.errors import ParameterError
+            raise ParameterError("`--schedule` changes controller gains: it needs a slave "
+                                 "scenario, not `--loop continuous`")
         from ros_fdsmc.sim.continuous import simulate_continuous
 
         res = simulate_continuous(sc)
     else:
-        res = simulate(sc, progress=progress)
+        res = simulate(sc, progress=progress, schedule=schedule)
     wall = time.perf_counter() - t0
     metrics: dict = {"scenario": sc.name, "duration": sc.duration,
                      "control_period": sc.control_period, "wall_s": wall,
@@ -63,6 +75,8 @@ def run(args: argparse.Namespace) -> int:
                         "slave_delay": sc.slave_delay.to_dict(sc.control_period)})
         metrics.update(sync_metrics(res))
         metrics["events"] = res.events
+        if res.param_changes:
+            metrics["param_changes"] = [list(c) for c in res.param_changes]
     if args.out:
         path = res.save(args.out)
         metrics["out"] = str(path)
