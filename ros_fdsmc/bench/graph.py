@@ -30,7 +30,7 @@ MODES = ("none", "sides", "all")
 
 
 def _controller() -> str:
-    from ros_fdsmc.control.factory import CONTROLLERS
+    from ros_fdsmc.sim.controllers import CONTROLLERS
 
     return "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
 
