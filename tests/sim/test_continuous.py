@@ -8,7 +8,9 @@ rtol = atol = 1e-12), started at 2L from the exact history on [L, 2L] so that ne
 smooths the jump of the torque at t = L.
 """
 
+import contextlib
 import math
+import tempfile
 
 import numpy as np
 import pytest
@@ -98,7 +100,10 @@ def _jitcdde_run(L, T):
     for tt in np.linspace(L, 2 * L, 101):
         dde.add_past_point(tt, sol.sol(tt), f(tt, sol.sol(tt)))
     try:
-        dde.compile_C(simplify=False, verbose=False)
+        # jitcdde builds with setuptools in the working directory: not in the repository,
+        # whose pyproject.toml the venv's setuptools would read
+        with contextlib.chdir(tempfile.mkdtemp(prefix="jitcdde-")):
+            dde.compile_C(simplify=False, verbose=False)
     except Exception as exc:  # no C compiler, or it failed: not this code's fault
         pytest.skip(f"jitcdde could not compile its C module: {exc}")
     dde.set_integration_parameters(rtol=1e-12, atol=1e-12)
