@@ -184,9 +184,12 @@ def test_misbehaving_external_node_stalls_the_graph_uncorrupted(tmp_path):
         got = load_run(run["bag"])
     valid = [c for c in cmds if c[0] < BAD_AT]
     assert [c[0] for c in valid] == [float(k) for k in range(BAD_AT)]
-    bad = [c for c in cmds if c[0] >= BAD_AT]  # what was sent, in stamp (= k) order
-    assert [c[0] for c in bad] == [BAD_AT, BAD_AT + 1]
-    assert np.isnan(bad[0][1]) and np.isfinite(bad[1][1:]).all()
+    # the recorder writes only each stream's next sample (strict stamps): the command that
+    # skipped ahead to BAD_AT + 1 is dropped and counted there; the NaN one for BAD_AT is
+    # the stream's next sample, so the bag keeps it (the relay rejected it)
+    bad = [c for c in cmds if c[0] >= BAD_AT]
+    assert [c[0] for c in bad] == [BAD_AT]
+    assert np.isnan(bad[0][1])
     assert np.isfinite(np.asarray(valid)).all() and np.isfinite(np.asarray(applied)).all()
     assert [a[0] for a in applied] == [float(k) for k in range(len(applied))]
     assert d <= len(applied) <= BAD_AT + d
