@@ -80,6 +80,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     hosts.add_argument("--peer-timeout", type=float, default=60.0, metavar="S",
                        help="wall seconds to wait for the other parts' nodes; then exit 3 "
                             "naming the missing ones (default %(default)g)")
+    p.add_argument("--external", action="append", default=[], metavar="NODE",
+                   help="do not start graph node NODE (e.g. controller; repeatable): wait for "
+                        "a node of that name on the run's ROS domain (your own, "
+                        "docs/protocol.md) for at most --peer-timeout s, then run and record "
+                        "as usual; the bag labels it (node name, its `controller_name` "
+                        "parameter)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
 
@@ -104,7 +110,10 @@ def run(args: argparse.Namespace) -> int:
     if only and RECORDER in here and args.no_bag:
         raise ParameterError("`--no-bag` contradicts `recorder` in `--only`")
     records_here = not args.no_bag and (not only or RECORDER in here)
-    bag = (args.bag or default_bag(args.scenario, args.controller)) if records_here else None
+    external = tuple(getattr(args, "external", ()) or ())
+    label = "external" if "controller" in {e.replace("-", "_") for e in external} else \
+        args.controller
+    bag = (args.bag or default_bag(args.scenario, label)) if records_here else None
     opts = GraphOptions(scenario=args.scenario, controller=args.controller,
                         delay_placement=args.delay_placement, duration=args.duration, L=args.L,
                         params=tuple(args.params), domain_id=args.domain_id,
@@ -113,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
                         log_dir=args.log_dir, bag=bag, force=args.force,
                         compression=args.compression or "", only=only,
                         discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
-                        remote_recorder=remote_recorder)
+                        remote_recorder=remote_recorder, external=external)
     part = plan_part(opts, sc)
     if args.out and any(r != RECORDER for r in part.remote):
         raise ParameterError("`--out` needs every graph node in this part; keep a split "
@@ -138,7 +147,9 @@ def run(args: argparse.Namespace) -> int:
     if args.out:
         print(f"wrote {graph.result.save(args.out)}", file=sys.stderr)
     rejected = sum(graph.rejected.values())
-    what = (f"graph {sc.name}" if not part.split else
+    what = (f"graph {sc.name}" + (f" (external: {', '.join(opts.external)})"
+                                   if opts.external else "")
+            if not part.split or opts.external else
             f"part {','.join(n.replace('_', '-') for n in part.local) or '-'} of {sc.name}")
     print(f"{what}: {sc.duration:g} s simulated in {graph.step_wall_s:.2f} s of "
           f"stepping (real-time factor {graph.rtf:.2f}), {graph.messages} messages, "

@@ -80,6 +80,9 @@ class GraphOptions:
     remote_recorder : bool
         A split part without ``recorder``: another part records (``/clock`` waits for the
         recorder's acknowledgement, and the recorder is one of the peers).
+    external : tuple of str
+        Graph nodes the user starts (``--external``, :mod:`ros_fdsmc.launch.external`): the
+        launcher starts the others and waits for these by name.
     """
 
     scenario: str = "sync-nominal"
@@ -102,8 +105,12 @@ class GraphOptions:
     peers: tuple[str, ...] = ()
     peer_timeout: float = 60.0
     remote_recorder: bool = False
+    external: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        from ros_fdsmc.launch.external import check_external
+
+        object.__setattr__(self, "external", check_external(self.external, self.only))
         choice("compression", self.compression, ("", "zstd"))
         choice("discovery", self.discovery, tuple(DISCOVERY_RANGES))
         only = tuple(dict.fromkeys(n.strip().replace("-", "_") for n in self.only))
@@ -196,6 +203,10 @@ def plan_part(opts: GraphOptions, sc: Scenario) -> Part:
         or leaves nothing to run here.
     """
     graph = [spec.name for spec in nodes_for(sc)]
+    if opts.external:
+        from ros_fdsmc.launch.external import external_part
+
+        return external_part(opts, sc, graph)
     if not opts.only:
         return Part(local=tuple(graph), remote=(), recorder=bool(opts.bag))
     extra = [n for n in opts.only if n not in graph and n != RECORDER]

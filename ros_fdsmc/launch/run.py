@@ -27,6 +27,13 @@ from ros_fdsmc.launch.commands import (
     recorder_parameters,
 )
 from ros_fdsmc.launch.domain import allocate_domain
+from ros_fdsmc.launch.external import (
+    EXTERNAL_PROBE,
+    graph_options,
+    label_run_config,
+    wait_for_external,
+)
+from ros_fdsmc.launch.external import probe_command as external_probe_command
 from ros_fdsmc.launch.options import GraphOptions, plan_part
 from ros_fdsmc.launch.recording import finish_recording
 from ros_fdsmc.launch.records import GraphRun, collect
@@ -34,7 +41,7 @@ from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
 from ros_fdsmc.nodes.topology import RECORDER, nodes_for
 
 #: Status files a previous run in the same ``log_dir`` may have left.
-STALE_STATUS = ("progress", "peers.json", "recorder_status.json")
+STALE_STATUS = ("progress", "peers.json", "recorder_status.json", "external.json")
 
 
 def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = None
@@ -53,6 +60,7 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
     GraphError
         The graph made no progress for ``opts.stall_timeout`` s.
     """
+    opts = graph_options(opts)
     sc = opts.build_scenario()
     part = plan_part(opts, sc)
     check_bag_path(opts)
@@ -63,16 +71,24 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
         (workdir / stale).unlink(missing_ok=True)
     commands = [(spec.name, node_command(spec, opts, sc, workdir)) for spec in nodes_for(sc)
                 if spec.name in part.local]
-    if part.recorder:  # first, so that it imports while the nodes do; the ack gates the graph
-        params = recorder_parameters(sc, opts, Path(opts.bag).absolute(),
-                                     status_path=str(workdir / "recorder_status.json"))
-        commands.insert(0, (RECORDER, recorder_command(params, workdir)))
-    if part.split:
-        commands.insert(0, (PROBE, probe_command(part, sc, workdir)))
+    env = dds_env(opts, lock.domain_id)
     procs = {}
     ok = False
     try:
-        procs = start(commands, dds_env(opts, lock.domain_id), workdir)
+        labels = {}
+        if opts.external:  # they must be there first: the run config names them
+            procs = start([(EXTERNAL_PROBE, external_probe_command(opts, workdir))], env,
+                          workdir)
+            labels = wait_for_external(procs[EXTERNAL_PROBE], opts, workdir, lock.domain_id)
+        if part.recorder:  # first, so that it imports while the nodes do; the ack gates it
+            params = recorder_parameters(sc, opts, Path(opts.bag).absolute(),
+                                         status_path=str(workdir / "recorder_status.json"))
+            if opts.external:
+                params = label_run_config(params, opts, labels)
+            commands.insert(0, (RECORDER, recorder_command(params, workdir)))
+        if part.split:
+            commands.insert(0, (PROBE, probe_command(part, sc, workdir)))
+        procs = start(commands, env, workdir)
         supervise(procs, sc.n_steps, workdir, opts, progress,
                   domain_id=lock.domain_id, remote=list(part.remote))
         run = collect(sc, workdir, list(part.local), lock.domain_id)

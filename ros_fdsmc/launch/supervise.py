@@ -16,6 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 
 from ros_fdsmc.errors import GraphError, NodeDiedError, PeersMissingError
+from ros_fdsmc.launch.external import stall_note
 from ros_fdsmc.launch.options import GraphOptions
 from ros_fdsmc.nodes.status import read_progress, read_status, write_status
 from ros_fdsmc.nodes.topology import RECORDER
@@ -118,7 +119,8 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
             late = [nm for nm, p in procs.items() if p.poll() is None]
             stop(procs)
             raise GraphError(f"the graph made no progress for {stall_timeout:g} s (at sample "
-                             f"{max(last_k, 0)} of {n}); still running: {', '.join(late)}")
+                             f"{max(last_k, 0)} of {n}); still running: {', '.join(late)}"
+                             + stall_note(opts.external))
         time.sleep(0.05)  # poll period of the supervisor, not a synchronisation
 
 

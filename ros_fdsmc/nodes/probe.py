@@ -28,6 +28,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--progress", default="", help="progress file (follow /clock)")
     ap.add_argument("--h-ns", type=int, default=1, help="control period (ns)")
     ap.add_argument("--last-ns", type=int, default=-1, help="stamp of the last sample (ns)")
+    ap.add_argument("--query-param", default="",
+                    help="once the peers are found, read this parameter of each through its "
+                         "parameter service into the status (`params`; None if undeclared)")
     return ap.parse_args(argv)
 
 
@@ -82,6 +85,7 @@ def main(argv: list[str] | None = None) -> int:
 
     from ros_fdsmc.nodes.messages import clock_ns
     from ros_fdsmc.nodes.qos import latest_qos
+    from ros_fdsmc.nodes.status import write_status
     from ros_fdsmc.nodes.topology import CLOCK
 
     watch = PeerWatch(a)
@@ -98,6 +102,12 @@ def main(argv: list[str] | None = None) -> int:
             seen = ({name for name, _ns in node.get_node_names_and_namespaces()}
                     if not watch.state["found"] else set())
             if watch.check(seen):
+                if a.query_param:
+                    from ros_fdsmc.nodes.peer_params import query_peers
+
+                    watch.state["params"] = query_peers(node, executor, watch.wanted,
+                                                        a.query_param)
+                    write_status(a.status, watch.state)
                 status = 0
                 break
             executor.spin_once(timeout_sec=0.1)
