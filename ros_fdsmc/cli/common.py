@@ -24,6 +24,9 @@ def add_scenario_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--controller", choices=CONTROLLERS, default="fdsmc" if "fdsmc" in
                    CONTROLLERS else "pd",
                    help="slave controller (sync scenarios). Default: %(default)s")
+    p.add_argument("--controller-module", default=None, metavar="PATH:CLASS",
+                   help="your own slave controller class in a Python file (replaces "
+                        "--controller; interface in docs/controller.md)")
     p.add_argument("--delay-placement", choices=DELAY_PLACEMENTS, default="through-relay",
                    help="through-relay: the controller's torque reaches the slave after its "
                         "15 ms dead time (physical); at-actuator: the paper's assumption that "
@@ -71,7 +74,8 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """Build the scenario the options describe."""
     from ros_fdsmc.sim.controllers import controller_config
 
-    ctrl = controller_config(args.controller, args.delay_placement)
+    ctrl = controller_config(args.controller, args.delay_placement,
+                             getattr(args, "controller_module", None) or "")
     delay = {k: getattr(args, k, None) for k in DELAY_FLAGS}
     return build_scenario(args.scenario, param_files=args.params, duration=args.duration,
                           L=args.L, controller=ctrl, delay=delay)

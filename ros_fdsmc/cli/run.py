@@ -112,7 +112,7 @@ def run(args: argparse.Namespace) -> int:
     records_here = not args.no_bag and (not only or RECORDER in here)
     external = tuple(getattr(args, "external", ()) or ())
     label = "external" if "controller" in {e.replace("-", "_") for e in external} else \
-        args.controller
+        ("module" if args.controller_module else args.controller)
     bag = (args.bag or default_bag(args.scenario, label)) if records_here else None
     opts = GraphOptions(scenario=args.scenario, controller=args.controller,
                         delay_placement=args.delay_placement, duration=args.duration, L=args.L,
@@ -122,7 +122,8 @@ def run(args: argparse.Namespace) -> int:
                         log_dir=args.log_dir, bag=bag, force=args.force,
                         compression=args.compression or "", only=only,
                         discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
-                        remote_recorder=remote_recorder, external=external)
+                        remote_recorder=remote_recorder, external=external,
+                        controller_module=args.controller_module or "")
     part = plan_part(opts, sc)
     if args.out and any(r != RECORDER for r in part.remote):
         raise ParameterError("`--out` needs every graph node in this part; keep a split "

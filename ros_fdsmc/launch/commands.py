@@ -53,6 +53,8 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
          "delay_placement": opts.delay_placement, "duration": repr(float(sc.duration)),
          "L": repr(-1.0 if opts.L is None else float(opts.L)), "window": str(opts.window),
          "executor": opts.executor, "record_path": str(workdir / f"{spec.name}.npz")}
+    if opts.controller_module:
+        p["controller_module"] = sc.controller["module"]  # absolute, validated
     if opts.params:
         p["param_files"] = json.dumps(list(opts.params))
     if spec.name == "relay_master":

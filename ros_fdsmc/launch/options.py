@@ -80,6 +80,8 @@ class GraphOptions:
     remote_recorder : bool
         A split part without ``recorder``: another part records (``/clock`` waits for the
         recorder's acknowledgement, and the recorder is one of the peers).
+    controller_module : str
+        ``PATH:CLASS`` of a user's controller class (replaces ``controller``; ``''``: none).
     external : tuple of str
         Graph nodes the user starts (``--external``, :mod:`ros_fdsmc.launch.external`): the
         launcher starts the others and waits for these by name.
@@ -106,6 +108,7 @@ class GraphOptions:
     peer_timeout: float = 60.0
     remote_recorder: bool = False
     external: tuple[str, ...] = ()
+    controller_module: str = ""
 
     def __post_init__(self) -> None:
         from ros_fdsmc.launch.external import check_external
@@ -148,7 +151,8 @@ class GraphOptions:
         return build_scenario(self.scenario, param_files=list(self.params),
                               duration=self.duration, L=self.L,
                               controller=controller_config(self.controller,
-                                                           self.delay_placement))
+                                                           self.delay_placement,
+                                                           self.controller_module))
 
     @property
     def recorded(self) -> bool:

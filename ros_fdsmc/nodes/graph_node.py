@@ -37,6 +37,8 @@ EXECUTORS = ("events", "single")
 SCENARIO_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
     ("scenario", "sync-nominal", "chaos | sync-nominal | sync-uncertain"),
     ("controller", "pd", "slave controller type (make_controller)"),
+    ("controller_module", "", "PATH:CLASS of a user's controller class (replaces controller); "
+                              "'' = none"),
     ("delay_placement", "through-relay", "through-relay | at-actuator"),
     ("duration", 20.0, "simulated time (s), a whole number of control periods"),
     ("L", -1.0, "dead time (s) of the chaos robot or of the master; < 0: from the files"),
@@ -122,7 +124,8 @@ class GraphNode(Node):
 
     def _build_scenario(self) -> Scenario:
         L = self._param("L")
-        ctrl = controller_config(self._param("controller"), self._param("delay_placement"))
+        ctrl = controller_config(self._param("controller"), self._param("delay_placement"),
+                                 self._param("controller_module") or "")
         return build_scenario(self._param("scenario"),
                               param_files=list(self._param("param_files") or []),
                               duration=self._param("duration"),

@@ -49,9 +49,17 @@ def preset(kind: str, delay_placement: str) -> FDSMCConfig | SMCConfig | None:
     return None
 
 
-def controller_config(kind: str, delay_placement: str = "through-relay") -> dict:
+def controller_config(kind: str, delay_placement: str = "through-relay", module: str = ""
+                      ) -> dict:
     """The slave controller's record for a scenario: type, placement (overrides come from
-    the ``controller`` block of the parameter files when the scenario is built)."""
+    the ``controller`` block of the parameter files when the scenario is built); a non-empty
+    ``module`` (``PATH:CLASS``) is a user's class (:mod:`ros_fdsmc.sim.user_controller`) and
+    replaces ``kind``."""
+    if module:
+        from ros_fdsmc.sim.user_controller import module_config
+
+        return module_config(module, choice("delay_placement", delay_placement,
+                                            DELAY_PLACEMENTS))
     return {"type": choice("controller", kind, CONTROLLERS),
             "delay_placement": choice("delay_placement", delay_placement, DELAY_PLACEMENTS)}
 
@@ -79,6 +87,10 @@ def resolved_config(scenario: Scenario) -> FDSMCConfig | SMCConfig | None:
 
 def make_controller(scenario: Scenario) -> SlaveController:
     """Return a fresh controller for ``scenario.controller``."""
+    if scenario.controller.get("type") == "module":
+        from ros_fdsmc.sim.user_controller import make_user_controller
+
+        return make_user_controller(scenario)
     cfg = resolved_config(scenario)
     if cfg is None:
         return PDSlaveController(scenario.reference, scenario.master_pd)
