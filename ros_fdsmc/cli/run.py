@@ -98,32 +98,10 @@ def run(args: argparse.Namespace) -> int:
     """Run the graph (or this host's part of it); 0 when every node finished, 1 when a node
     died (named, log shown) or the graph stalled, 3 when the peers never appeared."""
     from ros_fdsmc.errors import NodeDiedError, PeersMissingError
-    from ros_fdsmc.launch import GraphOptions, plan_part, run_graph
+    from ros_fdsmc.launch import plan_part, run_graph
 
     sc = scenario_from_args(args)  # validate before starting anything
-    only = _split_list(args.only, "--only")
-    peers = _split_list(args.peers, "--peers")
-    here = {n.replace("-", "_") for n in only}
-    remote_recorder = bool(only) and RECORDER not in here and not args.no_bag
-    if only and RECORDER not in here and args.bag:
-        raise ParameterError("`--bag` records in this part only with `recorder` in `--only`")
-    if only and RECORDER in here and args.no_bag:
-        raise ParameterError("`--no-bag` contradicts `recorder` in `--only`")
-    records_here = not args.no_bag and (not only or RECORDER in here)
-    external = tuple(getattr(args, "external", ()) or ())
-    label = "external" if "controller" in {e.replace("-", "_") for e in external} else \
-        ("module" if args.controller_module else args.controller)
-    bag = (args.bag or default_bag(args.scenario, label)) if records_here else None
-    opts = GraphOptions(scenario=args.scenario, controller=args.controller,
-                        delay_placement=args.delay_placement, duration=args.duration, L=args.L,
-                        params=tuple(args.params), domain_id=args.domain_id,
-                        executor=args.executor, window=args.window,
-                        clock_stride=args.clock_stride, stall_timeout=args.stall_timeout,
-                        log_dir=args.log_dir, bag=bag, force=args.force,
-                        compression=args.compression or "", only=only,
-                        discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
-                        remote_recorder=remote_recorder, external=external,
-                        controller_module=args.controller_module or "")
+    opts = options_from_args(args)
     part = plan_part(opts, sc)
     if args.out and any(r != RECORDER for r in part.remote):
         raise ParameterError("`--out` needs every graph node in this part; keep a split "
@@ -159,6 +137,38 @@ def run(args: argparse.Namespace) -> int:
         print(f"recorded {sum(graph.bag_counts.values())} messages on "
               f"{len(graph.bag_counts)} topics (all published) into {graph.bag}")
     return 0
+
+
+def options_from_args(args: argparse.Namespace):
+    """The :class:`~ros_fdsmc.launch.GraphOptions` of ``ros-fdsmc run``'s flags (validated;
+    nothing starts): what :func:`ros_fdsmc.launch.description.graph_description` turns into
+    the processes of the run."""
+    from ros_fdsmc.launch import GraphOptions
+
+    only = _split_list(args.only, "--only")
+    peers = _split_list(args.peers, "--peers")
+    here = {n.replace("-", "_") for n in only}
+    remote_recorder = bool(only) and RECORDER not in here and not args.no_bag
+    if only and RECORDER not in here and args.bag:
+        raise ParameterError("`--bag` records in this part only with `recorder` in `--only`")
+    if only and RECORDER in here and args.no_bag:
+        raise ParameterError("`--no-bag` contradicts `recorder` in `--only`")
+    records_here = not args.no_bag and (not only or RECORDER in here)
+    external = tuple(getattr(args, "external", ()) or ())
+    label = "external" if "controller" in {e.replace("-", "_") for e in external} else \
+        ("module" if args.controller_module else args.controller)
+    bag = (args.bag or default_bag(args.scenario, label)) if records_here else None
+    opts = GraphOptions(scenario=args.scenario, controller=args.controller,
+                        delay_placement=args.delay_placement, duration=args.duration, L=args.L,
+                        params=tuple(args.params), domain_id=args.domain_id,
+                        executor=args.executor, window=args.window,
+                        clock_stride=args.clock_stride, stall_timeout=args.stall_timeout,
+                        log_dir=args.log_dir, bag=bag, force=args.force,
+                        compression=args.compression or "", only=only,
+                        discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
+                        remote_recorder=remote_recorder, external=external,
+                        controller_module=args.controller_module or "")
+    return opts
 
 
 def _split_list(text: str | None, option: str) -> tuple[str, ...]:

@@ -16,16 +16,17 @@ from __future__ import annotations
 import shutil
 import tempfile
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 from ros_fdsmc.launch.commands import (
     check_bag_path,
     dds_env,
-    node_command,
     probe_command,
     recorder_command,
     recorder_parameters,
 )
+from ros_fdsmc.launch.description import LaunchDescription, graph_description
 from ros_fdsmc.launch.domain import allocate_domain
 from ros_fdsmc.launch.external import (
     EXTERNAL_PROBE,
@@ -34,11 +35,11 @@ from ros_fdsmc.launch.external import (
     wait_for_external,
 )
 from ros_fdsmc.launch.external import probe_command as external_probe_command
-from ros_fdsmc.launch.options import GraphOptions, plan_part
+from ros_fdsmc.launch.options import GraphOptions, Part, plan_part
 from ros_fdsmc.launch.recording import finish_recording
 from ros_fdsmc.launch.records import GraphRun, collect
 from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
-from ros_fdsmc.nodes.topology import RECORDER, nodes_for
+from ros_fdsmc.nodes.topology import RECORDER
 
 #: Status files a previous run in the same ``log_dir`` may have left.
 STALE_STATUS = ("progress", "peers.json", "recorder_status.json", "external.json")
@@ -47,7 +48,7 @@ STALE_STATUS = ("progress", "peers.json", "recorder_status.json", "external.json
 def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = None
               ) -> GraphRun:
     """Start this part's nodes (all, unless ``opts.only``), wait until they finished, stop all
-    on failure; return the run.
+    on failure; return the run (:func:`run_description` of :func:`graph_description`).
 
     Raises
     ------
@@ -60,17 +61,34 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
     GraphError
         The graph made no progress for ``opts.stall_timeout`` s.
     """
+    return run_description(graph_description(opts), opts, progress)
+
+
+def run_description(desc: LaunchDescription, opts: GraphOptions,
+                    progress: Callable[[int, int], None] | None = None) -> GraphRun:
+    """Start the processes of ``desc`` and supervise them as :func:`run_graph` does.
+
+    ``opts`` gives the run (scenario, duration, timeouts, domain, ``external``, ``only``);
+    ``desc`` what is started: its :class:`Recorder` sets the bag, a node of another executable
+    in place of one of the graph's is supervised like it but writes no record (the run's
+    trajectories are then in the bag; :attr:`GraphRun.result` is None).
+    """
     opts = graph_options(opts)
+    rec = desc.recorder
+    opts = replace(opts, bag=rec.bag if rec else None, force=rec.force if rec else opts.force,
+                   compression=rec.compression if rec else opts.compression)
     sc = opts.build_scenario()
-    part = plan_part(opts, sc)
+    planned = plan_part(opts, sc)
+    own = tuple(n.name for n in desc.nodes if n.own)
+    part = Part(local=tuple(n for n in planned.local if n in own), remote=planned.remote,
+                recorder=rec is not None)
     check_bag_path(opts)
     lock = allocate_domain(opts.domain_id)
     workdir = Path(opts.log_dir) if opts.log_dir else Path(tempfile.mkdtemp(prefix="ros_fdsmc_"))
     workdir.mkdir(parents=True, exist_ok=True)
     for stale in STALE_STATUS:
         (workdir / stale).unlink(missing_ok=True)
-    commands = [(spec.name, node_command(spec, opts, sc, workdir)) for spec in nodes_for(sc)
-                if spec.name in part.local]
+    commands = desc.node_commands(workdir)
     env = dds_env(opts, lock.domain_id)
     procs = {}
     ok = False
