@@ -7,7 +7,9 @@
 ``supervise``      starting, polling and stopping the processes
 ``recording``      the recording-completion check at the end of a recorded run
 ``records``        the nodes' records and :class:`GraphRun`
-``run``            :func:`run_graph`
+``run``            :func:`run_graph`, :func:`run_description`
+``description``    the launch-description API (``Node``, ``Recorder``, ``LaunchDescription``)
+``external``       ``--external`` nodes: waiting for them, labelling the run
 =================  ===========================================================================
 
 The status files the processes share are read and written by :mod:`ros_fdsmc.nodes.status`,
