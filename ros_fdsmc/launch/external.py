@@ -72,9 +72,12 @@ def external_part(opts: GraphOptions, sc: Scenario, graph: list[str]) -> Part:
 
 def graph_options(opts: GraphOptions) -> GraphOptions:
     """The options the launcher's own nodes run with: with an external ``controller`` the
-    configured one is irrelevant, so the graph is configured as for ``pd`` (no diagnostics
-    topic is expected; the delay placement is kept)."""
-    return replace(opts, controller="pd") if "controller" in opts.external else opts
+    configured one (``--controller``, ``--controller-module``) is irrelevant, so the graph is
+    configured as for ``pd`` (no diagnostics topic is expected; the delay placement is
+    kept)."""
+    if "controller" not in opts.external:
+        return opts
+    return replace(opts, controller="pd", controller_module="")
 
 
 def probe_command(opts: GraphOptions, workdir: Path) -> list[str]:

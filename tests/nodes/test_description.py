@@ -127,3 +127,16 @@ def test_swapped_controller_executable_runs_the_graph(tmp_path):
     got = load_run(tmp_path / "bag")
     assert np.array_equal(got.slave.theta, ref.slave.theta)
     assert np.array_equal(got.master.theta, ref.master.theta)
+
+
+def test_external_controller_description():
+    """``--external controller``: the description has every node but the controller, each
+    configured as for pd whatever ``--controller``/``--controller-module`` say (the graph then
+    expects no diagnostics topic from the external node)."""
+    module = f"{ROOT / 'launch_scripts' / 'my_pd_controller.py'}:MyPD"
+    opts = _cli_options("--external", "controller", "--controller", "fdsmc",
+                        "--controller-module", module)
+    desc = graph_description(opts)
+    assert "controller" not in [n.name for n in desc.nodes] and len(desc.nodes) == 6
+    for _name, cmd in desc.node_commands(WORK):
+        assert "controller:=pd" in cmd and not any("controller_module" in c for c in cmd)
