@@ -21,55 +21,16 @@ from dataclasses import replace
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from ros_fdsmc.errors import ParameterError, PeersMissingError
+from ros_fdsmc.errors import PeersMissingError
 from ros_fdsmc.nodes.status import read_status
-from ros_fdsmc.nodes.topology import PART_NODES, RECORDER
 
 if TYPE_CHECKING:  # pragma: no cover
-    from ros_fdsmc.launch.options import GraphOptions, Part
-    from ros_fdsmc.sim.scenario import Scenario
+    from ros_fdsmc.launch.options import GraphOptions
 
 #: Process name (log, status ``external.json``) of the one-shot probe for external nodes.
 EXTERNAL_PROBE = "external_probe"
 #: The parameter an external node may declare to name its control law.
 CONTROLLER_NAME = "controller_name"
-#: Nodes ``--external`` accepts: the graph's (the recorder is not a graph node).
-EXTERNAL_NODES = tuple(n for n in PART_NODES if n != RECORDER)
-
-
-def check_external(names: tuple[str, ...], only: tuple[str, ...]) -> tuple[str, ...]:
-    """``names`` normalised (``-`` -> ``_``, duplicates dropped).
-
-    Raises
-    ------
-    ParameterError
-        An unknown node name, or ``--external`` together with ``--only``.
-    """
-    out = tuple(dict.fromkeys(n.strip().replace("-", "_") for n in names))
-    bad = [n for n in out if n not in EXTERNAL_NODES]
-    if bad:
-        known = ", ".join(n.replace("_", "-") for n in EXTERNAL_NODES)
-        raise ParameterError(f"`--external` names unknown node(s) {', '.join(map(repr, bad))}; "
-                             f"choose from {known}")
-    if out and only:
-        raise ParameterError("`--external` and `--only` cannot be combined: `--only` already "
-                             "names what runs here (the rest are peers)")
-    return out
-
-
-def external_part(opts: GraphOptions, sc: Scenario, graph: list[str]) -> Part:
-    """This launcher's part of a run with external nodes: every graph node but them."""
-    from ros_fdsmc.launch.options import Part
-
-    missing = [n for n in opts.external if n not in graph]
-    if missing:
-        raise ParameterError(f"`--external`: scenario {sc.name!r} has no node(s) "
-                             f"{', '.join(map(repr, missing))}; its nodes are "
-                             f"{', '.join(n.replace('_', '-') for n in graph)}")
-    return Part(local=tuple(n for n in graph if n not in opts.external),
-                remote=tuple(n for n in graph if n in opts.external), recorder=bool(opts.bag))
-
-
 def graph_options(opts: GraphOptions) -> GraphOptions:
     """The options the launcher's own nodes run with: with an external ``controller`` the
     configured one (``--controller``, ``--controller-module``) is irrelevant, so the graph is

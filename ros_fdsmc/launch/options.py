@@ -24,6 +24,8 @@ from ros_fdsmc.nodes.topology import (
 )
 from ros_fdsmc.sim.scenario import Scenario, build_scenario
 
+#: Nodes ``--external`` accepts: the graph's (the recorder is not a graph node).
+EXTERNAL_NODES = tuple(n for n in PART_NODES if n != RECORDER)
 #: Largest ROS_DOMAIN_ID Fast DDS supports on Linux with the default port mapping.
 MAX_DOMAIN_ID = 101
 
@@ -111,8 +113,6 @@ class GraphOptions:
     controller_module: str = ""
 
     def __post_init__(self) -> None:
-        from ros_fdsmc.launch.external import check_external
-
         object.__setattr__(self, "external", check_external(self.external, self.only))
         choice("compression", self.compression, ("", "zstd"))
         choice("discovery", self.discovery, tuple(DISCOVERY_RANGES))
@@ -208,8 +208,6 @@ def plan_part(opts: GraphOptions, sc: Scenario) -> Part:
     """
     graph = [spec.name for spec in nodes_for(sc)]
     if opts.external:
-        from ros_fdsmc.launch.external import external_part
-
         return external_part(opts, sc, graph)
     if not opts.only:
         return Part(local=tuple(graph), remote=(), recorder=bool(opts.bag))
@@ -223,3 +221,34 @@ def plan_part(opts: GraphOptions, sc: Scenario) -> Part:
     if opts.remote_recorder:
         remote += (RECORDER,)
     return Part(local=local, remote=remote, recorder=RECORDER in opts.only)
+
+
+def check_external(names: tuple[str, ...], only: tuple[str, ...]) -> tuple[str, ...]:
+    """``names`` normalised (``-`` -> ``_``, duplicates dropped).
+
+    Raises
+    ------
+    ParameterError
+        An unknown node name, or ``--external`` together with ``--only``.
+    """
+    out = tuple(dict.fromkeys(n.strip().replace("-", "_") for n in names))
+    bad = [n for n in out if n not in EXTERNAL_NODES]
+    if bad:
+        known = ", ".join(n.replace("_", "-") for n in EXTERNAL_NODES)
+        raise ParameterError(f"`--external` names unknown node(s) {', '.join(map(repr, bad))}; "
+                             f"choose from {known}")
+    if out and only:
+        raise ParameterError("`--external` and `--only` cannot be combined: `--only` already "
+                             "names what runs here (the rest are peers)")
+    return out
+
+
+def external_part(opts: GraphOptions, sc: Scenario, graph: list[str]) -> Part:
+    """This launcher's part of a run with external nodes: every graph node but them."""
+    missing = [n for n in opts.external if n not in graph]
+    if missing:
+        raise ParameterError(f"`--external`: scenario {sc.name!r} has no node(s) "
+                             f"{', '.join(map(repr, missing))}; its nodes are "
+                             f"{', '.join(n.replace('_', '-') for n in graph)}")
+    return Part(local=tuple(n for n in graph if n not in opts.external),
+                remote=tuple(n for n in graph if n in opts.external), recorder=bool(opts.bag))
