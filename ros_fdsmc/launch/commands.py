@@ -57,6 +57,8 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
          # no graph node reads its clock (every stamp is k h): no TimeSource /clock
          # subscription, one delivery less per node and /clock
          "use_sim_time": "false"}
+    if opts.controller_module:
+        p["controller_module"] = sc.controller["module"]  # absolute, validated
     if opts.params:
         p["param_files"] = json.dumps(list(opts.params))
     if spec.name == "relay_master":

@@ -24,6 +24,8 @@ from ros_fdsmc.nodes.topology import (
 )
 from ros_fdsmc.sim.scenario import Scenario, build_scenario
 
+#: Nodes ``--external`` accepts: the graph's (the recorder is not a graph node).
+EXTERNAL_NODES = tuple(n for n in PART_NODES if n != RECORDER)
 #: Largest ROS_DOMAIN_ID Fast DDS supports on Linux with the default port mapping.
 MAX_DOMAIN_ID = 101
 
@@ -85,6 +87,11 @@ class GraphOptions:
         recorder's acknowledgement, and the recorder is one of the peers).
     compose : {'none', 'sides', 'all'}
         Which graph nodes share a container process (:mod:`ros_fdsmc.launch.compose`).
+    controller_module : str
+        ``PATH:CLASS`` of a user's controller class (replaces ``controller``; ``''``: none).
+    external : tuple of str
+        Graph nodes the user starts (``--external``, :mod:`ros_fdsmc.launch.external`): the
+        launcher starts the others and waits for these by name.
     """
 
     scenario: str = "sync-nominal"
@@ -108,8 +115,11 @@ class GraphOptions:
     peer_timeout: float = 60.0
     remote_recorder: bool = False
     compose: str = DEFAULT_COMPOSE
+    external: tuple[str, ...] = ()
+    controller_module: str = ""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "external", check_external(self.external, self.only))
         choice("compression", self.compression, ("", "zstd"))
         choice("discovery", self.discovery, tuple(DISCOVERY_RANGES))
         only = tuple(dict.fromkeys(n.strip().replace("-", "_") for n in self.only))
@@ -148,7 +158,8 @@ class GraphOptions:
         return build_scenario(self.scenario, param_files=list(self.params),
                               duration=self.duration, L=self.L,
                               controller=controller_config(self.controller,
-                                                           self.delay_placement))
+                                                           self.delay_placement,
+                                                           self.controller_module))
 
     @property
     def recorded(self) -> bool:
@@ -203,6 +214,8 @@ def plan_part(opts: GraphOptions, sc: Scenario) -> Part:
         or leaves nothing to run here.
     """
     graph = [spec.name for spec in nodes_for(sc)]
+    if opts.external:
+        return external_part(opts, sc, graph)
     if not opts.only:
         return Part(local=tuple(graph), remote=(), recorder=bool(opts.bag))
     extra = [n for n in opts.only if n not in graph and n != RECORDER]
@@ -215,3 +228,34 @@ def plan_part(opts: GraphOptions, sc: Scenario) -> Part:
     if opts.remote_recorder:
         remote += (RECORDER,)
     return Part(local=local, remote=remote, recorder=RECORDER in opts.only)
+
+
+def check_external(names: tuple[str, ...], only: tuple[str, ...]) -> tuple[str, ...]:
+    """``names`` normalised (``-`` -> ``_``, duplicates dropped).
+
+    Raises
+    ------
+    ParameterError
+        An unknown node name, or ``--external`` together with ``--only``.
+    """
+    out = tuple(dict.fromkeys(n.strip().replace("-", "_") for n in names))
+    bad = [n for n in out if n not in EXTERNAL_NODES]
+    if bad:
+        known = ", ".join(n.replace("_", "-") for n in EXTERNAL_NODES)
+        raise ParameterError(f"`--external` names unknown node(s) {', '.join(map(repr, bad))}; "
+                             f"choose from {known}")
+    if out and only:
+        raise ParameterError("`--external` and `--only` cannot be combined: `--only` already "
+                             "names what runs here (the rest are peers)")
+    return out
+
+
+def external_part(opts: GraphOptions, sc: Scenario, graph: list[str]) -> Part:
+    """This launcher's part of a run with external nodes: every graph node but them."""
+    missing = [n for n in opts.external if n not in graph]
+    if missing:
+        raise ParameterError(f"`--external`: scenario {sc.name!r} has no node(s) "
+                             f"{', '.join(map(repr, missing))}; its nodes are "
+                             f"{', '.join(n.replace('_', '-') for n in graph)}")
+    return Part(local=tuple(n for n in graph if n not in opts.external),
+                remote=tuple(n for n in graph if n in opts.external), recorder=bool(opts.bag))

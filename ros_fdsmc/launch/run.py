@@ -18,6 +18,7 @@ from __future__ import annotations
 import shutil
 import tempfile
 from collections.abc import Callable
+from dataclasses import replace
 from pathlib import Path
 
 from ros_fdsmc.launch.commands import (
@@ -28,22 +29,31 @@ from ros_fdsmc.launch.commands import (
     recorder_parameters,
 )
 from ros_fdsmc.launch.compose import process_commands
+from ros_fdsmc.launch.description import LaunchDescription, graph_description
 from ros_fdsmc.launch.domain import allocate_domain
+from ros_fdsmc.launch.external import (
+    EXTERNAL_PROBE,
+    graph_options,
+    label_run_config,
+    wait_for_external,
+)
+from ros_fdsmc.launch.external import probe_command as external_probe_command
 from ros_fdsmc.launch.liveliness import WATCH, watch_command
-from ros_fdsmc.launch.options import GraphOptions, plan_part
+from ros_fdsmc.launch.options import GraphOptions, Part, plan_part
 from ros_fdsmc.launch.recording import finish_recording
 from ros_fdsmc.launch.records import GraphRun, collect
 from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
 from ros_fdsmc.nodes.topology import RECORDER, nodes_for
 
 #: Status files a previous run in the same ``log_dir`` may have left.
-STALE_STATUS = ("progress", "peers.json", "recorder_status.json", "abort.json", "watch.error")
+STALE_STATUS = ("progress", "peers.json", "recorder_status.json", "abort.json", "watch.error",
+                "external.json")
 
 
 def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = None
               ) -> GraphRun:
     """Start this part's nodes (all, unless ``opts.only``), wait until they finished, stop all
-    on failure; return the run.
+    on failure; return the run (:func:`run_description` of :func:`graph_description`).
 
     Raises
     ------
@@ -56,27 +66,57 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
     GraphError
         The graph made no progress for ``opts.stall_timeout`` s.
     """
+    return run_description(graph_description(opts), opts, progress)
+
+
+def run_description(desc: LaunchDescription, opts: GraphOptions,
+                    progress: Callable[[int, int], None] | None = None) -> GraphRun:
+    """Start the processes of ``desc`` and supervise them as :func:`run_graph` does.
+
+    ``opts`` gives the run (scenario, duration, timeouts, domain, ``external``, ``only``);
+    ``desc`` what is started: its :class:`Recorder` sets the bag, a node of another executable
+    in place of one of the graph's is supervised like it but writes no record (the run's
+    trajectories are then in the bag; :attr:`GraphRun.result` is None).
+    """
+    opts = graph_options(opts)
+    rec = desc.recorder
+    opts = replace(opts, bag=rec.bag if rec else None, force=rec.force if rec else opts.force,
+                   compression=rec.compression if rec else opts.compression)
     sc = opts.build_scenario()
-    part = plan_part(opts, sc)
+    planned = plan_part(opts, sc)
+    own = tuple(n.name for n in desc.nodes if n.own)
+    part = Part(local=tuple(n for n in planned.local if n in own), remote=planned.remote,
+                recorder=rec is not None)
     check_bag_path(opts)
     lock = allocate_domain(opts.domain_id)
     workdir = Path(opts.log_dir) if opts.log_dir else Path(tempfile.mkdtemp(prefix="ros_fdsmc_"))
     workdir.mkdir(parents=True, exist_ok=True)
     for stale in STALE_STATUS:
         (workdir / stale).unlink(missing_ok=True)
-    commands, members = process_commands(
-        opts, sc, [spec for spec in nodes_for(sc) if spec.name in part.local], workdir)
-    if part.recorder:  # first, so that it imports while the nodes do; the ack gates the graph
-        params = recorder_parameters(sc, opts, Path(opts.bag).absolute(),
-                                     status_path=str(workdir / "recorder_status.json"))
-        commands.insert(0, (RECORDER, recorder_command(params, workdir)))
-    if part.split:
-        commands.insert(0, (PROBE, probe_command(part, sc, workdir)))
-        commands.insert(0, (WATCH, watch_command(part, opts, sc, workdir)))
+    commands, members = desc.node_commands(workdir), {}
+    if commands == graph_description(opts, sc).node_commands(workdir):
+        # the graph's own description, unchanged: its nodes composed as opts.compose says
+        commands, members = process_commands(
+            opts, sc, [spec for spec in nodes_for(sc) if spec.name in part.local], workdir)
+    env = dds_env(opts, lock.domain_id)
     procs = {}
     ok = False
     try:
-        procs = start(commands, dds_env(opts, lock.domain_id), workdir, members)
+        labels = {}
+        if opts.external:  # they must be there first: the run config names them
+            procs = start([(EXTERNAL_PROBE, external_probe_command(opts, workdir))], env,
+                          workdir)
+            labels = wait_for_external(procs[EXTERNAL_PROBE], opts, workdir, lock.domain_id)
+        if part.recorder:  # first, so that it imports while the nodes do; the ack gates it
+            params = recorder_parameters(sc, opts, Path(opts.bag).absolute(),
+                                         status_path=str(workdir / "recorder_status.json"))
+            if opts.external:
+                params = label_run_config(params, opts, labels)
+            commands.insert(0, (RECORDER, recorder_command(params, workdir)))
+        if part.split:
+            commands.insert(0, (PROBE, probe_command(part, sc, workdir)))
+            commands.insert(0, (WATCH, watch_command(part, opts, sc, workdir)))
+        procs = start(commands, env, workdir, members)
         supervise(procs, sc.n_steps, workdir, opts, progress,
                   domain_id=lock.domain_id, remote=list(part.remote), members=members)
         run = collect(sc, workdir, list(part.local), lock.domain_id)
