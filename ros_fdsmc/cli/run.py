@@ -8,7 +8,13 @@ import sys
 import time
 from pathlib import Path
 
-from ros_fdsmc.cli.common import ProgressLine, add_scenario_options, scenario_from_args
+from ros_fdsmc.cli.common import (
+    DELAY_FLAGS,
+    ProgressLine,
+    add_delay_options,
+    add_scenario_options,
+    scenario_from_args,
+)
 from ros_fdsmc.errors import GraphError, ParameterError
 from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE, DEFAULT_WINDOW, RECORDER
 
@@ -31,6 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "--only splits the graph over hosts: run one part per host, same "
                     "--domain-id, with --discovery subnet or --peers (docs/multihost.md).")
     add_scenario_options(p)
+    add_delay_options(p)
     p.add_argument("--domain-id", type=int, default=None, metavar="ID",
                    help="ROS_DOMAIN_ID in 0..101 (default: the first id no other ros-fdsmc run "
                         "on this machine holds)")
@@ -113,7 +120,8 @@ def run(args: argparse.Namespace) -> int:
                         log_dir=args.log_dir, bag=bag, force=args.force,
                         compression=args.compression or "", only=only,
                         discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
-                        remote_recorder=remote_recorder)
+                        remote_recorder=remote_recorder,
+                        delay=tuple((k, getattr(args, k)) for k in DELAY_FLAGS))
     part = plan_part(opts, sc)
     if args.out and any(r != RECORDER for r in part.remote):
         raise ParameterError("`--out` needs every graph node in this part; keep a split "

@@ -39,12 +39,36 @@ def dds_env(opts: GraphOptions, domain_id: int, base: dict[str, str] | None = No
     return env
 
 
+#: File (in the run's work directory) holding the ``--delay-*`` overrides of ``relay_slave``.
+DELAY_PARAMS_FILE = "delay_params.yaml"
+
+
+def write_delay_params(path: str | os.PathLike, delay: dict) -> Path:
+    """Write the slave relay's delay overrides as a ROS 2 parameter file (JSON is YAML).
+
+    ``delay`` maps ``delay_model``, ``delay_min``, ... (s) to values (``None``: not set). Every
+    node reads it as the last of its ``param_files``, so all build the same scenario, and
+    ``relay_slave`` declares the values as its parameters.
+    """
+    p = Path(path)
+    values = {k: v for k, v in delay.items() if v is not None}
+    p.write_text(json.dumps({"relay_slave": {"ros__parameters": values}}, indent=1))
+    return p
+
+
 def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path) -> list[str]:
-    """The command line of one node: its module, its name, parameter files and options."""
+    """The command line of one node: its module, its name, parameter files and options.
+
+    ``opts.delay`` (the ``--delay-*`` flags) is written to :data:`DELAY_PARAMS_FILE` in
+    ``workdir`` and given to the node as its last parameter file.
+    """
     files = [config_dir() / "params" / "default.yaml"]
     if sc.name == "sync-uncertain":
         files.append(config_dir() / "params" / "uncertain.yaml")
-    files += [Path(p) for p in opts.params]
+    user = list(opts.params)
+    if opts.delay:
+        user.append(str(write_delay_params(workdir / DELAY_PARAMS_FILE, dict(opts.delay))))
+    files += [Path(p) for p in user]
     cmd = [sys.executable, "-m", f"ros_fdsmc.nodes.{spec.module}", "--ros-args",
            "-r", f"__node:={spec.name}"]
     for f in files:
@@ -53,8 +77,8 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
          "delay_placement": opts.delay_placement, "duration": repr(float(sc.duration)),
          "L": repr(-1.0 if opts.L is None else float(opts.L)), "window": str(opts.window),
          "executor": opts.executor, "record_path": str(workdir / f"{spec.name}.npz")}
-    if opts.params:
-        p["param_files"] = json.dumps(list(opts.params))
+    if user:
+        p["param_files"] = json.dumps(user)
     if spec.name == "relay_master":
         # Node-qualified: rclpy applies a file's node block over a plain (``/**``) ``-p``.
         p[f"{spec.name}:dead_time"] = repr(sc.master.dead_time)

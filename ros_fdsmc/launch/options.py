@@ -11,6 +11,7 @@ import ipaddress
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from ros_fdsmc.core.validate import choice
 from ros_fdsmc.errors import ParameterError
@@ -80,6 +81,10 @@ class GraphOptions:
     remote_recorder : bool
         A split part without ``recorder``: another part records (``/clock`` waits for the
         recorder's acknowledgement, and the recorder is one of the peers).
+    delay : tuple of (str, value)
+        Overrides of the slave relay's delay model (the ``--delay-*`` flags: ``delay_model``,
+        ``delay_min``, ``delay_max`` (s), ``delay_loss``, ``delay_trace``, ``delay_seed``);
+        ``()``: the parameter files' model.
     """
 
     scenario: str = "sync-nominal"
@@ -102,8 +107,13 @@ class GraphOptions:
     peers: tuple[str, ...] = ()
     peer_timeout: float = 60.0
     remote_recorder: bool = False
+    delay: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
+        delay = tuple((k, v) for k, v in self.delay if v is not None)
+        delay = tuple((k, str(Path(v).resolve())) if k == "delay_trace" and v else (k, v)
+                      for k, v in delay)
+        object.__setattr__(self, "delay", delay)
         choice("compression", self.compression, ("", "zstd"))
         choice("discovery", self.discovery, tuple(DISCOVERY_RANGES))
         only = tuple(dict.fromkeys(n.strip().replace("-", "_") for n in self.only))
@@ -141,7 +151,8 @@ class GraphOptions:
         return build_scenario(self.scenario, param_files=list(self.params),
                               duration=self.duration, L=self.L,
                               controller=controller_config(self.controller,
-                                                           self.delay_placement))
+                                                           self.delay_placement),
+                              delay=dict(self.delay))
 
     @property
     def recorded(self) -> bool:

@@ -96,7 +96,10 @@ class GraphNode(Node):
         self.h_ns = period_ns(self.h)
         self.n = sc.n_steps
         self.window = self._int_param("window", 1)
-        d_max = max(sc.master.delay_steps, sc.slave.delay_steps if sc.slave else 0)
+        # an uncertain slave delay: its d_max bounds the relay's look-ahead d_min (and the
+        # nominal delay) from above, so the depth still bounds what is in flight (graph.md)
+        d_max = max(sc.master.delay_steps, sc.slave.delay_steps if sc.slave else 0,
+                    sc.slave_delay.d_max if sc.slave else 0)
         self.depth = history_depth(self.window, d_max)
         self.executor_kind = self._param("executor")
         if self.executor_kind not in EXECUTORS:

@@ -44,6 +44,9 @@ from ros_fdsmc.nodes.lockstep import RejectedMessage, period_ns  # noqa: F401
 
 JOINT_NAMES = ["joint1", "joint2"]
 TORQUE_COLUMNS = ("k", "tau1", "tau2")
+#: ``tau_applied`` (protocol 2): ``j_cmd`` = index of the command applied at sample ``k``
+#: (``-1``: none yet). Readers also accept the protocol-1 layout ``TORQUE_COLUMNS``.
+APPLIED_COLUMNS = ("k", "tau1", "tau2", "j_cmd")
 _NS = 1_000_000_000
 _isfinite = math.isfinite
 
@@ -337,6 +340,26 @@ class RawArrayReader:
         if not _isfinite(kf) or kf < 0 or kf != int(kf):
             raise RejectedMessage(f"sample index {kf!r} is not a whole number >= 0")
         return int(kf), values
+
+
+class RawAppliedReader:
+    """A serialised ``tau_applied``: ``[k, tau1, tau2, j_cmd]`` (protocol 2) or ``[k, tau1,
+    tau2]`` (protocol 1) -> ``(k, (tau1, tau2))``; raises :class:`RejectedMessage`."""
+
+    def __init__(self) -> None:
+        self._new = RawArrayReader(APPLIED_COLUMNS)
+        self._old = RawArrayReader(TORQUE_COLUMNS)
+
+    def __call__(self, raw: bytes) -> tuple[int, tuple[float, ...]]:
+        """``(k, (tau1, tau2))`` of either layout."""
+        try:
+            k, v = self._new(raw)
+        except RejectedMessage as exc:
+            try:
+                return self._old(raw)
+            except RejectedMessage:
+                raise exc from None
+        return k, v[:2]
 
 
 def raw_clock(ns: int) -> bytes:

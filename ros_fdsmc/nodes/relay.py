@@ -7,6 +7,16 @@ samples ``0 .. d - 1`` (the history ``tau = 0`` for ``t < 0``). This is exactly
 :class:`ros_fdsmc.core.delay.DelayLine` (``push(u[k])`` returns ``u[k - d]``, zero before) with
 the output shifted ``d`` samples ahead, and those ``d`` samples are the simulator's lookahead.
 ``d = 0`` (``at-actuator`` placement of the slave) passes each command straight through.
+
+Uncertain delay (the slave's ``delay_model`` other than a lossless ``fixed``, docs/semantics.md):
+the relay applies the scenario's :class:`~ros_fdsmc.core.delay_model.DelayModel` through
+:class:`~ros_fdsmc.core.delay_model.NewestArrival`, the object the reference uses: it
+pre-publishes ``initial()`` (samples ``0 .. d_min - 1``) and publishes what ``push(k, tau)``
+decides (sample ``k + d_min``), one applied torque per command, so the lockstep holds.
+
+Every applied message is ``[k, tau1, tau2, j]``: ``j`` is the index of the command applied at
+sample ``k`` (``-1``: none yet, the zero history), so a bag tells the realised delays
+(``k - j`` at the sample a command first appears) and the losses (commands never applied).
 """
 
 from __future__ import annotations
@@ -17,9 +27,11 @@ from typing import Any
 from rcl_interfaces.msg import ParameterDescriptor
 from std_msgs.msg import Float64MultiArray
 
+from ros_fdsmc.core.delay_model import NewestArrival
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.lockstep import NextIndex, relay_lookahead, relay_target
 from ros_fdsmc.nodes.messages import (
+    APPLIED_COLUMNS,
     TORQUE_COLUMNS,
     RawArrayReader,
     RawArrayWriter,
@@ -49,27 +61,38 @@ class DelayRelayNode(GraphNode):
                                  f"sync scenarios; `scenario` = {sc.name!r})")
         self.d = d
         self.mirror_parameters({"dead_time": setup.dead_time, "delay_steps": d})
+        model = sc.slave_delay if robot == "slave" else None
+        #: The newest-arrival rule of an uncertain delay (None: the fixed FIFO of depth d).
+        self.rule = (None if model is None or model.is_fixed else
+                     NewestArrival(*model.realize(self.n), model.d_min, self.n))
         self.expect = NextIndex("command of sample")
-        self.writer = RawArrayWriter(TORQUE_COLUMNS)
+        self.writer = RawArrayWriter(APPLIED_COLUMNS)
         self.read_cmd = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(Float64MultiArray, f"{robot}/tau_applied",
                                   stream_qos(self.depth))
         self.create_subscription(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd,
                                  stream_qos(self.depth), raw=True)
+        if self.rule is not None:
+            for k, tau, j in self.rule.initial():
+                self.publish(self.pub, self.writer.fill(k, (*tau, float(j))))
+            return
         for k in relay_lookahead(d, self.n):  # the zero history: the simulator's lookahead
-            self.publish(self.pub, self.writer.fill(k, (0.0, 0.0)))
+            self.publish(self.pub, self.writer.fill(k, (0.0, 0.0, -1.0)))
 
     def on_cmd(self, msg: bytes) -> None:
-        """Re-stamp the command of sample ``k`` as the applied torque of sample ``k + d``."""
+        """Re-stamp the command of sample ``k`` as the applied torque of sample ``k + d`` (or
+        publish the sample the newest-arrival rule decides with it, ``k + d_min``)."""
         try:
             k, tau = self.read_cmd(msg)
             self.expect.take(k)
         except RejectedMessage as exc:
             self.reject(f"{self._param('robot')}/tau_cmd", exc)
             return
-        target = relay_target(k, self.d, self.n)
-        if target is not None:
-            self.publish(self.pub, self.writer.fill(target, tau))
+        if self.rule is not None:
+            for target, applied, j in self.rule.push(k, tau):
+                self.publish(self.pub, self.writer.fill(target, (*applied, float(j))))
+        elif (target := relay_target(k, self.d, self.n)) is not None:
+            self.publish(self.pub, self.writer.fill(target, (*tau, float(k))))
         if k == self.n:
             self.mark_done()
 

@@ -22,8 +22,7 @@ from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.lockstep import AdvanceGate, NextIndex
 from ros_fdsmc.nodes.messages import (
-    TORQUE_COLUMNS,
-    RawArrayReader,
+    RawAppliedReader,
     RawJointStateWriter,
     RejectedMessage,
     raw_clock_ns,
@@ -53,7 +52,7 @@ class RobotSimNode(GraphNode):
         self.expect = NextIndex("applied torque of sample")
         self.rows: list[tuple[float, ...]] = []
         self.writer = RawJointStateWriter(self.h_ns)
-        self.read_applied = RawArrayReader(TORQUE_COLUMNS)
+        self.read_applied = RawAppliedReader()
         self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))
         self.create_subscription(Float64MultiArray, "~/tau_applied", self.on_applied,
                                  stream_qos(self.depth), raw=True)

@@ -1,0 +1,80 @@
+"""The slave relay under an uncertain delay (issue #12): the graph against the reference.
+
+The relay applies the scenario's delay model through the same
+:class:`~ros_fdsmc.core.delay_model.NewestArrival` object the reference simulation uses, on the
+same floats in the same order, so every difference is exactly 0.0 (the bit-for-bit contract).
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from ros_fdsmc.core.delay_model import applied_indices, write_trace
+from ros_fdsmc.launch.commands import write_delay_params
+from ros_fdsmc.sim import build_scenario, simulate
+
+pytestmark = pytest.mark.graph
+
+FIELDS = ("theta", "dtheta", "tau_cmd", "tau_app")
+JITTER = {"delay_model": "uniform", "delay_min": 0.010, "delay_max": 0.020,
+          "delay_loss": 0.05, "delay_seed": 3}
+
+
+def _max_diff(graph, ref) -> float:
+    return max(float(np.abs(getattr(getattr(graph, r), f) - getattr(getattr(ref, r), f)).max())
+               for r in ("master", "slave") for f in FIELDS)
+
+
+def _run(context, tmp_path, scenario, duration, delay, controller="fdsmc"):
+    from ros_fdsmc.nodes.local import run_in_process
+
+    files = [str(write_delay_params(tmp_path / "delay.yaml", delay))] if delay else []
+    params = {"scenario": scenario, "duration": duration, "controller": controller,
+              "param_files": files}
+    graph, nodes = run_in_process(params, context, timeout_s=90.0)
+    sc = build_scenario(scenario, duration=duration, delay=delay,
+                        controller={"type": controller, "delay_placement": "through-relay"})
+    return graph, nodes, sc, simulate(sc)
+
+
+@pytest.mark.parametrize("scenario", ["sync-nominal", "sync-uncertain"])
+def test_uniform_jitter_and_loss_graph_equals_reference(context, tmp_path, scenario):
+    """uniform 10-20 ms, 5 % loss, fdsmc: graph == reference, 0.0 rad (bit for bit). The
+    realised model must really jitter and lose (else the test would be the fixed case)."""
+    graph, nodes, sc, ref = _run(context, tmp_path, scenario, 0.6, JITTER)
+    delays, lost = sc.slave_delay.realize(sc.n_steps)
+    assert sc.slave_delay.kind == "uniform" and len(set(delays.tolist())) > 5 and lost.any()
+    assert _max_diff(graph, ref) == 0.0
+    assert np.abs(graph.slave.tau_app).max() > 0.0  # torques flowed: not vacuous
+    # the applied torque really differs from a fixed 15 ms line somewhere
+    fixed = simulate(build_scenario(scenario, duration=0.6, controller=sc.controller))
+    assert np.abs(fixed.slave.tau_app - graph.slave.tau_app).max() > 0.0
+    assert all(sum(nd.rejected.values()) == 0 for nd in nodes.values())
+    assert nodes["relay_slave"].rule is not None
+
+
+def test_fixed_model_unchanged(context, tmp_path):
+    """delay_model fixed given explicitly: the relay keeps its FIFO, and the graph equals the
+    reference of the default scenario (today's numbers), 0.0."""
+    graph, nodes, sc, ref = _run(context, tmp_path, "sync-nominal", 0.4,
+                                 {"delay_model": "fixed", "delay_min": 0.015})
+    assert nodes["relay_slave"].rule is None
+    today = simulate(build_scenario("sync-nominal", duration=0.4, controller=sc.controller))
+    assert _max_diff(graph, ref) == 0.0 and _max_diff(graph, today) == 0.0
+
+
+def test_trace_file_graph_equals_reference(context, tmp_path):
+    """A trace (reordering, a burst of losses, the first command lost) through the graph equals
+    the reference, 0.0; the applied indices follow the newest-arrival rule."""
+    rows = [0.020, 0.010, 0.015, 0.012, 0.011] + [np.nan] * 4 + [0.018, 0.013, 0.016]
+    rows = [np.nan] + rows[1:]
+    path = write_trace(tmp_path / "trace.csv", [0.0 if np.isnan(r) else r for r in rows],
+                       [bool(np.isnan(r)) for r in rows])
+    graph, nodes, sc, ref = _run(context, tmp_path, "sync-nominal", 0.4,
+                                 {"delay_model": "trace", "delay_trace": str(path)})
+    assert sc.slave_delay.kind == "trace"
+    assert _max_diff(graph, ref) == 0.0
+    assert json.dumps(sc.slave_delay.to_dict(sc.control_period))  # recorded in the run config
+    j = applied_indices(*sc.slave_delay.realize(sc.n_steps), sc.n_steps)
+    assert j[0] == -1 and (np.diff(j) >= 0).all()
