@@ -16,7 +16,7 @@ from ros_fdsmc.sim.scenario import Scenario
 
 #: Version of the graph's public node protocol (docs/protocol.md), stored in the bag's run
 #: configuration as ``protocol_version``.
-PROTOCOL_VERSION = 1
+PROTOCOL_VERSION = 2
 #: Back-pressure window (samples a simulator may run ahead of ``/clock``).
 DEFAULT_WINDOW = 64
 #: ``/clock`` every 10 samples: every node receives /clock, and 10 cuts the graph's CPU per

@@ -129,7 +129,7 @@ CASES = [("sync-nominal", "through-relay", DURATION), ("sync-uncertain", "throug
 def test_external_pd_equals_builtin_pd(tmp_path, scenario, placement, duration):
     """The recorded run with the external PD equals ``simulate --controller pd`` bit for bit
     (both robots: theta, dtheta, commanded and applied torques); link-2 RMSE from 0.1 s equal
-    to 1e-12 relative; every command recorded once, none rejected; protocol_version 1 stored."""
+    to 1e-12 relative; every command recorded once, none rejected; protocol_version 2 stored (tau_applied [k, tau1, tau2, j_cmd])."""
     run = run_with_external(tmp_path, scenario, EXAMPLE, "--delay-placement", placement,
                             duration=duration)
     assert run["rc"] == 0, run["stderr"]
@@ -152,7 +152,7 @@ def test_external_pd_equals_builtin_pd(tmp_path, scenario, placement, duration):
     ks = [row[0] for row in stream(run["bag"], "/slave/tau_cmd")]
     assert ks == [float(k) for k in range(sc.n_steps + 1)]
     summary = info(run["bag"])
-    assert summary.run_config["protocol_version"] == 1
+    assert summary.run_config["protocol_version"] == 2
     assert summary.run_config["scenario"] == scenario
 
 
