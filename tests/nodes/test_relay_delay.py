@@ -78,3 +78,44 @@ def test_trace_file_graph_equals_reference(context, tmp_path):
     assert json.dumps(sc.slave_delay.to_dict(sc.control_period))  # recorded in the run config
     j = applied_indices(*sc.slave_delay.realize(sc.n_steps), sc.n_steps)
     assert j[0] == -1 and (np.diff(j) >= 0).all()
+
+
+def _recipe() -> str:
+    """The python block of docs/bags.md after the ``recipe: applied-commands`` marker."""
+    from pathlib import Path
+
+    text = (Path(__file__).parents[2] / "docs" / "bags.md").read_text()
+    after = text.split("<!-- recipe: applied-commands -->", 1)[1]
+    return after.split("```python\n", 1)[1].split("```", 1)[0]
+
+
+@pytest.mark.slow
+def test_run_cli_with_jitter_bag_equals_reference_and_recipe(tmp_path, module_domain):
+    """``ros-fdsmc run --delay-model uniform`` (10-20 ms, 5 % loss, fdsmc, 0.5 s, separate
+    processes, recorded): the bag equals the reference, 0.0; the docs/bags.md recipe, run on
+    that bag with mcap and numpy only, recovers exactly the applied indices and the realised
+    delays of the reference's draws (``DelayModel.realize``, ``applied_indices``)."""
+    import subprocess
+    import sys
+
+    from ros_fdsmc.analysis.run_data import load_run
+
+    bag = tmp_path / "bag"
+    flags = ["--delay-model", "uniform", "--delay-min", "0.01", "--delay-max", "0.02",
+             "--delay-loss", "0.05", "--delay-seed", "3"]
+    proc = subprocess.run(
+        [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", "0.5",
+         "--controller", "fdsmc", "--bag", str(bag), "--domain-id", str(module_domain),
+         *flags], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    sc = build_scenario("sync-nominal", duration=0.5, delay=JITTER,
+                        controller={"type": "fdsmc", "delay_placement": "through-relay"})
+    ref = simulate(sc)
+    assert _max_diff(load_run(bag), ref) == 0.0
+    ns: dict = {"BAG": str(bag)}
+    exec(_recipe(), ns)  # noqa: S102 - the documented recipe itself
+    delays, lost = sc.slave_delay.realize(sc.n_steps)
+    want = applied_indices(delays, lost, sc.n_steps)
+    assert np.array_equal(ns["j"], want)
+    assert ns["delay"] and all(ns["delay"][jj] == delays[jj] for jj in ns["delay"])
+    assert set(np.flatnonzero(lost)) <= set(ns["never"].tolist())
