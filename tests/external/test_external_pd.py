@@ -129,7 +129,7 @@ CASES = [("sync-nominal", "through-relay", DURATION), ("sync-uncertain", "throug
 def test_external_pd_equals_builtin_pd(tmp_path, scenario, placement, duration):
     """The recorded run with the external PD equals ``simulate --controller pd`` bit for bit
     (both robots: theta, dtheta, commanded and applied torques); link-2 RMSE from 0.1 s equal
-    to 1e-12 relative; every command recorded once, none rejected; protocol_version 2 stored (tau_applied [k, tau1, tau2, j_cmd])."""
+    to 1e-12 relative; every command recorded once, none rejected; protocol_version 2 stored."""
     run = run_with_external(tmp_path, scenario, EXAMPLE, "--delay-placement", placement,
                             duration=duration)
     assert run["rc"] == 0, run["stderr"]

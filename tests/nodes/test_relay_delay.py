@@ -119,3 +119,22 @@ def test_run_cli_with_jitter_bag_equals_reference_and_recipe(tmp_path, module_do
     assert np.array_equal(ns["j"], want)
     assert ns["delay"] and all(ns["delay"][jj] == delays[jj] for jj in ns["delay"])
     assert set(np.flatnonzero(lost)) <= set(ns["never"].tolist())
+
+
+def test_applied_reader_takes_both_protocol_layouts():
+    """The simulators read tau_applied of protocol 2 ``[k, t1, t2, j]`` and of protocol 1
+    ``[k, t1, t2]`` to the same ``(k, (t1, t2))``; any other width is rejected."""
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    from ros_fdsmc.nodes import messages as m
+
+    read = m.RawAppliedReader()
+    new = m.RawArrayWriter(m.APPLIED_COLUMNS).fill(7, (0.25, -1.5, 3.0))
+    old = m.RawArrayWriter(m.TORQUE_COLUMNS).fill(7, (0.25, -1.5))
+    assert read(new) == read(old) == (7, (0.25, -1.5))
+    plain = serialize_message(Float64MultiArray(data=[7.0, 0.25, -1.5, 3.0]))  # no layout
+    assert read(plain) == (7, (0.25, -1.5))
+    for bad in ([7.0, 0.25], [7.0, 0.25, -1.5, 3.0, 4.0], [7.0, float("nan"), 0.0, 1.0]):
+        with pytest.raises(m.RejectedMessage):
+            read(serialize_message(Float64MultiArray(data=bad)))
