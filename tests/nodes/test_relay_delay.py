@@ -138,3 +138,21 @@ def test_applied_reader_takes_both_protocol_layouts():
     for bad in ([7.0, 0.25], [7.0, 0.25, -1.5, 3.0, 4.0], [7.0, float("nan"), 0.0, 1.0]):
         with pytest.raises(m.RejectedMessage):
             read(serialize_message(Float64MultiArray(data=bad)))
+
+
+def test_small_window_with_jitter_still_exact(context, tmp_path):
+    """The tightest window the default clock stride allows (10) with d_min 10 < d_max 20: no
+    stall, nothing rejected, graph == reference 0.0; the depth counts d_max (window + 2 d_max
+    + 1 + margin, lockstep.history_depth), which bounds the look-ahead d_min."""
+    from ros_fdsmc.nodes.local import run_in_process
+    from ros_fdsmc.nodes.lockstep import history_depth
+
+    files = [str(write_delay_params(tmp_path / "delay.yaml", JITTER))]
+    params = {"scenario": "sync-nominal", "duration": 0.4, "controller": "fdsmc",
+              "param_files": files, "window": 10}
+    graph, nodes = run_in_process(params, context, timeout_s=90.0)
+    sc = build_scenario("sync-nominal", duration=0.4, delay=JITTER,
+                        controller={"type": "fdsmc", "delay_placement": "through-relay"})
+    assert _max_diff(graph, simulate(sc)) == 0.0
+    assert all(nd.depth == history_depth(10, 20) for nd in nodes.values())
+    assert all(sum(nd.rejected.values()) == 0 for nd in nodes.values())
