@@ -44,7 +44,7 @@ from ros_fdsmc.nodes.lockstep import RejectedMessage, period_ns  # noqa: F401
 
 JOINT_NAMES = ["joint1", "joint2"]
 TORQUE_COLUMNS = ("k", "tau1", "tau2")
-#: ``tau_applied`` (protocol 2): ``j_cmd`` = index of the command applied at sample ``k``
+#: ``/slave/tau_applied`` (protocol 2): ``j_cmd`` = index of the command applied at sample ``k``
 #: (``-1``: none yet). Readers also accept the protocol-1 layout ``TORQUE_COLUMNS``.
 APPLIED_COLUMNS = ("k", "tau1", "tau2", "j_cmd")
 _NS = 1_000_000_000

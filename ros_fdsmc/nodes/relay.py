@@ -14,9 +14,10 @@ the relay applies the scenario's :class:`~ros_fdsmc.core.delay_model.DelayModel`
 pre-publishes ``initial()`` (samples ``0 .. d_min - 1``) and publishes what ``push(k, tau)``
 decides (sample ``k + d_min``), one applied torque per command, so the lockstep holds.
 
-Every applied message is ``[k, tau1, tau2, j]``: ``j`` is the index of the command applied at
-sample ``k`` (``-1``: none yet, the zero history), so a bag tells the realised delays
-(``k - j`` at the sample a command first appears) and the losses (commands never applied).
+The slave's applied messages are ``[k, tau1, tau2, j]`` (protocol 2): ``j`` is the index of
+the command applied at sample ``k`` (``-1``: none yet, the zero history), so a bag tells the
+realised delays (``k - j`` at the sample a command first appears) and the losses (commands
+never applied). The master's keep ``[k, tau1, tau2]`` (its delay is fixed: ``j = k - d``).
 """
 
 from __future__ import annotations
@@ -66,7 +67,9 @@ class DelayRelayNode(GraphNode):
         self.rule = (None if model is None or model.is_fixed else
                      NewestArrival(*model.realize(self.n), model.d_min, self.n))
         self.expect = NextIndex("command of sample")
-        self.writer = RawArrayWriter(APPLIED_COLUMNS)
+        #: whether the messages carry the applied command's index (the slave's)
+        self.with_j = robot == "slave"
+        self.writer = RawArrayWriter(APPLIED_COLUMNS if self.with_j else TORQUE_COLUMNS)
         self.read_cmd = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(Float64MultiArray, f"{robot}/tau_applied",
                                   stream_qos(self.depth))
@@ -74,10 +77,10 @@ class DelayRelayNode(GraphNode):
                                  stream_qos(self.depth), raw=True)
         if self.rule is not None:
             for k, tau, j in self.rule.initial():
-                self.publish(self.pub, self.writer.fill(k, (*tau, float(j))))
+                self._send(k, tau, j)
             return
         for k in relay_lookahead(d, self.n):  # the zero history: the simulator's lookahead
-            self.publish(self.pub, self.writer.fill(k, (0.0, 0.0, -1.0)))
+            self._send(k, (0.0, 0.0), -1)
 
     def on_cmd(self, msg: bytes) -> None:
         """Re-stamp the command of sample ``k`` as the applied torque of sample ``k + d`` (or
@@ -90,11 +93,16 @@ class DelayRelayNode(GraphNode):
             return
         if self.rule is not None:
             for target, applied, j in self.rule.push(k, tau):
-                self.publish(self.pub, self.writer.fill(target, (*applied, float(j))))
+                self._send(target, applied, j)
         elif (target := relay_target(k, self.d, self.n)) is not None:
-            self.publish(self.pub, self.writer.fill(target, (*tau, float(k))))
+            self._send(target, tau, k)
         if k == self.n:
             self.mark_done()
+
+    def _send(self, k: int, tau: tuple[float, ...], j: int) -> None:
+        """Publish the applied torque ``tau`` of sample ``k`` (command ``j``, -1 = none)."""
+        values = (*tau, float(j)) if self.with_j else tau
+        self.publish(self.pub, self.writer.fill(k, values))
 
 
 def main(args: list[str] | None = None) -> None:
