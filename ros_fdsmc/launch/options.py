@@ -11,6 +11,7 @@ import ipaddress
 import re
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from ros_fdsmc.core.validate import choice
 from ros_fdsmc.errors import ParameterError
@@ -92,6 +93,10 @@ class GraphOptions:
     external : tuple of str
         Graph nodes the user starts (``--external``, :mod:`ros_fdsmc.launch.external`): the
         launcher starts the others and waits for these by name.
+    delay : tuple of (str, value)
+        Overrides of the slave relay's delay model (the ``--delay-*`` flags: ``delay_model``,
+        ``delay_min``, ``delay_max`` (s), ``delay_loss``, ``delay_trace``, ``delay_seed``);
+        ``()``: the parameter files' model.
     """
 
     scenario: str = "sync-nominal"
@@ -117,9 +122,14 @@ class GraphOptions:
     compose: str = DEFAULT_COMPOSE
     external: tuple[str, ...] = ()
     controller_module: str = ""
+    delay: tuple[tuple[str, Any], ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "external", check_external(self.external, self.only))
+        delay = tuple((k, v) for k, v in self.delay if v is not None)
+        delay = tuple((k, str(Path(v).resolve())) if k == "delay_trace" and v else (k, v)
+                      for k, v in delay)
+        object.__setattr__(self, "delay", delay)
         choice("compression", self.compression, ("", "zstd"))
         choice("discovery", self.discovery, tuple(DISCOVERY_RANGES))
         only = tuple(dict.fromkeys(n.strip().replace("-", "_") for n in self.only))
@@ -159,7 +169,8 @@ class GraphOptions:
                               duration=self.duration, L=self.L,
                               controller=controller_config(self.controller,
                                                            self.delay_placement,
-                                                           self.controller_module))
+                                                           self.controller_module),
+                              delay=dict(self.delay))
 
     @property
     def recorded(self) -> bool:
