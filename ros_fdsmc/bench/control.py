@@ -9,11 +9,13 @@ from statistics import median
 JITTER = {"delay_model": "uniform", "delay_min": 0.010, "delay_max": 0.020, "delay_loss": 0.05}
 
 
-def _median_wall(repeats: int, delay: dict | None) -> float:
+def _median_wall(repeats: int, delay: dict | None, controller: str = "fdsmc",
+                 scenario: str = "sync-nominal") -> float:
+    """Median wall seconds of a 20 s reference run (at most 3 repetitions)."""
     from ros_fdsmc.sim import build_scenario, simulate
     from ros_fdsmc.sim.controllers import controller_config
 
-    sc = build_scenario("sync-nominal", duration=20.0, controller=controller_config("fdsmc"),
+    sc = build_scenario(scenario, duration=20.0, controller=controller_config(controller),
                         delay=delay)
     if delay is not None:
         sc.controller["params"].update(delay_min=delay["delay_min"],
@@ -39,16 +41,7 @@ def fdsmc_run_20s_jitter_s(repeats: int) -> float:
 
 def afdsmc_run_20s_s(repeats: int) -> float:
     """Wall seconds of a 20 s sync-uncertain run with the adaptive FDSMC (target <= 3 s)."""
-    from ros_fdsmc.sim import build_scenario, simulate
-    from ros_fdsmc.sim.controllers import controller_config
-
-    sc = build_scenario("sync-uncertain", duration=20.0, controller=controller_config("afdsmc"))
-    walls = []
-    for _ in range(max(1, min(repeats, 3))):
-        t0 = time.perf_counter()
-        simulate(sc)
-        walls.append(time.perf_counter() - t0)
-    return median(walls)
+    return _median_wall(repeats, None, "afdsmc", "sync-uncertain")
 
 
 FIGURES = {"fdsmc_run_20s_s": fdsmc_run_20s_s,
