@@ -39,6 +39,7 @@ COMMON = {
     "L": -1.0,                               # master dead time (s); < 0: from the files
     "window": RUN.window,                    # samples a simulator may run ahead of /clock
     "executor": RUN.executor,                # events | single
+    "use_sim_time": "false",                 # no node reads its clock: every stamp is k h
 }
 #: msgs_config/params/default.yaml (robots, gains, delays), then your own files.
 FILES = default_param_files(RUN.scenario)

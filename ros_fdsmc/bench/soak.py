@@ -118,7 +118,8 @@ def soak(duration: float = SOAK_DURATION, *, workdir: str | Path | None = None,
     base = Path(workdir) if workdir else Path(tempfile.mkdtemp(prefix="fdsmc_soak_"))
     opts = GraphOptions(scenario="sync-nominal", controller=CONTROLLER, duration=duration,
                         bag=str(base / "bag"), log_dir=str(base / "logs"), force=True,
-                        domain_id=domain_id, stall_timeout=120.0)
+                        domain_id=domain_id, stall_timeout=120.0,
+                        compose="none")  # one process per node: RSS per node
     sc = opts.build_scenario()
     sampler = _Sampler(base / "logs", sc.control_period, sample_period)
     t0 = time.monotonic()

@@ -160,7 +160,9 @@ def graph_description(opts, sc=None) -> LaunchDescription:
     common = {"scenario": opts.scenario, "controller": opts.controller,
               "delay_placement": opts.delay_placement, "duration": float(sc.duration),
               "L": -1.0 if opts.L is None else float(opts.L), "window": opts.window,
-              "executor": opts.executor}
+              "executor": opts.executor,
+              # no graph node reads its clock (every stamp is k h): see commands.node_command
+              "use_sim_time": "false"}
     if opts.controller_module:
         common["controller_module"] = sc.controller["module"]
     if opts.params:

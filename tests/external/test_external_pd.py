@@ -194,7 +194,7 @@ def test_misbehaving_external_node_stalls_the_graph_uncorrupted(tmp_path):
     assert [a[0] for a in applied] == [float(k) for k in range(len(applied))]
     assert d <= len(applied) <= BAD_AT + d
     for k, a in enumerate(applied):
-        assert a[1:] == ((0.0, 0.0) if k < d else valid[k - d][1:]), k
+        assert a[1:3] == ((0.0, 0.0) if k < d else valid[k - d][1:]), k
     h_ns = round(sc.control_period * 1e9)
     assert [s for s, _ in efforts] == [k * h_ns for k in range(len(efforts))]
     assert len(efforts) <= len(applied) + 1

@@ -88,7 +88,7 @@ def test_whole_graph_has_no_watch():
 # -- on the test hosts ---------------------------------------------------------------------
 def _start(hosts: TestHosts, host: int, *args: str) -> subprocess.Popen:
     cmd = [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--controller", "pd",
-           "--discovery", "subnet", "--no-bag", *args]
+           "--discovery", "subnet", "--no-bag", "--compose", "none", *args]
     return hosts.run(host, cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
 
 
