@@ -199,7 +199,7 @@ def test_misbehaving_external_node_stalls_the_graph_uncorrupted(tmp_path):
     assert [s for s, _ in efforts] == [k * h_ns for k in range(len(efforts))]
     assert len(efforts) <= len(applied) + 1
     for k, (_s, e) in enumerate(efforts[1:]):
-        assert e == applied[k][1:], k
+        assert e == applied[k][1:3], k
     ref = simulate(sc)
     for robot in ("master", "slave"):
         theta = getattr(got, robot).theta
