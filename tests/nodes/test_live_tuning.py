@@ -11,6 +11,10 @@ from ros_fdsmc.sim import build_scenario, simulate
 
 pytestmark = pytest.mark.graph
 
+# sim seconds of the recorded multi-process run: long enough that the client, which joins a
+# free-running graph, sees sample 300 before the run ends on a loaded machine (3 s was not, CI)
+RECORDED_S = 8.0
+
 
 class _Client:
     """A plain rclpy node (no ros_fdsmc import) in its own context: it follows
@@ -23,6 +27,7 @@ class _Client:
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain_id)
         self.plan, self.replies, self.error = plan, [], None
+        self.stop = threading.Event()
         self.thread = threading.Thread(target=self._run, daemon=True)
 
     def _run(self):
@@ -53,7 +58,11 @@ class _Client:
             for k, changes in self.plan:
                 fut = Future()
                 waiting.append((k, fut))
-                ex.spin_until_future_complete(fut, timeout_sec=60.0)
+                while not fut.done():  # until the graph passes sample k, or the run has ended
+                    if self.stop.is_set():
+                        raise RuntimeError(f"the run ended before the client saw sample {k} "
+                                           f"(newest sample seen: {seen[0]})")
+                    ex.spin_once(timeout_sec=0.05)
                 req = SetParameters.Request(parameters=[
                     Parameter(name=n, value=ParameterValue(type=ParameterType.PARAMETER_DOUBLE,
                                                            double_value=v))
@@ -71,6 +80,7 @@ class _Client:
     def close(self):
         import rclpy
 
+        self.stop.set()  # the graph has finished: nothing more will arrive
         self.thread.join(timeout=30.0)
         rclpy.try_shutdown(context=self.ctx)
 
@@ -129,7 +139,7 @@ def test_recorded_live_change_replays_from_the_bag(tmp_path, domain_id):
     client.thread.start()
     try:
         proc = subprocess.run(
-            [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", "3",
+            [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", str(RECORDED_S),
              "--controller", "fdsmc", "--bag", str(bag), "--domain-id", str(domain_id)],
             capture_output=True, text=True, timeout=240, cwd=tmp_path)
     finally:
@@ -141,7 +151,7 @@ def test_recorded_live_change_replays_from_the_bag(tmp_path, domain_id):
     out = subprocess.run([sys.executable, "-m", "ros_fdsmc", "bag", "schedule", str(bag),
                           "--out", str(sched)], capture_output=True, text=True, timeout=60)
     assert out.returncode == 0, out.stderr
-    sc = build_scenario("sync-nominal", duration=3.0,
+    sc = build_scenario("sync-nominal", duration=RECORDED_S,
                         controller={"type": "fdsmc", "delay_placement": "through-relay"})
     schedule = load_schedule(sched, sc)
     assert [(c.param, c.value) for c in schedule.changes] == [("lam", 0.25), ("K_d", 1.5)]

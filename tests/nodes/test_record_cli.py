@@ -91,11 +91,14 @@ def test_plain_publisher_all(tmp_path, domain_id):
             sent_s.append(m)
         assert js_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
         assert s_pub.wait_for_all_acked(rclpy.duration.Duration(seconds=10))
-        t_after = time.time_ns()
     finally:
         node.destroy_node()
         rclpy.shutdown(context=ctx)
         err = stop_record(rec, signal.SIGTERM)
+    # an acknowledgement means the sample is in the recorder's reader cache, not that its
+    # executor has taken it: on a loaded machine (CI) the receive time can come after the last
+    # ack, so the upper bound is the recorder's exit
+    t_after = time.time_ns()
     assert rec.returncode == 0, err
     assert f"/plain/js: received {N} written {N} lost 0" in err
     assert f"/plain/late: received {N} written {N} lost 0" in err
@@ -105,8 +108,10 @@ def test_plain_publisher_all(tmp_path, domain_id):
     assert [s for s, _r in got["/plain/js"]] == [10**9 + k * 5_000_000 for k in range(N)]
     assert [deserialize_message(r, String) for _s, r in got["/plain/late"]] == sent_s
     # receive time (wall clock of the recorder): between the publisher's creation and the
-    # last acknowledgement
-    assert all(t_before <= s <= t_after for s, _r in got["/plain/late"])
+    # recorder's exit, non-decreasing in arrival order
+    late = [s for s, _r in got["/plain/late"]]
+    assert all(t_before <= s <= t_after for s in late), (t_before, late[:2], late[-2:], t_after)
+    assert late == sorted(late)
     offered = {t.name: t.qos for t in info(bag).topics}["/plain/js"]
     assert offered and offered[0]["durability"] == "transient_local"
     assert offered[0]["reliability"] == "reliable"
