@@ -26,6 +26,8 @@ from ros_fdsmc.sim.scenario import Scenario
 
 #: Process name (log, ``pids.json``) of the part watch.
 WATCH = "watch"
+#: Status file the watch writes once the peers' fingerprints agree (in the part's workdir).
+AGREED = "agreed.json"
 #: Wall seconds the launcher of a part whose node died waits for the watch to tell the peers.
 NOTIFY_WAIT_S = 1.5
 
@@ -69,9 +71,12 @@ def part_label(part: Part) -> str:
 def watch_command(part: Part, opts: GraphOptions, sc: Scenario, workdir: Path) -> list[str]:
     """Command line of the part watch (its fingerprint goes through a JSON file)."""
     path = workdir / "fingerprint.json"
-    write_status(path, {"label": part_label(part), "fingerprint": fingerprint(opts, sc)})
+    nodes = list(part.local) + ([RECORDER] if part.recorder else [])
+    write_status(path, {"label": part_label(part), "fingerprint": fingerprint(opts, sc),
+                        "nodes": nodes, "remote": list(part.remote)})
     return [sys.executable, "-m", "ros_fdsmc.nodes.liveliness", "--config", str(path),
-            "--abort", str(workdir / "abort.json"), "--error", str(workdir / "watch.error")]
+            "--abort", str(workdir / "abort.json"), "--error", str(workdir / "watch.error"),
+            "--agreed", str(workdir / AGREED)]
 
 
 def notify_peers(procs: dict[str, subprocess.Popen], workdir: Path, node: str, why: str) -> None:
@@ -85,6 +90,11 @@ def notify_peers(procs: dict[str, subprocess.Popen], workdir: Path, node: str, w
         watch.wait(timeout=NOTIFY_WAIT_S)
     except subprocess.TimeoutExpired:
         pass
+
+
+def peers_agreed(workdir: Path) -> bool:
+    """Whether the watch has confirmed that the peers run with this part's fingerprint."""
+    return bool((read_status(workdir / AGREED, {}) or {}).get("complete"))
 
 
 def watch_error(workdir: Path, rc: int, log_tail: str) -> GraphError | ParameterError:

@@ -47,7 +47,7 @@ from ros_fdsmc.nodes.topology import RECORDER, nodes_for
 
 #: Status files a previous run in the same ``log_dir`` may have left.
 STALE_STATUS = ("progress", "peers.json", "recorder_status.json", "abort.json", "watch.error",
-                "external.json")
+                "external.json", "agreed.json")
 
 
 def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = None

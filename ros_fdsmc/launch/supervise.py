@@ -17,7 +17,7 @@ from pathlib import Path
 
 from ros_fdsmc.errors import GraphError, NodeDiedError, PeersMissingError
 from ros_fdsmc.launch.external import stall_note
-from ros_fdsmc.launch.liveliness import WATCH, notify_peers, watch_error
+from ros_fdsmc.launch.liveliness import WATCH, notify_peers, peers_agreed, watch_error
 from ros_fdsmc.launch.options import GraphOptions
 from ros_fdsmc.nodes.status import read_progress, read_status, write_status
 from ros_fdsmc.nodes.topology import RECORDER
@@ -112,6 +112,7 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
     stall_timeout = opts.stall_timeout
     waiting = PROBE in procs
     last_k, last_change = -1, time.monotonic()
+    done_at = None  # when every node had finished, if the peers' agreement was not yet seen
     while True:
         running = 0
         for name, p in procs.items():
@@ -129,9 +130,20 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
                 notify_peers(procs, workdir, name, why)  # the other parts stop too
                 stop(procs)
                 raise died(name, rc, workdir, members or {})
-        if not running:
-            return
         now = time.monotonic()
+        if not running:
+            # a split part succeeds only once its watch saw every peer agree: a part can finish
+            # before a differing peer's announcement has arrived (then the watch refuses)
+            if WATCH not in procs or peers_agreed(workdir):
+                return
+            done_at = now if done_at is None else done_at
+            if now - done_at > opts.peer_timeout:
+                stop(procs)
+                raise GraphError(f"this part finished, but its watch never saw the peers' "
+                                 f"announcements within {opts.peer_timeout:g} s, so their "
+                                 "configuration is unconfirmed (see watch.log)")
+            time.sleep(0.05)  # poll period of the supervisor, not a synchronisation
+            continue
         if waiting:
             # Sim time running proves the peers are there, even before the probe has seen
             # every name (node-name discovery can lag behind the data's).

@@ -5,10 +5,11 @@ node (hidden name ``_fdsmc_watch_<pid>``) per part of a split run (``docs/multih
 *Liveliness*). Its messages are ``std_msgs/String`` holding JSON:
 
 :data:`PARTS_TOPIC` (RELIABLE, TRANSIENT_LOCAL, KEEP_LAST 32)
-    ``{"kind": "announce", "part": LABEL, "fingerprint": [[option, value], ...]}`` once at
-    start (a part that starts later still gets it from the history); ``{"kind": "abort",
-    "part", "node", "why"}`` when a node of the part died; ``{"kind": "bye", "part"}`` when
-    the part's launcher stops it (the run is over for that part).
+    ``{"kind": "announce", "part": LABEL, "nodes": [...], "fingerprint": [[option, value],
+    ...]}`` once at start (a part that starts later still gets it from the history);
+    ``{"kind": "abort", "part", "node", "why"}`` when a node of the part died;
+    ``{"kind": "bye", "part"}`` when the part's launcher stops it (the run is over for that
+    part).
 :data:`HEARTBEAT_TOPIC` (BEST_EFFORT, VOLATILE, depth 1)
     ``{"part": LABEL}`` every :data:`HEARTBEAT_PERIOD_S` s.
 
@@ -24,8 +25,11 @@ The watch exits
 * 130 when stopped (SIGINT/SIGTERM), after a ``bye``.
 
 Before a non-zero exit it writes ``--error`` (JSON ``message``, ``node``), which the launcher
-reports (:func:`ros_fdsmc.launch.liveliness.watch_error`). :class:`PartWatch` is the rule,
-without rclpy.
+reports (:func:`ros_fdsmc.launch.liveliness.watch_error`). Once peers whose fingerprints equal
+its own announced every node this part waits for (the config's ``remote``), it writes
+``--agreed`` (JSON ``complete``, ``peers``): a part ends with success only after that, so a
+part that finishes before a differing peer's announcement arrives still refuses.
+:class:`PartWatch` is the rule, without rclpy.
 """
 
 from __future__ import annotations
@@ -83,6 +87,10 @@ class PartWatch:
     label: str
     fingerprint: list[list[str]]
     loss_s: float = HEARTBEAT_LOSS_S
+    #: Nodes that other parts must run (this part waits for them).
+    remote: tuple[str, ...] = ()
+    #: Nodes announced by peers whose fingerprint equals ours.
+    agreed: set[str] = field(default_factory=set)
     #: Per peer label: monotonic time of its last heartbeat or announcement.
     last_seen: dict[str, float] = field(default_factory=dict)
     #: Peers that announced themselves, and those that said bye.
@@ -104,6 +112,7 @@ class PartWatch:
                     f"part {peer} was started with {key} = {theirs}, this part "
                     f"({self.label}) with {ours}: every part of a split run needs the same "
                     "scenario options"))
+            self.agreed.update(str(n) for n in msg.get("nodes", []))
         elif kind == "abort":
             node = str(msg.get("node", "?"))
             return Verdict(EXIT_PEER_FAILED, (
@@ -112,6 +121,11 @@ class PartWatch:
         elif kind == "bye":
             self.left.add(peer)
         return None
+
+    @property
+    def complete(self) -> bool:
+        """Whether agreeing peers announced every node of :attr:`remote`."""
+        return set(self.remote) <= self.agreed
 
     def on_heartbeat(self, msg: dict[str, Any], now: float) -> None:
         """A heartbeat of :data:`HEARTBEAT_TOPIC`."""
@@ -137,6 +151,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--config", required=True, help="JSON: label and fingerprint")
     ap.add_argument("--abort", required=True, help="file the launcher writes when a node died")
     ap.add_argument("--error", required=True, help="JSON file written before a failing exit")
+    ap.add_argument("--agreed", help="JSON file written once the peers' fingerprints agree")
     ap.add_argument("--loss", type=float, default=HEARTBEAT_LOSS_S,
                     help="seconds without a heartbeat before a peer is lost")
     return ap.parse_args(argv)
@@ -201,7 +216,7 @@ class _Wire:
 def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, stop: Any
           ) -> Verdict | None:
     """Spin until a verdict, an abort request (returns ``Verdict(0, ...)``) or ``stop``."""
-    next_beat = 0.0
+    next_beat, told = 0.0, False
     while not stop:
         wire.executor.spin_once(timeout_sec=0.05)
         now = time.monotonic()
@@ -215,6 +230,11 @@ def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, sto
                        else watch.on_heartbeat(msg, now))
             if verdict is not None:
                 return verdict
+        if not told and watch.complete and a.agreed:
+            from ros_fdsmc.nodes.status import write_status
+
+            write_status(a.agreed, {"complete": True, "peers": sorted(watch.announced)})
+            told = True
         if now >= next_beat:
             wire.beat.publish(wire.beat_msg)
             next_beat = now + HEARTBEAT_PERIOD_S
@@ -234,7 +254,7 @@ def main(argv: list[str] | None = None) -> int:
     a = parse_args(argv)
     config = _read_json(a.config) or {}
     watch = PartWatch(str(config.get("label", os.getpid())), config.get("fingerprint", []),
-                      loss_s=a.loss)
+                      loss_s=a.loss, remote=tuple(config.get("remote", ())))
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
@@ -247,7 +267,8 @@ def main(argv: list[str] | None = None) -> int:
     wire = _Wire(watch, inbox)
     status = EXIT_INTERRUPTED
     try:
-        wire.send(kind="announce", part=watch.label, fingerprint=watch.fingerprint)
+        wire.send(kind="announce", part=watch.label, nodes=list(config.get("nodes", [])),
+                  fingerprint=watch.fingerprint)
         verdict = _loop(a, watch, wire, inbox, stop)
         if verdict is None:  # stopped by the launcher: this part is done
             wire.send(kind="bye", part=watch.label)

@@ -80,6 +80,22 @@ def test_part_watch_rules():
     assert v.status == 1 and v.node == "controller" and "'controller'" in v.message
 
 
+def test_part_watch_agreement_needs_every_remote_node():
+    """Complete only when agreeing peers announced every remote node; a differing peer's
+    nodes never count."""
+    fp = _fp(duration=2.0)
+    w = PartWatch("a", fp, remote=("controller", "relay_slave", "recorder"))
+    assert not w.complete
+    w.on_part({"kind": "announce", "part": "b", "nodes": ["controller"], "fingerprint": fp}, 0.0)
+    assert not w.complete
+    w.on_part({"kind": "announce", "part": "c", "nodes": ["relay_slave", "recorder"],
+               "fingerprint": _fp(duration=3.0)}, 0.0)
+    assert not w.complete  # c differs: refused, its nodes are not agreed
+    w.on_part({"kind": "announce", "part": "d", "nodes": ["relay_slave", "recorder"],
+               "fingerprint": fp}, 0.0)
+    assert w.complete
+
+
 def test_whole_graph_has_no_watch():
     opts = GraphOptions(duration=1.0)
     assert not plan_part(opts, opts.build_scenario()).split
@@ -112,9 +128,6 @@ def _wait_exit(p: subprocess.Popen, timeout: float) -> tuple[int, str, float]:
 
 @needs_netns
 @pytest.mark.graph
-@pytest.mark.xfail(strict=False, reason="open defect: passes alone, but in the full suite one "
-                   "part exited 0 instead of 2 in both fresh-clone runs (a race between the "
-                   "fingerprint check and a part's own end, not yet understood)")
 def test_mismatched_part_refuses(tmp_path, domain_id):
     """Part b is started with --duration 3, part a with 2: both exit 2 naming ``--duration``
     and both values. Bound: 5 s after the watch of the later part logged that it started
