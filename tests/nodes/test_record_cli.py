@@ -146,6 +146,42 @@ def test_named_topic_only(tmp_path, domain_id):
         String(data=str(k)) for k in range(N)]
 
 
+def test_lost_messages_exit_1(tmp_path, domain_id):
+    """A BEST_EFFORT flood (300 messages of 300 kB, back to back) outruns the recorder: Fast
+    DDS reports the samples the reader never got (``message_lost``), the report line counts
+    them, the summary says MESSAGES LOST and the exit status is 1. Reference: what was sent;
+    received + lost <= sent (the last gap is reported only if a later sample arrives), and
+    what was received was written. Measured here: 92 received, 207 lost of 300."""
+    from rclpy.qos import ReliabilityPolicy
+    from std_msgs.msg import UInt8MultiArray
+
+    sent = 300
+    bag = tmp_path / "bag"
+    rec = start_record(["/flood", "--bag", str(bag)], domain_id)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    node = rclpy.create_node("flood_pub", context=ctx)
+    try:
+        pub = node.create_publisher(UInt8MultiArray, "/flood",
+                                    QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT))
+        wait_for(lambda: pub.get_subscription_count() > 0, 30, "the recorder on /flood")
+        msg = UInt8MultiArray(data=bytes(300_000))
+        for _ in range(sent):
+            pub.publish(msg)
+        time.sleep(1.0)  # the tail that did arrive is taken before the stop
+    finally:
+        node.destroy_node()
+        rclpy.shutdown(context=ctx)
+        err = stop_record(rec, signal.SIGINT)
+    assert rec.returncode == 1, err
+    line = next(ln for ln in err.splitlines() if ln.startswith("record: /flood: received"))
+    received, written, lost = (int(line.split(f" {w} ")[1].split()[0])
+                               for w in ("received", "written", "lost"))
+    assert lost >= 1 and received + lost <= sent and written == received, line
+    assert "MESSAGES LOST" in err
+    assert len(by_topic(bag).get("/flood", [])) == written
+
+
 def test_bad_input_exits_2(tmp_path):
     for args in (["--bag", str(tmp_path / "b")], ["--all", "/x", "--bag", str(tmp_path / "b")],
                  ["rel", "--bag", str(tmp_path / "b")],
