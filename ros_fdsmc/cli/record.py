@@ -73,6 +73,7 @@ def run(args: argparse.Namespace) -> int:
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
+    from rclpy.task import Future
 
     from ros_fdsmc.nodes.graph_recorder import GraphRecorder
     from ros_fdsmc.nodes.spin import StopFlag, make_executor
@@ -90,8 +91,10 @@ def run(args: argparse.Namespace) -> int:
         executor = make_executor("events")
         executor.add_node(node)
         end = None if args.duration is None else time.monotonic() + args.duration
+        never = Future()  # slices of event handling in C++ (see spin_until_stopped)
         while not stop and rclpy.ok() and (end is None or time.monotonic() < end):
-            executor.spin_once(timeout_sec=0.1)
+            left = 0.1 if end is None else min(0.1, max(end - time.monotonic(), 0.0))
+            executor.spin_until_future_complete(never, timeout_sec=left)
         node.publish_progress()
     finally:
         if node is not None:

@@ -64,12 +64,18 @@ def spin_until_stopped(executor: Any, stop: StopFlag, context: Any = None, perio
     """Spin ``executor`` until ``stop`` is set or the context shuts down.
 
     ``EventsExecutor.spin()`` neither returns on a context shutdown nor lets Python signal
-    handlers run while it waits; ``spin_once(timeout_sec=period)`` in a loop does both, and
-    costs little: the events executor runs every ready event per call.
+    handlers run while it waits. ``spin_until_future_complete`` of a future that never
+    completes, in slices of ``period`` s, does both (a signal's Python handler runs at the next
+    callback or slice end) and keeps the event loop in C++ within a slice: ``spin_once`` in a
+    loop runs about one event per call, and its Python loop and ``ok()`` checks cost ~10 µs per
+    message of a recorder at full rate.
     """
+    from rclpy.task import Future
+
     ok = context.ok if context is not None else rclpy.ok
+    never = Future()
     while not stop and ok():
-        executor.spin_once(timeout_sec=period)
+        executor.spin_until_future_complete(never, timeout_sec=period)
 
 
 def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
