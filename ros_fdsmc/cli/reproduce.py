@@ -293,11 +293,12 @@ def _master_slave(scen: str, duration: float, out: Path, use_graph: bool):
         from ros_fdsmc.launch import GraphOptions, run_graph
 
         bag = out / "bags" / f"{scen}-fdsmc"
-        log(f"{scen}: the node graph for {duration:g} s (8 processes), recording {bag}")
+        opts = GraphOptions(scenario=scen, controller="fdsmc", duration=duration,
+                            bag=str(bag), force=True)
+        log(f"{scen}: the node graph for {duration:g} s (7 nodes and the recorder, "
+            f"--compose {opts.compose}), recording {bag}")
         try:
-            g = run_graph(GraphOptions(scenario=scen, controller="fdsmc", duration=duration,
-                                       bag=str(bag), force=True),
-                          progress=ProgressLine(f"reproduce {scen}", sc.control_period))
+            g = run_graph(opts, progress=ProgressLine(f"reproduce {scen}", sc.control_period))
             return load_run(bag), (f"node graph bag {bag.relative_to(out)}, real-time factor "
                                    f"{g.rtf:.2f}, {sum(g.bag_counts.values())} messages")
         except FdsmcError as exc:
