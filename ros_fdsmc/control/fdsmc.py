@@ -330,8 +330,11 @@ class FDSMCController:
         de = (xs[2] - xm[2], xs[3] - xm[3])
         dde = (a_s[0] - am[0], a_s[1] - am[1])
         c = self.cfg
-        # Eq. 9 / Eq. 24 integrated: the fractional sliding surface S (paper or position form)
-        fr = self._op_s.update(np.array([de[0], de[1], dde[0], dde[1]]))
+        # Eq. 9 / Eq. 24 integrated: the fractional sliding surface S (paper or position form).
+        # The operators' outputs become Python floats (.tolist(): the same doubles): numpy
+        # scalars would carry into T, the flight and the predictor's model calls, where their
+        # per-operation allocation cost more than the arithmetic (graph profile)
+        fr = self._op_s.update(np.array([de[0], de[1], dde[0], dde[1]])).tolist()
         if c.surface == "position":
             S = (c.K_p * e[0] + c.K_d * fr[0] + c.K_f * fr[2],
                  c.K_p * e[1] + c.K_d * fr[1] + c.K_f * fr[3])
@@ -344,11 +347,11 @@ class FDSMCController:
         else:
             sw = (_sat(S[0] / c.phi), _sat(S[1] / c.phi))
         # Eq. 10 + 12 via Table 1: the error jerk e3 (Eq. 14's bracket, divided by K_f)
-        lw = self._op_law.update(np.array([de[0], de[1], sw[0], sw[1]]))
+        lw = self._op_law.update(np.array([de[0], de[1], sw[0], sw[1]])).tolist()
         if c.surface == "position":
             pterm = (lw[0], lw[1])  # D^-lam de
         else:
-            pterm = tuple(self._op_p.update(np.array(de)))  # D^(1-lam) de
+            pterm = tuple(self._op_p.update(np.array(de)).tolist())  # D^(1-lam) de
         e3 = (-self._kp * pterm[0] - self._kd * dde[0] - self._ks * lw[2],
               -self._kp * pterm[1] - self._kd * dde[1] - self._ks * lw[3])
         # Eq. 14 / 23: dT/dt = M^ (theta_m''' + e3) + dM^/dt dd theta_s + dh^/dt
