@@ -329,9 +329,17 @@ class RawArrayReader:
 
     def __call__(self, raw: bytes) -> tuple[int, tuple[float, ...]]:
         """``(k, values)``; raises :class:`RejectedMessage`."""
+        out = self.fast(raw)
+        if out is None:
+            return check_array(_deserialize(raw, Float64MultiArray), self.width)
+        return out
+
+    def fast(self, raw: bytes) -> tuple[int, tuple[float, ...]] | None:
+        """:meth:`__call__` for a message of this layout's template; ``None`` for any other
+        (which :meth:`__call__` deserialises)."""
         d = self._decode(raw)
         if d is None:
-            return check_array(_deserialize(raw, Float64MultiArray), self.width)
+            return None
         values = d[1:]
         for value in values:
             if not _isfinite(value):
@@ -351,7 +359,15 @@ class RawAppliedReader:
         self._old = RawArrayReader(TORQUE_COLUMNS)
 
     def __call__(self, raw: bytes) -> tuple[int, tuple[float, ...]]:
-        """``(k, (tau1, tau2))`` of either layout."""
+        """``(k, (tau1, tau2))`` of either layout (both templates are tried before any
+        message is deserialised: protocol-1 relays, the master's, would otherwise pay a
+        ``deserialize_message`` per sample)."""
+        out = self._new.fast(raw)
+        if out is not None:
+            return out[0], out[1][:2]
+        out = self._old.fast(raw)
+        if out is not None:
+            return out
         try:
             k, v = self._new(raw)
         except RejectedMessage as exc:

@@ -140,6 +140,20 @@ def test_applied_reader_takes_both_protocol_layouts():
             read(serialize_message(Float64MultiArray(data=bad)))
 
 
+def test_applied_reader_decodes_both_layouts_without_deserializing(monkeypatch):
+    """Either template is decoded by the fast path: a protocol-1 (3-column) applied torque, as
+    the master's relay sends every sample, never goes through ``deserialize_message``."""
+    from ros_fdsmc.nodes import messages as m
+
+    def no_deserialize(*_a):
+        raise AssertionError("the slow path was taken")
+
+    read = m.RawAppliedReader()
+    monkeypatch.setattr(m, "_deserialize", no_deserialize)
+    assert read(m.RawArrayWriter(m.TORQUE_COLUMNS).fill(9, (1.0, -2.0))) == (9, (1.0, -2.0))
+    assert read(m.RawArrayWriter(m.APPLIED_COLUMNS).fill(9, (1.0, -2.0, 5.0))) == (9, (1.0, -2.0))
+
+
 def test_small_window_with_jitter_still_exact(context, tmp_path):
     """The tightest window the default clock stride allows (10) with d_min 10 < d_max 20: no
     stall, nothing rejected, graph == reference 0.0; the depth counts d_max (window + 2 d_max
