@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import signal
 import sys
+import threading
 
 from ros_fdsmc.errors import FdsmcError
 
@@ -51,8 +53,22 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interruptible() -> None:
+    """Make SIGINT raise KeyboardInterrupt even if this process inherited it ignored.
+
+    A command started in the background by a non-interactive shell (``cmd &`` in a script, a
+    CI step) inherits SIGINT ignored, and Python then leaves it so: ``kill -INT`` would be
+    silently dropped, against what every command documents (Ctrl-C / SIGINT stops, the bag is
+    closed). The commands' children are exec'd with the default disposition again.
+    """
+    if threading.current_thread() is threading.main_thread():
+        if signal.getsignal(signal.SIGINT) is signal.SIG_IGN:
+            signal.signal(signal.SIGINT, signal.default_int_handler)
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of ``ros-fdsmc``; returns the exit status."""
+    _interruptible()
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):

@@ -28,6 +28,9 @@ from ros_fdsmc.sim.scenario import Scenario
 WATCH = "watch"
 #: Status file the watch writes once the peers' fingerprints agree (in the part's workdir).
 AGREED = "agreed.json"
+#: Wall seconds a finished part waits for announcements when no discovered part watch is
+#: unannounced (its remote nodes may be the user's own, which announce nothing).
+AGREE_GRACE_S = 1.0
 #: Wall seconds the launcher of a part whose node died waits for the watch to tell the peers.
 NOTIFY_WAIT_S = 1.5
 
@@ -72,8 +75,11 @@ def watch_command(part: Part, opts: GraphOptions, sc: Scenario, workdir: Path) -
     """Command line of the part watch (its fingerprint goes through a JSON file)."""
     path = workdir / "fingerprint.json"
     nodes = list(part.local) + ([RECORDER] if part.recorder else [])
+    # the nodes other parts announce: an --external node is the user's own, with no watch
+    external = {e.replace("-", "_") for e in opts.external}
+    remote = [n for n in part.remote if n not in external]
     write_status(path, {"label": part_label(part), "fingerprint": fingerprint(opts, sc),
-                        "nodes": nodes, "remote": list(part.remote)})
+                        "nodes": nodes, "remote": remote})
     return [sys.executable, "-m", "ros_fdsmc.nodes.liveliness", "--config", str(path),
             "--abort", str(workdir / "abort.json"), "--error", str(workdir / "watch.error"),
             "--agreed", str(workdir / AGREED)]
@@ -92,9 +98,15 @@ def notify_peers(procs: dict[str, subprocess.Popen], workdir: Path, node: str, w
         pass
 
 
-def peers_agreed(workdir: Path) -> bool:
-    """Whether the watch has confirmed that the peers run with this part's fingerprint."""
-    return bool((read_status(workdir / AGREED, {}) or {}).get("complete"))
+def peers_agreed(workdir: Path, finished_s: float) -> bool:
+    """Whether a part whose nodes finished ``finished_s`` wall seconds ago may end with
+    success: its watch saw every remote node announced by agreeing peers, or no part watch it
+    discovered is unannounced and :data:`AGREE_GRACE_S` has passed (the remote nodes are the
+    user's own)."""
+    state = read_status(workdir / AGREED, {}) or {}
+    if state.get("complete"):
+        return True
+    return "unannounced" in state and not state["unannounced"] and finished_s >= AGREE_GRACE_S
 
 
 def watch_error(workdir: Path, rc: int, log_tail: str) -> GraphError | ParameterError:

@@ -134,14 +134,14 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
         if not running:
             # a split part succeeds only once its watch saw every peer agree: a part can finish
             # before a differing peer's announcement has arrived (then the watch refuses)
-            if WATCH not in procs or peers_agreed(workdir):
-                return
             done_at = now if done_at is None else done_at
+            if WATCH not in procs or peers_agreed(workdir, now - done_at):
+                return
             if now - done_at > opts.peer_timeout:
                 stop(procs)
-                raise GraphError(f"this part finished, but its watch never saw the peers' "
-                                 f"announcements within {opts.peer_timeout:g} s, so their "
-                                 "configuration is unconfirmed (see watch.log)")
+                raise GraphError(f"this part finished, but its watch did not get every "
+                                 f"peer part's announcement within {opts.peer_timeout:g} s, so "
+                                 "their configuration is unconfirmed (see watch.log)")
             time.sleep(0.05)  # poll period of the supervisor, not a synchronisation
             continue
         if waiting:

@@ -26,9 +26,12 @@ The watch exits
 
 Before a non-zero exit it writes ``--error`` (JSON ``message``, ``node``), which the launcher
 reports (:func:`ros_fdsmc.launch.liveliness.watch_error`). Once peers whose fingerprints equal
-its own announced every node this part waits for (the config's ``remote``), it writes
-``--agreed`` (JSON ``complete``, ``peers``): a part ends with success only after that, so a
-part that finishes before a differing peer's announcement arrives still refuses.
+its own announced every node this part waits for (the config's ``remote``), its ``--agreed``
+file says ``complete``; it also counts the other part watches it discovers by node name
+(``unannounced``: discovered minus announced). A part ends with success only once complete, or,
+when no discovered watch is still unannounced, after a short grace (the remote nodes are then
+the user's own, not a part's): a part that finishes before a differing peer's announcement
+arrives still refuses.
 :class:`PartWatch` is the rule, without rclpy.
 """
 
@@ -52,6 +55,8 @@ HEARTBEAT_PERIOD_S = 0.25
 #: participant lease (20 s), above the short link cuts that a run rides out (1.5 s tested)
 #: and any scheduling pause of a loaded machine.
 HEARTBEAT_LOSS_S = 10.0
+#: Node name prefix of the part watches (hidden: a leading underscore).
+WATCH_PREFIX = "_fdsmc_watch_"
 #: Exit status when a peer's fingerprint differs.
 EXIT_MISMATCH = 2
 #: Wall seconds a refusing watch waits at most for its peers to have its announcement.
@@ -91,6 +96,8 @@ class PartWatch:
     remote: tuple[str, ...] = ()
     #: Nodes announced by peers whose fingerprint equals ours.
     agreed: set[str] = field(default_factory=set)
+    #: Most other part watches discovered at once (by node name).
+    peer_watches: int = 0
     #: Per peer label: monotonic time of its last heartbeat or announcement.
     last_seen: dict[str, float] = field(default_factory=dict)
     #: Peers that announced themselves, and those that said bye.
@@ -126,6 +133,12 @@ class PartWatch:
     def complete(self) -> bool:
         """Whether agreeing peers announced every node of :attr:`remote`."""
         return set(self.remote) <= self.agreed
+
+    def state(self) -> dict[str, Any]:
+        """What the ``--agreed`` file says: ``complete``, ``unannounced``, ``peers``."""
+        return {"complete": self.complete,
+                "unannounced": max(self.peer_watches - len(self.announced), 0),
+                "peers": sorted(self.announced)}
 
     def on_heartbeat(self, msg: dict[str, Any], now: float) -> None:
         """A heartbeat of :data:`HEARTBEAT_TOPIC`."""
@@ -176,7 +189,7 @@ class _Wire:
         from ros_fdsmc.nodes.spin import make_executor
 
         self.String = String
-        self.node = rclpy.create_node(f"_fdsmc_watch_{os.getpid()}")
+        self.node = rclpy.create_node(f"{WATCH_PREFIX}{os.getpid()}")
         parts = QoSProfile(depth=32, reliability=ReliabilityPolicy.RELIABLE,
                            durability=DurabilityPolicy.TRANSIENT_LOCAL)
         beat = QoSProfile(depth=1, reliability=ReliabilityPolicy.BEST_EFFORT,
@@ -216,7 +229,10 @@ class _Wire:
 def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, stop: Any
           ) -> Verdict | None:
     """Spin until a verdict, an abort request (returns ``Verdict(0, ...)``) or ``stop``."""
-    next_beat, told = 0.0, False
+    from ros_fdsmc.nodes.status import write_status
+
+    next_beat, told = 0.0, None
+    own = wire.node.get_name()
     while not stop:
         wire.executor.spin_once(timeout_sec=0.05)
         now = time.monotonic()
@@ -230,11 +246,14 @@ def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, sto
                        else watch.on_heartbeat(msg, now))
             if verdict is not None:
                 return verdict
-        if not told and watch.complete and a.agreed:
-            from ros_fdsmc.nodes.status import write_status
-
-            write_status(a.agreed, {"complete": True, "peers": sorted(watch.announced)})
-            told = True
+        if now >= next_beat and a.agreed:
+            peers = sum(n.startswith(WATCH_PREFIX) and n != own
+                        for n in wire.node.get_node_names())
+            watch.peer_watches = max(watch.peer_watches, peers)
+        state = watch.state()
+        if a.agreed and state != told:
+            write_status(a.agreed, state)
+            told = state
         if now >= next_beat:
             wire.beat.publish(wire.beat_msg)
             next_beat = now + HEARTBEAT_PERIOD_S

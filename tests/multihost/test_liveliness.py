@@ -91,9 +91,11 @@ def test_part_watch_agreement_needs_every_remote_node():
     w.on_part({"kind": "announce", "part": "c", "nodes": ["relay_slave", "recorder"],
                "fingerprint": _fp(duration=3.0)}, 0.0)
     assert not w.complete  # c differs: refused, its nodes are not agreed
+    w.peer_watches = 3  # b, c and d discovered by node name; d has not announced yet
+    assert w.state() == {"complete": False, "unannounced": 1, "peers": ["b", "c"]}
     w.on_part({"kind": "announce", "part": "d", "nodes": ["relay_slave", "recorder"],
                "fingerprint": fp}, 0.0)
-    assert w.complete
+    assert w.complete and w.state()["complete"]
 
 
 def test_whole_graph_has_no_watch():
