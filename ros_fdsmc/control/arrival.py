@@ -73,3 +73,39 @@ def effective_age(d_min: int, d_max: int) -> float:
     a = np.arange(d_min, d_max + 1)
     tail = np.cumprod(1.0 - _cdf(d_min, d_max, a))
     return float(d_min + tail.sum())
+
+
+def predictor_plan(delay_steps: int, delay_bounds: tuple[int, int] | None,
+                   compensation: str) -> tuple[int, int, np.ndarray | None]:
+    """Horizon, commands kept and arrival weights of the FDSMC's dead-time predictor.
+
+    Parameters
+    ----------
+    delay_steps : int
+        The predictor's nominal delay (periods): the dead time, or the assumed one.
+    delay_bounds : (int, int) or None
+        Delay bounds (periods) the controller is told.
+    compensation : str
+        The FDSMC's ``compensation`` option.
+
+    Returns
+    -------
+    horizon : int
+        Prediction horizon (periods): ``delay_steps``, or with bounds ``d_min < d_max`` (and
+        ``delay_steps > 0``, compensation on) the applied command's mean age rounded down, at
+        least 1 (measured better than rounding to nearest: docs/controller.md, uncertain
+        delay).
+    depth : int
+        Commands in flight the controller keeps: ``delay_steps``, or ``d_max + 4`` with bounds
+        (older applied commands too, after losses).
+    weights : ndarray, shape (depth + 2, horizon, depth + 1), or None
+        :func:`arrival_weights` with bounds, else ``None`` (the commands in flight are the
+        torques over the horizon).
+    """
+    if (delay_bounds is None or delay_bounds[0] >= delay_bounds[1] or delay_steps <= 0
+            or compensation == "none"):
+        return delay_steps, delay_steps, None
+    lo, hi = delay_bounds
+    horizon = max(1, int(effective_age(lo, hi)))
+    depth = hi + 4
+    return horizon, depth, arrival_weights(lo, hi, depth, horizon)

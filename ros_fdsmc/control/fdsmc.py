@@ -43,7 +43,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from ros_fdsmc.control.arrival import arrival_weights, effective_age
+from ros_fdsmc.control.arrival import predictor_plan
 from ros_fdsmc.control.base import JointSample
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
@@ -195,17 +195,11 @@ class FDSMCController:
         self.ref, self.pd = reference, pd
         self.c_hat = model.coeffs
         self.c_m = master_model.coeffs
-        self.delay_steps = delay_steps
-        self._flight_depth = delay_steps
+        # with bounds: the horizon is the applied command's mean age (predictor_plan)
+        self.delay_steps, D, W = predictor_plan(delay_steps, delay_bounds, config.compensation)
+        self._flight_depth = D
         self._weights = None
-        if (delay_bounds is not None and delay_bounds[0] < delay_bounds[1] and delay_steps > 0
-                and config.compensation != "none"):
-            lo, hi = delay_bounds
-            # the horizon: the applied command's mean age, rounded down (measured better than
-            # rounding to nearest: docs/controller.md, uncertain delay)
-            self.delay_steps = max(1, int(effective_age(lo, hi)))
-            D = self._flight_depth = hi + 4  # also older applied commands (losses)
-            W = arrival_weights(lo, hi, D, self.delay_steps)
+        if W is not None:
             # only the commands newer than the applied one (age c* .. 1) and the held torque
             self._weights = [W[c][:, max(D - c, 0):] for c in range(D + 2)]
         self.events = {"rejected_samples": 0}

@@ -26,9 +26,12 @@ from ros_fdsmc.control.batch import BatchedFDSMC, BatchedPD, BatchedSMC
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.delay import DelayLine
+from ros_fdsmc.core.delay_model import DelayModel
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.sim.batch_delay import BatchedSlaveLine
+from ros_fdsmc.sim.controllers import predictor_delays
 from ros_fdsmc.sim.noise import NoiseSpec
 from ros_fdsmc.sim.result import DIVERGED, RMSE_WINDOWS
 from ros_fdsmc.sim.scenario import Scenario
@@ -46,17 +49,22 @@ class Member:
     slave : RobotParams
         The slave's physical parameters.
     dead_time_steps : int
-        The slave's true dead time (control periods).
+        The slave's dead time (control periods): the delay of a fixed model, the nominal one
+        (the predictor's, unless told bounds) of an uncertain model.
     config : FDSMCConfig, SMCConfig or None
         The resolved controller configuration (``None``: the slave's PD).
     noise : NoiseSpec
         Measurement noise on the slave's sample.
+    delay : DelayModel, optional
+        The slave relay's delay model (the loop's ``Scenario.slave_delay``); ``None`` or a
+        fixed lossless model = ``dead_time_steps`` (:mod:`ros_fdsmc.sim.batch_delay`).
     """
 
     slave: RobotParams
     dead_time_steps: int
     config: FDSMCConfig | SMCConfig | None = None
     noise: NoiseSpec = field(default_factory=NoiseSpec)
+    delay: DelayModel | None = None
 
 
 @dataclass
@@ -86,15 +94,12 @@ class BatchOutcome:
     master_theta: np.ndarray | None = None
 
 
-def predictor_steps(scenario: Scenario, member: Member) -> int:
-    """The FDSMC predictor's horizon for ``member`` (as ``make_controller`` chooses it)."""
-    if scenario.controller.get("delay_placement", "through-relay") == "at-actuator":
-        return 0
-    d = member.dead_time_steps
-    cfg = member.config
-    if isinstance(cfg, FDSMCConfig) and cfg.assumed_dead_time is not None and d > 0:
-        return int(round(cfg.assumed_dead_time / scenario.control_period))
-    return d
+def predictor_steps(scenario: Scenario, member: Member) -> tuple[int, tuple[int, int] | None]:
+    """The FDSMC predictor's delay and told bounds for ``member`` (periods), as
+    ``make_controller`` chooses them (:func:`~ros_fdsmc.sim.controllers.predictor_delays`)."""
+    at_act = scenario.controller.get("delay_placement", "through-relay") == "at-actuator"
+    return predictor_delays(member.config, 0 if at_act else member.dead_time_steps,
+                            scenario.control_period)
 
 
 def _controller(scenario: Scenario, members: list[Member]):
@@ -106,9 +111,10 @@ def _controller(scenario: Scenario, members: list[Member]):
         return BatchedPD(scenario.reference, scenario.master_pd)
     if isinstance(cfgs[0], SMCConfig):
         return BatchedSMC(cfgs, NOMINAL, scenario.master.params)
-    steps = [predictor_steps(scenario, m) for m in members]
+    plans = [predictor_steps(scenario, m) for m in members]
     return BatchedFDSMC(cfgs, scenario.control_period, scenario.reference, scenario.master_pd,
-                        model=NOMINAL, master_model=scenario.master.params, delay_steps=steps)
+                        model=NOMINAL, master_model=scenario.master.params,
+                        delay_steps=[p[0] for p in plans], delay_bounds=[p[1] for p in plans])
 
 
 class _Noise:
@@ -153,8 +159,7 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
     cs = tuple(np.array(v) for v in zip(*(m.slave.coeffs for m in members), strict=False))
     at_act = sc.controller.get("delay_placement", "through-relay") == "at-actuator"
     d = np.array([0 if at_act else m.dead_time_steps for m in members], dtype=np.int64)
-    depth = int(d.max()) + 1
-    ring, cols = np.zeros((depth, 2, B)), np.arange(B)
+    line = BatchedSlaveLine([None if at_act else m.delay for m in members], d, n)
     noise = _Noise(members) if any(m.noise.active for m in members) else None
     t_arr = np.arange(n + 1) * h
     end = float(t_arr[-1])
@@ -194,10 +199,7 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
             nz = noise.at(k)
             meas = (xs[0] + nz[0], xs[1] + nz[1], xs[2] + nz[2], xs[3] + nz[3])
         u1, u2 = ctrl.step(k, t, (*xm, *em), (*meas, *es))
-        slot = ring[k % depth]
-        slot[0], slot[1] = np.where(alive, u1, 0.0), np.where(alive, u2, 0.0)
-        app = ring[(k - d) % depth, :, cols]
-        a1, a2 = app[:, 0], app[:, 1]
+        a1, a2 = line.push(k, np.where(alive, u1, 0.0), np.where(alive, u2, 0.0))
         if prev_app is not None:
             tv += np.abs(a1 - prev_app[0]) + np.abs(a2 - prev_app[1])
         prev_app = (a1, a2)

@@ -27,7 +27,7 @@ from ros_fdsmc.sim.scenario import DELAY_PLACEMENTS, Scenario
 
 CONTROLLERS = ("fdsmc", "paper", "pd", "smc", "smc-bl", "dsmc", "afdsmc")
 __all__ = ["CONTROLLERS", "DELAY_PLACEMENTS", "controller_config", "make_controller", "preset",
-           "resolved_config"]
+           "predictor_delays", "resolved_config"]
 #: Keys of the controller block handled by the scenario, not by the controller's config.
 _SCENARIO_KEYS = {"type", "delay_placement"}
 
@@ -85,6 +85,38 @@ def resolved_config(scenario: Scenario) -> FDSMCConfig | SMCConfig | None:
     return replace(base, **overrides)
 
 
+def predictor_delays(cfg: FDSMCConfig, delay_steps: int, h: float
+                     ) -> tuple[int, tuple[int, int] | None]:
+    """The delay (periods) an FDSMC/DSMC predictor is built for, and the bounds it is told.
+
+    Parameters
+    ----------
+    cfg : FDSMCConfig
+        The controller's configuration (``assumed_dead_time``, ``delay_min``/``delay_max``).
+    delay_steps : int
+        Controller-to-joint delay of the scenario (periods; 0 at the actuator).
+    h : float
+        Control period (s).
+
+    Returns
+    -------
+    steps : int
+        ``assumed_dead_time`` in periods if given (and ``delay_steps > 0``), else
+        ``delay_steps``.
+    bounds : (int, int) or None
+        ``(delay_min, delay_max)`` in periods when the configuration gives them and
+        ``steps > 0`` (the predictor then works over the newest-arrival rule).
+    """
+    steps = delay_steps
+    if cfg.assumed_dead_time is not None and steps > 0:
+        steps = whole_periods("assumed_dead_time", cfg.assumed_dead_time, h, minimum=0)
+    bounds = None
+    if cfg.delay_min is not None and steps > 0:
+        bounds = (whole_periods("delay_min", cfg.delay_min, h),
+                  whole_periods("delay_max", cfg.delay_max, h))
+    return steps, bounds
+
+
 def make_controller(scenario: Scenario, keep_history: bool = False) -> SlaveController:
     """Return a fresh controller for ``scenario.controller``; ``keep_history``: an FDSMC
     keeps its operators' input history, so that a live ``lam`` change is exact
@@ -98,14 +130,7 @@ def make_controller(scenario: Scenario, keep_history: bool = False) -> SlaveCont
         return PDSlaveController(scenario.reference, scenario.master_pd)
     if isinstance(cfg, SMCConfig):
         return SMCController(cfg, NOMINAL, scenario.master.params)
-    steps = scenario.slave_delay_steps
-    if cfg.assumed_dead_time is not None and steps > 0:
-        steps = whole_periods("assumed_dead_time", cfg.assumed_dead_time,
-                              scenario.control_period, minimum=0)
-    bounds = None
-    if cfg.delay_min is not None and steps > 0:
-        bounds = (whole_periods("delay_min", cfg.delay_min, scenario.control_period),
-                  whole_periods("delay_max", cfg.delay_max, scenario.control_period))
+    steps, bounds = predictor_delays(cfg, scenario.slave_delay_steps, scenario.control_period)
     if isinstance(cfg, AFDSMCConfig):
         if bounds is not None:
             raise ParameterError("controller 'afdsmc' assumes a fixed dead time: it takes no "

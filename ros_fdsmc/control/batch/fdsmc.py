@@ -7,7 +7,9 @@ K_d, K_f, lam, phi`` and the predictor's horizon ``delay_steps`` per member (arr
 :class:`~ros_fdsmc.fractional.batch_streaming.BatchedStreamingGL`
 over ``4 B`` channels (layout ``[de1, de2, dde1|sw1, dde2|sw2]`` by rows of B). The options that
 change the code path (``surface``, ``switch``, ``slave_accel``, ``compensation``, ``integer``,
-``activation_time``) are shared by the batch; ``method`` must be ``'fast'``.
+``activation_time``) are shared by the batch; ``method`` must be ``'fast'``. A member told delay
+bounds ``d_min < d_max`` predicts over the expected torques of the newest-arrival rule, as the
+loop controller does (:mod:`ros_fdsmc.control.batch.arrival`).
 
 The loop controller's guards for non-finite input (hold the last output) are not reproduced: the
 batched simulator freezes a member as soon as its error is non-finite or above the divergence
@@ -20,6 +22,8 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ros_fdsmc.control.arrival import predictor_plan
+from ros_fdsmc.control.batch.arrival import BatchedArrivalTorques
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import (
@@ -55,12 +59,17 @@ class BatchedFDSMC:
     model, master_model : RobotParams
         The controller's nominal model of the slave (hats) and the master's model.
     delay_steps : array_like of int, shape (B,)
-        Predictor horizon of each member (control periods).
+        Predictor delay of each member (control periods): its horizon unless told bounds.
+    delay_bounds : sequence of (int, int) or None, length B, optional
+        Delay bounds (periods) each member is told; with ``d_min < d_max`` its predictor
+        works over the newest-arrival rule, with the horizon and weights of
+        :func:`~ros_fdsmc.control.arrival.predictor_plan` (:mod:`.arrival`).
     """
 
     def __init__(self, configs: Sequence[FDSMCConfig], h: float, reference: ReferenceTrajectory,
                  pd: PDGains, model: RobotParams = NOMINAL,
-                 master_model: RobotParams = NOMINAL, delay_steps=0) -> None:
+                 master_model: RobotParams = NOMINAL, delay_steps=0,
+                 delay_bounds: Sequence[tuple[int, int] | None] | None = None) -> None:
         first = configs[0]
         for name in SHARED:
             vals = {getattr(c, name) for c in configs}
@@ -74,8 +83,15 @@ class BatchedFDSMC:
         self.K_p, self.K_d, self.K_f, self.phi = g["K_p"], g["K_d"], g["K_f"], g["phi"]
         self._kp, self._kd, self._ks = g["K_p"] / g["K_f"], g["K_d"] / g["K_f"], g["K_s"] / g["K_f"]
         self.c_hat, self.c_m = model.coeffs, master_model.coeffs
-        self.d = np.broadcast_to(np.asarray(delay_steps, dtype=np.int64), (B,)).copy()
-        self._depth = int(self.d.max()) + 1
+        steps = np.broadcast_to(np.asarray(delay_steps, dtype=np.int64), (B,))
+        bounds = list(delay_bounds) if delay_bounds is not None else [None] * B
+        cache: dict = {}  # one plan (and weight table) per distinct delay and bounds
+        plans = [cache.setdefault((int(d), bd), predictor_plan(int(d), bd, first.compensation))
+                 for d, bd in zip(steps, bounds, strict=True)]
+        self.d = np.array([p[0] for p in plans], dtype=np.int64)  # horizons
+        self._arrival = (BatchedArrivalTorques(plans) if any(p[2] is not None for p in plans)
+                         else None)
+        self._depth = max(int(self.d.max()), max(p[1] for p in plans)) + 1
         self._hist = np.zeros((self._depth, 2, B))  # the commands in flight, by k % depth
         self._cols = np.arange(B)
         lam = g["lam"]
@@ -184,6 +200,8 @@ class BatchedFDSMC:
         o1, o2 = M11 * r1 + M12 * r2, M12 * r1 + M22 * r2
         if self.cfg.compensation == "predictor-open":
             o1 = o2 = 0.0
+        if self._arrival is not None:
+            return self._integrate(self._arrival.torques(self._hist, k, effort), xs, o1, o2)
         h, d, depth = self.h, self.d, self._depth
         uniform = bool((d == d[0]).all())
         q1, q2, v1, v2 = xs
@@ -205,6 +223,26 @@ class BatchedFDSMC:
                 v1, v2 = np.where(go, n1, v1), np.where(go, n2, v2)
         last = self._hist[(k - 1) % depth]  # flight[-1] = the previous output = self._out
         a = acceleration(q2, v1, v2, last[0], last[1], ch, np)
+        return (q1, q2, v1, v2), a
+
+
+    def _integrate(self, E, xs, o1, o2):
+        """:meth:`_predict_slave` over given torques ``E`` (H, 2, B) of each horizon."""
+        ch, h, d = self.c_hat, self.h, self.d
+        uniform = bool((d == d[0]).all())
+        q1, q2, v1, v2 = xs
+        for i in range(int(d.max())):
+            b1, b2 = acceleration(q2, v1, v2, E[i, 0] + o1, E[i, 1] + o2, ch, np)
+            n1, n2 = v1 + h * b1, v2 + h * b2
+            p1, p2 = q1 + h * n1, q2 + h * n2
+            if uniform:
+                q1, q2, v1, v2 = p1, p2, n1, n2
+            else:
+                go = i < d
+                q1, q2 = np.where(go, p1, q1), np.where(go, p2, q2)
+                v1, v2 = np.where(go, n1, v1), np.where(go, n2, v2)
+        last = E[np.maximum(d - 1, 0), :, self._cols]  # the torque at the horizon's end
+        a = acceleration(q2, v1, v2, last[:, 0], last[:, 1], ch, np)
         return (q1, q2, v1, v2), a
 
 
