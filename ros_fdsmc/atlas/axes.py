@@ -24,7 +24,8 @@ class Axis:
     name : str
     group : {'slave', 'delay', 'noise', 'gain', 'uncertain-delay'}
         What it changes: the slave's parameters, its dead time (or the predictor's), the
-        measurement noise, a controller gain, or an uncertain-delay model (not available yet).
+        measurement noise, a controller gain, or the uncertain delay of the slave's relay
+        (:mod:`ros_fdsmc.atlas.delay_axes`).
     lo, hi : float
         Allowed range; ``lo_open``/``hi_open`` say whether the ends are excluded.
     unit : str
@@ -67,12 +68,16 @@ AXES: dict[str, Axis] = {a.name: a for a in (
     Axis("K_d", "gain", 0.0, _INF, True, True, "", "surface gain (FDSMC/DSMC)"),
     Axis("K_f", "gain", 0.0, _INF, True, True, "", "surface gain (FDSMC/DSMC)"),
     Axis("phi", "gain", 0.0, _INF, True, True, "", "boundary layer (FDSMC/DSMC, smc-bl)"),
-    Axis("delay_min", "uncertain-delay", 0.0, 1.0, False, False, "s", "jitter range minimum"),
-    Axis("delay_max", "uncertain-delay", 0.0, 1.0, False, False, "s", "jitter range maximum"),
-    Axis("delay_loss", "uncertain-delay", 0.0, 1.0, False, True, "", "message loss fraction"),
+    Axis("delay_min", "uncertain-delay", 0.0, 1.0, False, False, "s",
+         "smallest delay of the slave's relay (uniform model; default: dead_time)"),
+    Axis("delay_max", "uncertain-delay", 0.0, 1.0, False, False, "s",
+         "largest delay of the slave's relay (uniform model; default: dead_time)"),
+    Axis("delay_loss", "uncertain-delay", 0.0, 1.0, False, True, "",
+         "probability that a command is lost (seeded)"),
 )}
-#: Uncertain-delay models available to the batched simulator (none merged yet).
-AVAILABLE_DELAY_MODELS: frozenset[str] = frozenset()
+#: Uncertain-delay axes the batched simulator runs (the uniform model with losses and the
+#: fixed one with losses: :mod:`ros_fdsmc.atlas.delay_axes`).
+AVAILABLE_DELAY_MODELS: frozenset[str] = frozenset({"delay_min", "delay_max", "delay_loss"})
 #: Most values one axis may take (a typo like 0:1:100000 is refused).
 MAX_VALUES = 10_000
 

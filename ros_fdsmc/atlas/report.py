@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ros_fdsmc.atlas.delay_axes import DELAY_AXES, delay_flags
 from ros_fdsmc.atlas.maps import heat_maps, metric_for
 from ros_fdsmc.atlas.spec import AtlasSpec, row_param_file, row_scenario
 from ros_fdsmc.atlas.table import load_table
@@ -23,17 +24,22 @@ def reproduce_command(spec: AtlasSpec, out: Path, r: int) -> str:
     """Write ``out/params/row-R.yaml`` and return the command that re-runs row ``r`` alone.
 
     Rows without measurement noise get ``ros-fdsmc simulate``; noisy rows ``ros-fdsmc atlas
-    replay`` (the same options; it applies the file's ``measurement_noise`` block).
+    replay`` (the same options; it applies the file's ``measurement_noise`` block). Rows of
+    the delay axes carry the ``--delay-*`` options of their relay (with the row's delay seed,
+    :mod:`ros_fdsmc.atlas.delay_axes`; the parameter file holds them too).
     """
     row = spec.row(r)
     path = Path(out) / "params" / f"row-{r}.yaml"
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(f"# atlas row {r}: {row}\n" + yaml.safe_dump(row_param_file(spec, row),
                                                                  sort_keys=False))
-    _, noise = row_scenario(spec, row)
+    sc, noise = row_scenario(spec, row)
     cmd = ["ros-fdsmc", "atlas", "replay"] if noise.active else ["ros-fdsmc", "simulate"]
     cmd += ["--scenario", spec.scenario, "--controller", row["controller"],
-            "--duration", repr(spec.duration), "--params", str(path), "--json"]
+            "--duration", repr(spec.duration), "--params", str(path)]
+    if any(k in row for k in DELAY_AXES):
+        cmd += delay_flags(sc.slave.delay, sc.control_period)
+    cmd += ["--json"]
     return shlex.join(cmd)
 
 

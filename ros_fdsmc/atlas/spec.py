@@ -16,6 +16,7 @@ from dataclasses import asdict, dataclass, field, replace
 from functools import cached_property
 
 from ros_fdsmc.atlas.axes import AXES
+from ros_fdsmc.atlas.delay_axes import check_delay_axes, relay_params, row_delay
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.validate import choice, positive, positive_int, whole_periods
@@ -83,6 +84,7 @@ class AtlasSpec:
         for name in ("dead_time", "assumed_dead_time"):
             for v in self.axes.get(name, ()):
                 whole_periods(f"--axis {name}", v, h, minimum=0)
+        check_delay_axes(self.axes, self.base.slave.dead_time, h)
 
     def to_json(self) -> str:
         """The spec as JSON (``from_json`` reads it back)."""
@@ -139,7 +141,8 @@ def _overrides(kind: str, row: dict) -> dict:
         return {}
     fields = (FDSMCConfig if kind in ("fdsmc", "dsmc", "paper") else SMCConfig
               ).__dataclass_fields__
-    return {k: row[k] for k in row if k in fields and k in AXES}
+    return {k: row[k] for k in row if k in fields and k in AXES
+            and AXES[k].group != "uncertain-delay"}
 
 
 def row_scenario(spec: AtlasSpec, row: dict) -> tuple[Scenario, NoiseSpec]:
@@ -151,10 +154,15 @@ def row_scenario(spec: AtlasSpec, row: dict) -> tuple[Scenario, NoiseSpec]:
     h = base.control_period
     d = (whole_periods("dead_time", row["dead_time"], h) if "dead_time" in row
          else base.slave.delay_steps)
+    model, d, told = row_delay(row, d, h)  # atlas/delay_axes.py
     ctrl = controller_config(kind)
     ctrl["params"] = _overrides(kind, row)
-    sc = replace(base, slave=replace(base.slave, params=slave, dead_time=d * h,
-                                     delay_steps=d), controller=ctrl)
+    if told and kind in ("fdsmc", "dsmc"):
+        ctrl["params"].update(told)
+    relay = replace(base.slave, params=slave, dead_time=d * h, delay_steps=d)
+    if model is not None:
+        relay = replace(relay, delay=model)
+    sc = replace(base, slave=relay, controller=ctrl)
     noise = NoiseSpec(row.get("noise_theta", 0.0), row.get("noise_dtheta", 0.0),
                       seed=row["seed"])
     return sc, noise
@@ -163,14 +171,18 @@ def row_scenario(spec: AtlasSpec, row: dict) -> tuple[Scenario, NoiseSpec]:
 def row_member(spec: AtlasSpec, row: dict) -> Member:
     """The batched simulator's member of a row."""
     sc, noise = row_scenario(spec, row)
-    return Member(sc.slave.params, sc.slave.delay_steps, resolved_config(sc), noise)
+    return Member(sc.slave.params, sc.slave.delay_steps, resolved_config(sc), noise,
+                  delay=sc.slave_delay)
 
 
 def row_param_file(spec: AtlasSpec, row: dict) -> dict:
     """The ROS 2 parameter-file content reproducing a row on top of the base scenario."""
     sc, noise = row_scenario(spec, row)
+    h = sc.control_period
     out = {"slave": {"ros__parameters": dict(sc.slave.params.as_dict())},
            "relay_slave": {"ros__parameters": {"dead_time": sc.slave.dead_time}}}
+    if any(k in row for k in ("delay_min", "delay_max", "delay_loss")):
+        out["relay_slave"]["ros__parameters"].update(relay_params(sc.slave.delay, h))
     if sc.controller["params"]:
         out["controller"] = {"ros__parameters": dict(sc.controller["params"])}
     if noise.active:

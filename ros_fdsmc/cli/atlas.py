@@ -57,9 +57,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     s.set_defaults(func=show)
     r = acts.add_parser("replay", help="ros-fdsmc simulate with the measurement noise of "
                         "the parameter files (a row that `atlas show` printed)")
-    from ros_fdsmc.cli.common import add_scenario_options
+    from ros_fdsmc.cli.common import add_delay_options, add_scenario_options
 
     add_scenario_options(r)
+    add_delay_options(r)
     r.add_argument("--json", action="store_true", help="print the metrics object")
     r.set_defaults(func=replay)
 

@@ -90,7 +90,8 @@ def test_show_prints_the_command_that_reproduces_a_row(local_table, capsys):
     ("lam=a,b", "numbers"),
     ("dead_time=0.0105", "whole number"),
     ("K_p=1:2:0", "N = 0"),
-    ("delay_max=0.01,0.02", "not available yet"),
+    ("delay_max=0.0105", "whole number"),
+    ("delay_loss=0,1", "outside [0, 1)"),
 ])
 def test_bad_axis_spec_exits_2_with_one_line(spec, words, capsys, tmp_path):
     """Every malformed or out-of-range --axis: exit 2, one stderr line naming the problem."""

@@ -8,9 +8,9 @@ none) and takes the expected torques ``W[c*] @ [commands of age c*..1, effort]``
 by age — column 0 the effort, column ``a`` the command of age ``a`` — in one array per distinct
 (horizon, bounds), padded with zeros to the batch's largest horizon and depth; a member with a
 fixed-delay predictor of ``d`` periods gets the identity table (row ``s`` picks age ``d - s``,
-its commands in flight). One gather and one ``einsum`` give every member's torques. The columns
-the loop leaves out carry weight 0, so the sums are the loop's up to their order (an exact
-copy for a fixed-delay member).
+its commands in flight). One gather and ``A + 1`` multiply-adds give every member's torques.
+The columns the loop leaves out carry weight 0, so the sums are the loop's up to their order
+(an exact copy for a fixed-delay member).
 """
 
 from __future__ import annotations
@@ -22,6 +22,10 @@ import numpy as np
 
 class BatchedArrivalTorques:
     """Expected torques over the horizon (see module docstring).
+
+    The sums run by age, elementwise over the batch (no matrix product): a member's padding
+    columns come after its own and add exact zeros, so its torques do not depend on the
+    batch it is in (bit for bit; the atlas table does not depend on the chunking).
 
     Parameters
     ----------
@@ -75,6 +79,8 @@ class BatchedArrivalTorques:
         e0, e1 = effort
         eq = (X[:, 0] == e0) & (X[:, 1] == e1) & (self.ages[:, None] <= self.kept)
         cstar = np.where(eq.any(axis=0), np.argmax(eq, axis=0) + 1, self.kept + 1)
-        W = self.tables[self.which, cstar]  # (B, H, A + 1)
-        full = np.concatenate([np.stack([e0, e1])[None], X])  # (A + 1, 2, B)
-        return np.einsum("bsa,ajb->sjb", W, full)
+        W = self.tables[self.which, cstar].transpose(2, 1, 0)  # (A + 1, H, B)
+        E = W[0][:, None, :] * np.stack([e0, e1])[None]  # (H, 2, B)
+        for a in range(1, self.A + 1):  # by age, elementwise: see the class docstring
+            E += W[a][:, None, :] * X[a - 1][None]
+        return E
