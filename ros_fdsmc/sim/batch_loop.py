@@ -96,7 +96,7 @@ class BatchOutcome:
     master_theta: np.ndarray | None = None
 
 
-def predictor_steps(scenario: Scenario, member: Member) -> tuple[int, tuple[int, int] | None]:
+def member_predictor(scenario: Scenario, member: Member) -> tuple[int, tuple[int, int] | None]:
     """The FDSMC predictor's delay and told bounds for ``member`` (periods), as
     ``make_controller`` chooses them (:func:`~ros_fdsmc.sim.controllers.predictor_delays`)."""
     at_act = scenario.controller.get("delay_placement", "through-relay") == "at-actuator"
@@ -113,7 +113,7 @@ def _controller(scenario: Scenario, members: list[Member]):
         return BatchedPD(scenario.reference, scenario.master_pd)
     if isinstance(cfgs[0], SMCConfig):
         return BatchedSMC(cfgs, NOMINAL, scenario.master.params)
-    plans = [predictor_steps(scenario, m) for m in members]
+    plans = [member_predictor(scenario, m) for m in members]
     return BatchedFDSMC(cfgs, scenario.control_period, scenario.reference, scenario.master_pd,
                         model=NOMINAL, master_model=scenario.master.params,
                         delay_steps=[p[0] for p in plans], delay_bounds=[p[1] for p in plans])
