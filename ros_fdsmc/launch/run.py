@@ -93,6 +93,8 @@ def run_description(desc: LaunchDescription, opts: GraphOptions,
     workdir.mkdir(parents=True, exist_ok=True)
     for stale in STALE_STATUS:
         (workdir / stale).unlink(missing_ok=True)
+    for node in part.local:  # an earlier run's records would read as this run's completion
+        (workdir / f"{node}.npz").unlink(missing_ok=True)
     commands, members = desc.node_commands(workdir), {}
     if commands == graph_description(opts, sc).node_commands(workdir):
         # the graph's own description, unchanged: its nodes composed as opts.compose says

@@ -118,9 +118,12 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
         for name, p in procs.items():
             rc = p.poll()
             if rc is None:
-                # the probe has done its job once t_n was seen (its DDS teardown may linger)
+                # the probe has done its job once t_n was seen, a node process once every
+                # node in it wrote its record (their DDS teardown may linger: seen once in a
+                # container after all its messages were acknowledged)
                 running += (name not in (RECORDER, WATCH)
-                            and not (name == PROBE and last_k >= n))
+                            and not (name == PROBE and last_k >= n)
+                            and not (last_k >= n and _recorded(name, workdir, members)))
             elif name == WATCH:  # a peer differs, died or was lost (docs/multihost.md)
                 err = watch_error(workdir, rc, tail(workdir / f"{name}.log"))
                 stop(procs)
@@ -168,6 +171,14 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
                              f"{max(last_k, 0)} of {n}); still running: {', '.join(late)}"
                              + stall_note(opts.external))
         time.sleep(0.05)  # poll period of the supervisor, not a synchronisation
+
+
+def _recorded(name: str, workdir: Path, members: dict[str, tuple[str, ...]] | None) -> bool:
+    """Whether every graph node of process ``name`` has written its record (its part of the
+    run is complete: :meth:`~ros_fdsmc.nodes.graph_node.GraphNode.finalize` writes it after
+    every message it published was acknowledged)."""
+    nodes = (members or {}).get(name, (name,))
+    return all((workdir / f"{node}.npz").exists() for node in nodes)
 
 
 def stop(procs: dict[str, subprocess.Popen]) -> None:

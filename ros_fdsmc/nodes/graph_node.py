@@ -11,6 +11,7 @@ override that disagrees with the parameter files (``-p name:=value``) is refused
 from __future__ import annotations
 
 import math
+import os
 from typing import Any
 
 import numpy as np
@@ -203,8 +204,10 @@ class GraphNode(Node):
             rec["n_published"] = np.asarray(self.n_published)
             rec["rejected"] = np.asarray(sum(self.rejected.values()))
             rec["cpu_spin_s"] = np.asarray(self.cpu_spin_s)
-            with open(path, "wb") as fh:
+            tmp = f"{path}.part"  # whole or absent: the launcher takes its presence as done
+            with open(tmp, "wb") as fh:
                 np.savez(fh, **rec)
+            os.replace(tmp, path)
 
     def report(self) -> None:
         """Log the rejection counters (called at shutdown)."""
