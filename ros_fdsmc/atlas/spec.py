@@ -36,6 +36,20 @@ METRICS = tuple(f"rmse_link{j}_{t0:g}_{t1:g}" for t0, t1 in reversed(RMSE_WINDOW
                 for j in (1, 2)) + ("tv_per_s", "diverged", "diverged_at_s")
 
 
+#: Bounds of the automatic chunk size (batched runs per work unit). The batched loop's cost
+#: per scenario-step falls with the batch (numpy call overhead shared): 20 s FDSMC runs,
+#: one core, about 4 runs/s at B = 64, 20 at 512 and 25 at 1024, little more beyond.
+AUTO_CHUNK_MIN, AUTO_CHUNK_MAX = 64, 1024
+
+
+def auto_chunk(n_rows: int, workers: int) -> int:
+    """The default chunk: the rows spread evenly over ``workers``, within
+    [:data:`AUTO_CHUNK_MIN`, :data:`AUTO_CHUNK_MAX`] (each worker gets about one large batch,
+    so none idles while the batches stay in the fast range)."""
+    per_worker = -(-n_rows // max(workers, 1))
+    return min(max(per_worker, AUTO_CHUNK_MIN), AUTO_CHUNK_MAX)
+
+
 @dataclass(frozen=True)
 class AtlasSpec:
     """Everything an atlas depends on (stored as ``atlas.json`` next to the table).

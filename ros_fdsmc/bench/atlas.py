@@ -54,19 +54,30 @@ def fdsmc_batch_steps_per_s(repeats: int) -> float:
                       for _ in range(max(1, min(repeats, 3))))
 
 
+#: Runs per core of the ``atlas_runs_per_s`` atlas (one default-size chunk per core).
+ATLAS_RUNS_PER_CORE = 1024
+
+
 def atlas_runs_per_s(repeats: int) -> float:
-    """20 s FDSMC runs per second through ``run_atlas`` (local engine, all cores; one chunk
-    of 32 runs per core; target >= 50)."""
+    """20 s FDSMC runs per second through ``run_atlas`` (local engine, all cores, the CLI's
+    default chunking: :data:`ATLAS_RUNS_PER_CORE` runs per core, one chunk each; median of
+    at most 3; target >= 50)."""
+    from dataclasses import replace
+
     from ros_fdsmc.atlas.engine import run_atlas
-    from ros_fdsmc.atlas.spec import AtlasSpec
+    from ros_fdsmc.atlas.spec import AtlasSpec, auto_chunk
 
     cores = os.cpu_count() or 1
-    spec = AtlasSpec(axes={"uncertainty": (0.0, 0.2, 0.4, 0.6)}, samples=8 * cores,
-                     duration=20.0, chunk=32)
-    with tempfile.TemporaryDirectory() as d:
-        t0 = time.perf_counter()
-        run_atlas(spec, Path(d), progress=False)
-        return spec.n_rows / (time.perf_counter() - t0)
+    spec = AtlasSpec(axes={"uncertainty": (0.0, 0.2, 0.4, 0.6)},
+                     samples=ATLAS_RUNS_PER_CORE * cores // 4, duration=20.0)
+    spec = replace(spec, chunk=auto_chunk(spec.n_rows, cores))
+    rates = []
+    for _ in range(max(1, min(repeats, 3))):
+        with tempfile.TemporaryDirectory() as d:
+            t0 = time.perf_counter()
+            run_atlas(spec, Path(d), progress=False)
+            rates.append(spec.n_rows / (time.perf_counter() - t0))
+    return median(rates)
 
 
 FIGURES = {"fdsmc_loop_steps_per_s": fdsmc_loop_steps_per_s,

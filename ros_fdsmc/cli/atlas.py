@@ -37,8 +37,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--duration", type=float, default=20.0, metavar="S",
                    help="simulated time per run in s (default %(default)s)")
     p.add_argument("--seed", type=int, default=0, help="seed of sample 0 (default 0)")
-    p.add_argument("--chunk", type=int, default=64, metavar="B",
-                   help="runs per work unit (batch size; default %(default)s)")
+    p.add_argument("--chunk", type=int, default=None, metavar="B",
+                   help="runs per work unit (batch size). Default: the runs spread evenly "
+                        "over the workers, 64..1024 per chunk (larger batches run faster; "
+                        "the table is the same whatever the chunking)")
     p.add_argument("--scheduler", default="local", metavar="local|local-dask|tcp://HOST:PORT",
                    help="engine: local processes (default), a Dask LocalCluster on "
                         "127.0.0.1, or an existing Dask scheduler")
@@ -74,10 +76,13 @@ def _positive_int(name: str, v: int | None) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Compute (or resume) an atlas, then write the table, maps and report."""
+    from dataclasses import replace
+    from os import cpu_count
+
     from ros_fdsmc.atlas.axes import parse_axes
     from ros_fdsmc.atlas.engine import run_atlas
     from ros_fdsmc.atlas.report import write_outputs
-    from ros_fdsmc.atlas.spec import AtlasSpec
+    from ros_fdsmc.atlas.spec import AUTO_CHUNK_MIN, AtlasSpec, auto_chunk
     from ros_fdsmc.atlas.table import SPEC_FILE, assemble, load_spec, missing_chunks
 
     _positive_int("--workers", args.workers)
@@ -91,7 +96,9 @@ def run(args: argparse.Namespace) -> int:
                          controllers=tuple(c.strip() for c in args.controllers.split(",")
                                            if c.strip()),
                          scenario=args.scenario, duration=args.duration, seed=args.seed,
-                         chunk=args.chunk)
+                         chunk=args.chunk or AUTO_CHUNK_MIN)
+        if args.chunk is None:
+            spec = replace(spec, chunk=auto_chunk(spec.n_rows, args.workers or cpu_count()))
         out = Path(args.out)
         old = out / SPEC_FILE
         if old.is_file() and old.read_text() != spec.to_json():
