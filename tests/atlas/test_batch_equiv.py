@@ -39,7 +39,7 @@ def _loop(spec, row):
 
 
 @pytest.mark.parametrize("kind", list(CASES))
-def test_batched_members_equal_loop_runs(kind):
+def test_batched_members_equal_loop_runs(kind, member_equals_loop):
     """A random sample of grid points (divergent members included, when the sample holds
     any) run as one batch equals each point's loop run: RMSEs, total variation, divergence
     flag and time, trajectory up to the divergence."""
@@ -53,20 +53,9 @@ def test_batched_members_equal_loop_runs(kind):
     out = simulate_batch(spec.base, [row_member(spec, r) for r in rows], record=True)
     for b, row in enumerate(rows):
         res, m = _loop(spec, row)
-        assert out.diverged[b] == m["diverged"], row
+        k = member_equals_loop(out, b, res, m, row, spec.base.control_period)
         if m["diverged"]:
-            assert out.diverged_at_s[b] == m["diverged_at_s"]
-            k = int(round(m["diverged_at_s"] / spec.base.control_period))
-            assert np.all(np.isnan(out.rmse[b]))
-        else:
-            k = len(res.t)
-            for w, key in enumerate(m["rmse"]):
-                for j in (0, 1):
-                    ref = m["rmse"][key][f"link{j + 1}"]
-                    assert abs(out.rmse[b, w, j] - ref) <= 1e-9 * ref, (row, key, j)
-            tv = m["chattering"]["tv_per_s"]
-            assert abs(out.tv_per_s[b] - tv) <= 1e-9 * tv
-        assert np.max(np.abs(out.theta[:k, b] - res.slave.theta[:k])) <= 1e-9, row
+            assert np.all(np.isnan(out.rmse[b])) and k < len(res.t)
         assert np.array_equal(out.master_theta, res.master.theta)
 
 

@@ -30,7 +30,7 @@ CASES = {  # jitter + loss for every controller; loss alone (fixed model) and bo
 }
 
 
-def _assert_member_equals_loop(spec, out, b, row):
+def _assert_member_equals_loop(spec, out, b, row, check):
     sc, noise = row_scenario(spec, row)
     assert not noise.active or row["controller"] == "smc-bl"
     from ros_fdsmc.sim.noise import NoisyController
@@ -38,24 +38,11 @@ def _assert_member_equals_loop(spec, out, b, row):
     ctrl = make_controller(sc)
     with np.errstate(all="ignore"):  # a diverging loop run overflows on its way out
         res = simulate(sc, controller=NoisyController(ctrl, noise) if noise.active else ctrl)
-    m = sync_metrics(res)
-    assert out.diverged[b] == m["diverged"], row
-    k = len(res.t)
-    if m["diverged"]:
-        assert out.diverged_at_s[b] == m["diverged_at_s"]
-        k = int(round(m["diverged_at_s"] / spec.base.control_period))
-    else:
-        for w, key in enumerate(m["rmse"]):
-            for j in (0, 1):
-                ref = m["rmse"][key][f"link{j + 1}"]
-                assert abs(out.rmse[b, w, j] - ref) <= 1e-9 * ref, (row, key, j)
-        tv = m["chattering"]["tv_per_s"]
-        assert abs(out.tv_per_s[b] - tv) <= 1e-9 * tv
-    assert np.max(np.abs(out.theta[:k, b] - res.slave.theta[:k])) <= 1e-9, row
+    check(out, b, res, sync_metrics(res), row, spec.base.control_period)
 
 
 @pytest.mark.parametrize("kind", list(CASES))
-def test_batched_delay_members_equal_loop_runs(kind):
+def test_batched_delay_members_equal_loop_runs(kind, member_equals_loop):
     """Five random rows of a jitter/loss grid, as one batch, equal each row's loop run."""
     spec = AtlasSpec(axes=CASES[kind], samples=2, controllers=(kind,), duration=4.0, seed=5)
     pick = np.random.default_rng(17).choice(spec.n_rows, size=5, replace=False)
@@ -64,10 +51,10 @@ def test_batched_delay_members_equal_loop_runs(kind):
     assert any(not m.is_fixed for m in models)
     out = simulate_batch(spec.base, [row_member(spec, r) for r in rows], record=True)
     for b, row in enumerate(rows):
-        _assert_member_equals_loop(spec, out, b, row)
+        _assert_member_equals_loop(spec, out, b, row, member_equals_loop)
 
 
-def test_diverging_delay_member_does_not_poison_the_batch():
+def test_diverging_delay_member_does_not_poison_the_batch(member_equals_loop):
     """A member that diverges under jitter equals its loop run up to the divergence, and the
     others' results are bit-identical to a batch without it."""
     spec = AtlasSpec(axes={"uncertainty": (0.0, 0.95), "delay_min": (0.015,),
@@ -77,7 +64,7 @@ def test_diverging_delay_member_does_not_poison_the_batch():
     members = [row_member(spec, r) for r in rows]
     out = simulate_batch(spec.base, members, record=True)
     assert out.diverged.tolist() == [False, False, False, True]
-    _assert_member_equals_loop(spec, out, 3, rows[3])
+    _assert_member_equals_loop(spec, out, 3, rows[3], member_equals_loop)
     sane = simulate_batch(spec.base, members[:3])
     assert np.array_equal(out.rmse[:3], sane.rmse, equal_nan=True)
     assert np.array_equal(out.tv_per_s[:3], sane.tv_per_s)

@@ -212,19 +212,11 @@ class BatchedFDSMC:
             else:
                 u = self._hist[(k - d + i) % depth, :, self._cols]
                 u0, u1 = u[:, 0], u[:, 1]
-            b1, b2 = acceleration(q2, v1, v2, u0 + o1, u1 + o2, ch, np)
-            n1, n2 = v1 + h * b1, v2 + h * b2
-            p1, p2 = q1 + h * n1, q2 + h * n2
-            if uniform:
-                q1, q2, v1, v2 = p1, p2, n1, n2
-            else:
-                go = i < d
-                q1, q2 = np.where(go, p1, q1), np.where(go, p2, q2)
-                v1, v2 = np.where(go, n1, v1), np.where(go, n2, v2)
+            q1, q2, v1, v2 = _euler(q1, q2, v1, v2, u0 + o1, u1 + o2, None if uniform else i < d,
+                                    h, ch)
         last = self._hist[(k - 1) % depth]  # flight[-1] = the previous output = self._out
         a = acceleration(q2, v1, v2, last[0], last[1], ch, np)
         return (q1, q2, v1, v2), a
-
 
     def _integrate(self, E, xs, o1, o2):
         """:meth:`_predict_slave` over given torques ``E`` (H, 2, B) of each horizon."""
@@ -232,18 +224,22 @@ class BatchedFDSMC:
         uniform = bool((d == d[0]).all())
         q1, q2, v1, v2 = xs
         for i in range(int(d.max())):
-            b1, b2 = acceleration(q2, v1, v2, E[i, 0] + o1, E[i, 1] + o2, ch, np)
-            n1, n2 = v1 + h * b1, v2 + h * b2
-            p1, p2 = q1 + h * n1, q2 + h * n2
-            if uniform:
-                q1, q2, v1, v2 = p1, p2, n1, n2
-            else:
-                go = i < d
-                q1, q2 = np.where(go, p1, q1), np.where(go, p2, q2)
-                v1, v2 = np.where(go, n1, v1), np.where(go, n2, v2)
+            q1, q2, v1, v2 = _euler(q1, q2, v1, v2, E[i, 0] + o1, E[i, 1] + o2,
+                                    None if uniform else i < d, h, ch)
         last = E[np.maximum(d - 1, 0), :, self._cols]  # the torque at the horizon's end
         a = acceleration(q2, v1, v2, last[:, 0], last[:, 1], ch, np)
         return (q1, q2, v1, v2), a
+
+
+def _euler(q1, q2, v1, v2, tau1, tau2, go, h, ch):
+    """One semi-implicit Euler period of the nominal model under torques ``tau``; members
+    where ``go`` is False (past their own horizon) keep their state (``go=None``: all move)."""
+    b1, b2 = acceleration(q2, v1, v2, tau1, tau2, ch, np)
+    n1, n2 = v1 + h * b1, v2 + h * b2
+    p1, p2 = q1 + h * n1, q2 + h * n2
+    if go is None:
+        return p1, p2, n1, n2
+    return np.where(go, p1, q1), np.where(go, p2, q2), np.where(go, n1, v1), np.where(go, n2, v2)
 
 
 def _taylor(x, a, j, L):
