@@ -86,7 +86,8 @@ def collect(sc: Scenario, workdir: Path, names: list[str], domain_id: int) -> Gr
         wall = float(clock["wall_last"]) - float(clock["wall_first"])
     else:  # the probe followed /clock (wall times on this host)
         st = read_status(workdir / "peers.json", {})
-        wall = float(st.get("wall_last", np.nan)) - float(st.get("wall_first", np.nan))
+        first, last = st.get("wall_first"), st.get("wall_last")  # None: /clock never seen
+        wall = np.nan if first is None or last is None else float(last) - float(first)
     whole = all(spec.name in records for spec in nodes_for(sc))
     return GraphRun(result=assemble(sc, records) if whole else None, step_wall_s=wall,
                     messages=messages, domain_id=domain_id, rejected=rejected,

@@ -113,17 +113,19 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
     waiting = PROBE in procs
     last_k, last_change = -1, time.monotonic()
     done_at = None  # when every node had finished, if the peers' agreement was not yet seen
+    node_procs = [nm for nm in procs if nm not in (RECORDER, WATCH, PROBE)]
     while True:
-        running = 0
+        nodes_running = probe_running = 0
         for name, p in procs.items():
             rc = p.poll()
             if rc is None:
-                # the probe has done its job once t_n was seen, a node process once every
-                # node in it wrote its record (their DDS teardown may linger: seen once in a
-                # container after all its messages were acknowledged)
-                running += (name not in (RECORDER, WATCH)
-                            and not (name == PROBE and last_k >= n)
-                            and not (last_k >= n and _recorded(name, workdir, members)))
+                # a node process is done once every node in it wrote its record (its DDS
+                # teardown may linger: seen once in a container after all its messages were
+                # acknowledged); the probe once t_n was seen
+                if name == PROBE:
+                    probe_running = last_k < n
+                elif name in node_procs:
+                    nodes_running += not _recorded(name, workdir, members)
             elif name == WATCH:  # a peer differs, died or was lost (docs/multihost.md)
                 err = watch_error(workdir, rc, tail(workdir / f"{name}.log"))
                 stop(procs)
@@ -133,6 +135,10 @@ def supervise(procs: dict[str, subprocess.Popen], n: int, workdir: Path, opts: G
                 notify_peers(procs, workdir, name, why)  # the other parts stop too
                 stop(procs)
                 raise died(name, rc, workdir, members or {})
+        # the probe matters only while this part's nodes run (their finishing proves the peers
+        # were there, even if the probe never discovered them: seen with static peers under
+        # load), or in a part without nodes (a recorder alone)
+        running = nodes_running + (probe_running and (nodes_running > 0 or not node_procs))
         now = time.monotonic()
         if not running:
             # a split part succeeds only once its watch saw every peer agree: a part can finish
