@@ -51,7 +51,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ros_fdsmc.control.fdsmc import FDSMCConfig, FDSMCController
+from ros_fdsmc.control.fdsmc import FDSMCConfig, FDSMCController, config_from
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.regressor import BASE_NAMES, period_regressor
 from ros_fdsmc.core.robot import NOMINAL, RobotParams, acceleration
@@ -319,9 +319,4 @@ def _project(pn: np.ndarray, c: AFDSMCConfig, nominal: np.ndarray) -> np.ndarray
 
 def afdsmc_config_from(base: AFDSMCConfig, overrides: dict) -> AFDSMCConfig:
     """``base`` with ``overrides`` (unknown names raise ParameterError listing the known)."""
-    known = set(base.as_dict())
-    unknown = set(overrides) - known
-    if unknown:
-        raise ParameterError(f"unknown AFDSMC parameter(s) {sorted(unknown)}; known: "
-                             f"{sorted(known)}")
-    return AFDSMCConfig(**{**base.as_dict(), **overrides})
+    return config_from(base, overrides, "AFDSMC")

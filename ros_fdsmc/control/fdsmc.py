@@ -318,7 +318,7 @@ class FDSMCController:
         # dead-time compensation (not in the paper: it assumes tau(t - L) designed at once)
         if self.cfg.compensation != "none" and self.delay_steps > 0:
             xs, a_s = self._predict_slave(xs, a_s, (s[4], s[5]))
-            xm, am = _taylor(xm, am, jm, self.delay_steps * h)
+            xm, am = taylor_ahead(xm, am, jm, self.delay_steps * h)
         # Eq. 8: tracking error e = y - x (slave minus master) and its derivatives
         e = (xs[0] - xm[0], xs[1] - xm[1])
         de = (xs[2] - xm[2], xs[3] - xm[3])
@@ -401,8 +401,9 @@ class FDSMCController:
         return (self._weights[cstar] @ np.array(tail)).tolist()
 
 
-def _taylor(x, a, j, L):
-    """Master state ``L`` ahead by a third-order Taylor expansion."""
+def taylor_ahead(x, a, j, L):
+    """Master state ``L`` (s; a float, or an array of horizons) ahead by a third-order Taylor
+    expansion in its acceleration ``a`` and jerk ``j``: ``((q1, q2, v1, v2), (a1, a2))``."""
     q1 = x[0] + L * x[2] + 0.5 * L * L * a[0] + L**3 / 6.0 * j[0]
     q2 = x[1] + L * x[3] + 0.5 * L * L * a[1] + L**3 / 6.0 * j[1]
     v1 = x[2] + L * a[0] + 0.5 * L * L * j[0]
@@ -418,11 +419,12 @@ def _sat(v: float) -> float:
     return 1.0 if v > 1.0 else (-1.0 if v < -1.0 else v)
 
 
-def config_from(base: FDSMCConfig, overrides: dict) -> FDSMCConfig:
-    """``base`` with ``overrides`` (unknown names raise ParameterError listing the known)."""
+def config_from(base: FDSMCConfig, overrides: dict, what: str = "FDSMC") -> FDSMCConfig:
+    """``base`` (an FDSMC-family config) with ``overrides``; unknown names raise
+    ParameterError listing the known ones, ``what`` names the controller."""
     known = set(base.as_dict())
     unknown = set(overrides) - known
     if unknown:
-        raise ParameterError(f"unknown FDSMC parameter(s) {sorted(unknown)}; known: "
+        raise ParameterError(f"unknown {what} parameter(s) {sorted(unknown)}; known: "
                              f"{sorted(known)}")
-    return FDSMCConfig(**{**base.as_dict(), **overrides})
+    return type(base)(**{**base.as_dict(), **overrides})

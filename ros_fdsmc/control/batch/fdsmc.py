@@ -24,7 +24,7 @@ import numpy as np
 
 from ros_fdsmc.control.arrival import predictor_plan
 from ros_fdsmc.control.batch.arrival import BatchedArrivalTorques
-from ros_fdsmc.control.fdsmc import FDSMCConfig
+from ros_fdsmc.control.fdsmc import FDSMCConfig, taylor_ahead
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import (
     NOMINAL,
@@ -182,7 +182,7 @@ class BatchedFDSMC:
         """Predicted slave and master states for the members with a horizon > 0."""
         xs_p, a_p = self._predict_slave(k, xs, a_s, effort)
         L = self.d * self.h
-        xm_p, am_p = _taylor(xm, am, jm, L)
+        xm_p, am_p = taylor_ahead(xm, am, jm, L)
         on = self.d > 0
         if on.all():
             return xs_p, a_p, xm_p, am_p
@@ -240,12 +240,3 @@ def _euler(q1, q2, v1, v2, tau1, tau2, go, h, ch):
     if go is None:
         return p1, p2, n1, n2
     return np.where(go, p1, q1), np.where(go, p2, q2), np.where(go, n1, v1), np.where(go, n2, v2)
-
-
-def _taylor(x, a, j, L):
-    """Master state ``L`` ahead (array of horizons, s) by a third-order Taylor expansion."""
-    q1 = x[0] + L * x[2] + 0.5 * L * L * a[0] + L**3 / 6.0 * j[0]
-    q2 = x[1] + L * x[3] + 0.5 * L * L * a[1] + L**3 / 6.0 * j[1]
-    v1 = x[2] + L * a[0] + 0.5 * L * L * j[0]
-    v2 = x[3] + L * a[1] + 0.5 * L * L * j[1]
-    return (q1, q2, v1, v2), (a[0] + L * j[0], a[1] + L * j[1])
