@@ -22,7 +22,8 @@ The watch exits
   for that long);
 * 0 after it has told the peers (``abort``) that a node of its own part died: the launcher
   writes ``--abort`` (JSON ``node``, ``why``) and waits for that exit;
-* 130 when stopped (SIGINT/SIGTERM), after a ``bye``.
+* 130 when stopped (SIGINT/SIGTERM), after a ``bye`` (but 0, after the ``abort``, if the
+  launcher asked for one before the stop: a peer told ``bye`` would wait on).
 
 Before a non-zero exit it writes ``--error`` (JSON ``message``, ``node``), which the launcher
 reports (:func:`ros_fdsmc.launch.liveliness.watch_error`). Once peers whose fingerprints equal
@@ -226,9 +227,21 @@ class _Wire:
         self.node.destroy_node()
 
 
+def _tell_abort(a: argparse.Namespace, watch: PartWatch, wire: _Wire) -> Verdict | None:
+    """If the launcher asked (``--abort`` written), send the ``abort`` message to the peers
+    and return ``Verdict(0, ...)``."""
+    abort = _read_json(a.abort)
+    if not isinstance(abort, dict):
+        return None
+    wire.send(kind="abort", part=watch.label, node=abort.get("node", "?"),
+              why=abort.get("why", "?"))
+    return Verdict(0, "told the peers", str(abort.get("node", "")))
+
+
 def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, stop: Any
           ) -> Verdict | None:
-    """Spin until a verdict, an abort request (returns ``Verdict(0, ...)``) or ``stop``."""
+    """Spin until a verdict, an abort request (returns ``Verdict(0, ...)``) or ``stop``
+    (returns None, or ``Verdict(0, ...)`` if the abort request came before the stop was seen)."""
     from ros_fdsmc.nodes.status import write_status
 
     next_beat, told = 0.0, None
@@ -257,15 +270,16 @@ def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, sto
         if now >= next_beat:
             wire.beat.publish(wire.beat_msg)
             next_beat = now + HEARTBEAT_PERIOD_S
-        abort = _read_json(a.abort)
-        if isinstance(abort, dict):
-            wire.send(kind="abort", part=watch.label, node=abort.get("node", "?"),
-                      why=abort.get("why", "?"))
-            return Verdict(0, "told the peers", str(abort.get("node", "")))
+        told_peers = _tell_abort(a, watch, wire)
+        if told_peers is not None:
+            return told_peers
         verdict = watch.check(now)
         if verdict is not None:
             return verdict
-    return None
+    # stopped by the launcher: it may have asked for an abort just before (a loaded machine,
+    # the watch slower than the launcher's wait); a bye instead would leave the peers waiting
+    # for heartbeats of a part that is gone (seen in CI)
+    return _tell_abort(a, watch, wire)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -293,7 +307,10 @@ def main(argv: list[str] | None = None) -> int:
             wire.send(kind="bye", part=watch.label)
             wire.flush(0.5)
         elif verdict.status == 0:
-            wire.flush(1.0)
+            # every peer part's reader must have the abort: wait for those known (announced,
+            # discovered by name, or at least one when this part waits for remote nodes)
+            wire.flush(1.0, readers=1 + max(len(watch.announced), watch.peer_watches,
+                                            int(bool(watch.remote))))
             status = 0
         else:
             write_status(a.error, {"message": verdict.message, "node": verdict.node})

@@ -117,6 +117,13 @@ def _progress(logdir: Path) -> int:
         return -1
 
 
+def _agreed(logdir: Path) -> bool:
+    try:
+        return bool(json.loads((logdir / "agreed.json").read_text()).get("complete"))
+    except (OSError, ValueError):
+        return False
+
+
 def _wait_exit(p: subprocess.Popen, timeout: float) -> tuple[int, str, float]:
     """(status, stderr, monotonic time of the exit as seen by polling every 20 ms)."""
     end = time.monotonic() + timeout
@@ -154,7 +161,8 @@ def test_mismatched_part_refuses(tmp_path, domain_id):
 @needs_netns
 @pytest.mark.graph
 def test_node_killed_in_one_part_stops_every_part(tmp_path, domain_id):
-    """SIGKILL of ``controller`` in part b mid-run: both parts exit 1 and name the node. Bound:
+    """SIGKILL of ``controller`` in part b mid-run, once the watches agreed: both parts exit 1
+    and name the node. Bound:
     part a's watch decides to stop within 3 s of the kill (+1 s margin under load: asserted
     < 4 s); both launchers have exited within that plus the nodes' stop grace
     (``STOP_GRACE_S`` = 3 s) plus the notification wait (1.5 s): asserted < 9 s."""
@@ -165,8 +173,11 @@ def test_node_killed_in_one_part_stops_every_part(tmp_path, domain_id):
         b = _start(hosts, 1, *common, "--only", PART_B, "--log-dir", str(dir_b))
         try:
             end = time.monotonic() + 90
-            while not (_progress(dir_a) > 200 and _progress(dir_b) > 200):
-                assert time.monotonic() < end, "the split graph never stepped"
+            # mid-run, once both watches agreed (before that, a part learns of a dead peer
+            # only from the stall timeout: the watches may not have discovered each other)
+            while not (_progress(dir_a) > 200 and _progress(dir_b) > 200
+                       and _agreed(dir_a) and _agreed(dir_b)):
+                assert time.monotonic() < end, "the split graph never stepped or agreed"
                 assert a.poll() is None and b.poll() is None, "a part exited early"
                 time.sleep(0.05)
             pid = json.loads((dir_b / "pids.json").read_text())["controller"]
@@ -207,8 +218,11 @@ def test_link_cut_past_lease_fails_clearly(tmp_path, domain_id):
         b = _start(hosts, 1, *common, "--only", PART_B, "--log-dir", str(dir_b))
         try:
             end = time.monotonic() + 90
-            while not (_progress(dir_a) > 200 and _progress(dir_b) > 200):
-                assert time.monotonic() < end, "the split graph never stepped"
+            # mid-run, once both watches agreed (before that, a part learns of a dead peer
+            # only from the stall timeout: the watches may not have discovered each other)
+            while not (_progress(dir_a) > 200 and _progress(dir_b) > 200
+                       and _agreed(dir_a) and _agreed(dir_b)):
+                assert time.monotonic() < end, "the split graph never stepped or agreed"
                 time.sleep(0.05)
             t_cut, wall_cut = time.monotonic(), time.time()
             hosts.link(False)
