@@ -30,11 +30,15 @@ def fdsmc_loop_steps_per_s(repeats: int) -> float:
 
 
 def _batch_rate(B: int, duration: float) -> float:
+    from dataclasses import replace
+
     from ros_fdsmc.atlas.spec import AtlasSpec, row_member
     from ros_fdsmc.sim.batch_loop import simulate_batch
 
     spec = AtlasSpec(axes={"uncertainty": (0.6,)}, samples=B, duration=duration)
     members = [row_member(spec, spec.row(r)) for r in range(B)]
+    # an atlas worker compiles (or loads) the kernels once and then runs many chunks
+    simulate_batch(replace(spec.base, duration=0.02), members[:2])
     t0 = time.perf_counter()
     simulate_batch(spec.base, members)
     return B * spec.base.n_steps / (time.perf_counter() - t0)

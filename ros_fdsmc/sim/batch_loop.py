@@ -30,6 +30,7 @@ from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.delay_model import DelayModel
 from ros_fdsmc.core.integrator import rk4_period
+from ros_fdsmc.core.kernels import rk4_batch
 from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.sim.batch_delay import BatchedSlaveLine
@@ -158,7 +159,7 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
     h, n, B = sc.control_period, sc.n_steps, len(members)
     ctrl = _controller(sc, members)
     cm = sc.master.params.coeffs
-    cs = tuple(np.array(v) for v in zip(*(m.slave.coeffs for m in members), strict=False))
+    cs = np.array([m.slave.coeffs for m in members], dtype=float).T.copy()  # (5, B)
     at_act = sc.controller.get("delay_placement", "through-relay") == "at-actuator"
     d = np.array([0 if at_act else m.dead_time_steps for m in members], dtype=np.int64)
     line = BatchedSlaveLine([None if at_act else m.delay for m in members], d, n)
@@ -209,7 +210,9 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
             break
         xm = rk4_period(xm, am[0], am[1], cm, h, sc.master.substeps, math)
         em = am
-        xs = rk4_period(xs, a1, a2, cs, h, sc.slave.substeps, np)
+        x = rk4_batch(np.array(xs), np.asarray(a1, dtype=float), np.asarray(a2, dtype=float),
+                      cs, h, sc.slave.substeps)
+        xs = (x[0], x[1], x[2], x[3])
         es = (a1, a2)
     rmse = np.sqrt(sq / counts[:, None, None]).transpose(2, 0, 1)
     short = np.array([t1 - t0 < 10 * h for t0, t1 in wins])

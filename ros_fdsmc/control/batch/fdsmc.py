@@ -25,14 +25,12 @@ import numpy as np
 from ros_fdsmc.control.arrival import predictor_plan
 from ros_fdsmc.control.batch.arrival import BatchedArrivalTorques
 from ros_fdsmc.control.fdsmc import FDSMCConfig, taylor_ahead
+from ros_fdsmc.core.kernels import flight_ahead, switching, torque_rate_step
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import (
     NOMINAL,
     RobotParams,
     acceleration,
-    bias_torque_rate,
-    mass_matrix,
-    mass_matrix_rate,
 )
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.fractional.batch_streaming import BatchedStreamingGL
@@ -82,7 +80,10 @@ class BatchedFDSMC:
         g = {n: np.array([getattr(c, n) for c in configs], dtype=float) for n in GAINS}
         self.K_p, self.K_d, self.K_f, self.phi = g["K_p"], g["K_d"], g["K_f"], g["phi"]
         self._kp, self._kd, self._ks = g["K_p"] / g["K_f"], g["K_d"] / g["K_f"], g["K_s"] / g["K_f"]
+        self._law_gains = np.array([self._kp, self._kd, self._ks])
+        self._sw_gains = np.array([g["K_p"], g["K_d"], g["K_f"], g["phi"]])
         self.c_hat, self.c_m = model.coeffs, master_model.coeffs
+        self._c_hat = np.array(self.c_hat)
         steps = np.broadcast_to(np.asarray(delay_steps, dtype=np.int64), (B,))
         bounds = list(delay_bounds) if delay_bounds is not None else [None] * B
         cache: dict = {}  # one plan (and weight table) per distinct delay and bounds
@@ -92,6 +93,7 @@ class BatchedFDSMC:
         self._arrival = (BatchedArrivalTorques(plans) if any(p[2] is not None for p in plans)
                          else None)
         self._depth = max(int(self.d.max()), max(p[1] for p in plans)) + 1
+        self._L = float(self.d[0] * h) if (self.d == self.d[0]).all() else None
         self._hist = np.zeros((self._depth, 2, B))  # the commands in flight, by k % depth
         self._cols = np.arange(B)
         lam = g["lam"]
@@ -155,33 +157,23 @@ class BatchedFDSMC:
         dde = (a_s[0] - am[0], a_s[1] - am[1])
         fr = self._op_s.update(np.concatenate([de[0], de[1], dde[0], dde[1]])).reshape(4, -1)
         lead = e if c.surface == "position" else de
-        S = (self.K_p * lead[0] + self.K_d * fr[0] + self.K_f * fr[2],
-             self.K_p * lead[1] + self.K_d * fr[1] + self.K_f * fr[3])
-        if c.switch == "sgn":
-            sw = (np.sign(S[0]), np.sign(S[1]))
-        else:
-            sw = (np.clip(S[0] / self.phi, -1.0, 1.0), np.clip(S[1] / self.phi, -1.0, 1.0))
+        sw = switching(np.array(lead), fr, self._sw_gains, c.switch == "sgn")
         lw = self._op_law.update(np.concatenate([de[0], de[1], sw[0], sw[1]])).reshape(4, -1)
         if c.surface == "position":
-            pterm = (lw[0], lw[1])  # D^-lam de
+            pterm = lw[:2]  # D^-lam de
         else:
-            pt = self._op_p.update(np.concatenate([de[0], de[1]])).reshape(2, -1)
-            pterm = (pt[0], pt[1])  # D^(1-lam) de
-        e3 = (-self._kp * pterm[0] - self._kd * dde[0] - self._ks * lw[2],
-              -self._kp * pterm[1] - self._kd * dde[1] - self._ks * lw[3])
-        j1, j2 = jm[0] + e3[0], jm[1] + e3[1]
-        M11, M12, M22 = mass_matrix(xs[1], self.c_hat, np)
-        dM11, dM12, _ = mass_matrix_rate(xs[1], xs[3], self.c_hat, np)
-        dh = bias_torque_rate(xs[1], xs[2], xs[3], a_s[0], a_s[1], self.c_hat, np)
-        dT1 = M11 * j1 + M12 * j2 + dM11 * a_s[0] + dM12 * a_s[1] + dh[0]
-        dT2 = M12 * j1 + M22 * j2 + dM12 * a_s[0] + dh[1]
-        self._T = (self._T[0] + h * dT1, self._T[1] + h * dT2)
+            pterm = self._op_p.update(np.concatenate([de[0], de[1]])).reshape(2, -1)
+        terms = np.concatenate([pterm, np.array(dde), lw[2:]])
+        T = torque_rate_step(np.array(self._T), np.array(xs), np.array(a_s), terms,
+                             self._law_gains, float(jm[0]), float(jm[1]), h, self._c_hat)
+        self._T = (T[0], T[1])
         return self._T
 
     def _predicted(self, k, xs, a_s, effort, xm, am, jm):
         """Predicted slave and master states for the members with a horizon > 0."""
         xs_p, a_p = self._predict_slave(k, xs, a_s, effort)
-        L = self.d * self.h
+        # one horizon for the whole batch (the common case): the master's prediction on floats
+        L = self.d * self.h if self._L is None else self._L
         xm_p, am_p = taylor_ahead(xm, am, jm, L)
         on = self.d > 0
         if on.all():
@@ -193,50 +185,13 @@ class BatchedFDSMC:
 
     def _predict_slave(self, k, xs, a_s, effort):
         """:meth:`FDSMCController._predict_slave` per member, over its own horizon."""
-        ch = self.c_hat
-        a_hat = acceleration(xs[1], xs[2], xs[3], effort[0], effort[1], ch, np)
-        r1, r2 = a_s[0] - a_hat[0], a_s[1] - a_hat[1]
-        M11, M12, M22 = mass_matrix(xs[1], ch, np)
-        o1, o2 = M11 * r1 + M12 * r2, M12 * r1 + M22 * r2
-        if self.cfg.compensation == "predictor-open":
-            o1 = o2 = 0.0
-        if self._arrival is not None:
-            return self._integrate(self._arrival.torques(self._hist, k, effort), xs, o1, o2)
-        h, d, depth = self.h, self.d, self._depth
-        uniform = bool((d == d[0]).all())
-        q1, q2, v1, v2 = xs
-        for i in range(int(d.max())):  # flight item i: the command of sample k - d + i
-            if uniform:
-                u = self._hist[(k - int(d[0]) + i) % depth]
-                u0, u1 = u[0], u[1]
-            else:
-                u = self._hist[(k - d + i) % depth, :, self._cols]
-                u0, u1 = u[:, 0], u[:, 1]
-            q1, q2, v1, v2 = _euler(q1, q2, v1, v2, u0 + o1, u1 + o2, None if uniform else i < d,
-                                    h, ch)
-        last = self._hist[(k - 1) % depth]  # flight[-1] = the previous output = self._out
-        a = acceleration(q2, v1, v2, last[0], last[1], ch, np)
-        return (q1, q2, v1, v2), a
-
-    def _integrate(self, E, xs, o1, o2):
-        """:meth:`_predict_slave` over given torques ``E`` (H, 2, B) of each horizon."""
-        ch, h, d = self.c_hat, self.h, self.d
-        uniform = bool((d == d[0]).all())
-        q1, q2, v1, v2 = xs
-        for i in range(int(d.max())):
-            q1, q2, v1, v2 = _euler(q1, q2, v1, v2, E[i, 0] + o1, E[i, 1] + o2,
-                                    None if uniform else i < d, h, ch)
-        last = E[np.maximum(d - 1, 0), :, self._cols]  # the torque at the horizon's end
-        a = acceleration(q2, v1, v2, last[:, 0], last[:, 1], ch, np)
-        return (q1, q2, v1, v2), a
-
-
-def _euler(q1, q2, v1, v2, tau1, tau2, go, h, ch):
-    """One semi-implicit Euler period of the nominal model under torques ``tau``; members
-    where ``go`` is False (past their own horizon) keep their state (``go=None``: all move)."""
-    b1, b2 = acceleration(q2, v1, v2, tau1, tau2, ch, np)
-    n1, n2 = v1 + h * b1, v2 + h * b2
-    p1, p2 = q1 + h * n1, q2 + h * n2
-    if go is None:
-        return p1, p2, n1, n2
-    return np.where(go, p1, q1), np.where(go, p2, q2), np.where(go, n1, v1), np.where(go, n2, v2)
+        x, a, u = np.array(xs), np.array(a_s), np.array(effort)
+        closed = self.cfg.compensation != "predictor-open"
+        if self._arrival is not None:  # the expected torques of each horizon, from row 0
+            E = self._arrival.torques(self._hist, k, effort)
+            p = flight_ahead(x, a, u, closed, E, np.zeros(self.B, dtype=np.int64), self.d,
+                             self.h, self._c_hat)
+        else:  # flight item i: the command of sample k - d + i (the last: the previous output)
+            p = flight_ahead(x, a, u, closed, self._hist, k - self.d, self.d, self.h,
+                             self._c_hat)
+        return (p[0], p[1], p[2], p[3]), (p[4], p[5])
