@@ -133,8 +133,14 @@ def test_link_cut_stalls_and_resumes(tmp_path, domain_id):
             time.sleep(0.01)
         return k
 
+    def stepping() -> bool:
+        assert a.poll() is None and b.poll() is None, "a part ended before the cut"
+        return _progress(dir_a) > 500 and _progress(dir_b) > 500
+
     dir_a, dir_b = tmp_path / "a", tmp_path / "b"
-    common = ("--duration", "10", "--domain-id", str(domain_id), "--no-bag",
+    # 30 s of sim time: at RTF ~4 a 10 s run was over (2.9 s) before part b's probe had
+    # discovered /clock (~2.5 s after its start), so the cut never came mid-run (CI)
+    common = ("--duration", "30", "--domain-id", str(domain_id), "--no-bag",
               "--discovery", "subnet")
     with TestHosts() as hosts:
         a = _start(hosts, 0, *common, "--only", PART_A, "--log-dir", str(dir_a))
@@ -142,8 +148,7 @@ def test_link_cut_stalls_and_resumes(tmp_path, domain_id):
         try:
             # both hosts' progress: part b's comes from its probe, whose /clock subscription
             # can be discovered well after the nodes' (a cut before that left b without any)
-            _wait_for(lambda: _progress(dir_a) > 500 and _progress(dir_b) > 500, 60,
-                      "the split graph to step on both hosts")
+            _wait_for(stepping, 60, "the split graph to step on both hosts")
             hosts.link(False)
             time.sleep(0.5)  # let the progress files catch up with the stall
             stalled = progress(dir_a), progress(dir_b)
@@ -154,8 +159,8 @@ def test_link_cut_stalls_and_resumes(tmp_path, domain_id):
             (rc_a, _, err_a), (rc_b, _, err_b) = _finish(a, b)
     assert rc_a == 0, err_a
     assert rc_b == 0, err_b
-    assert 500 < stalled[0] < 10_000 and 500 < stalled[1] < 10_000  # mid-run, on both
-    _assert_equals_reference(10.0, dir_a, dir_b)
+    assert 500 < stalled[0] < 30_000 and 500 < stalled[1] < 30_000  # mid-run, on both
+    _assert_equals_reference(30.0, dir_a, dir_b)
 
 
 @needs_netns
