@@ -24,7 +24,8 @@ import math
 import numba
 import numpy as np
 
-_jit = numba.njit(cache=True, nogil=True)
+#: IEEE division (x / 0 -> inf or NaN, as numpy), not Python's ZeroDivisionError.
+_jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 
 
 @_jit
@@ -90,9 +91,8 @@ def rk4_batch(x: np.ndarray, tau1: np.ndarray, tau2: np.ndarray, coeffs: np.ndar
 
 
 @_jit
-def flight_ahead(x: np.ndarray, a_s: np.ndarray, effort: np.ndarray, closed: bool,
-                 torques: np.ndarray, start: np.ndarray, d: np.ndarray, h: float,
-                 coeffs: np.ndarray) -> np.ndarray:
+def flight_ahead(meas: np.ndarray, closed: bool, torques: np.ndarray, start: np.ndarray,
+                 d: np.ndarray, h: float, coeffs: np.ndarray) -> np.ndarray:
     """The FDSMC predictor's flight (``FDSMCController._predict_slave``) for B members.
 
     Member ``b`` first takes the acceleration residual ``a_s - a_hat`` (``a_hat``: the model's
@@ -103,12 +103,10 @@ def flight_ahead(x: np.ndarray, a_s: np.ndarray, effort: np.ndarray, closed: boo
 
     Parameters
     ----------
-    x : ndarray, shape (4, B)
-        The measured states the flight starts from (rad, rad/s).
-    a_s : ndarray, shape (2, B)
-        The slaves' measured accelerations (rad/s^2).
-    effort : ndarray, shape (2, B)
-        The torques applied at the measurement (N*m).
+    meas : ndarray, shape (8, B)
+        Per member the measured state the flight starts from ``(theta1, theta2, dtheta1,
+        dtheta2)`` (rad, rad/s), the measured acceleration ``a_s`` (rad/s^2, rows 4-5) and the
+        torque applied at the measurement, ``effort`` (N*m, rows 6-7).
     closed : bool
         Use the offset (``compensation`` 'predictor'; False: 'predictor-open').
     torques : ndarray, shape (R, 2, B)
@@ -127,15 +125,15 @@ def flight_ahead(x: np.ndarray, a_s: np.ndarray, effort: np.ndarray, closed: boo
     ndarray, shape (6, B)
         The predicted ``(theta1, theta2, dtheta1, dtheta2, ddtheta1, ddtheta2)``.
     """
-    R, B = torques.shape[0], x.shape[1]
+    R, B = torques.shape[0], meas.shape[1]
     J1, J2, beta, D1, D2 = coeffs[0], coeffs[1], coeffs[2], coeffs[3], coeffs[4]
     out = np.empty((6, B))
-    q1, q2, v1, v2 = x[0].copy(), x[1].copy(), x[2].copy(), x[3].copy()
+    q1, q2, v1, v2 = meas[0].copy(), meas[1].copy(), meas[2].copy(), meas[3].copy()
     o1, o2 = np.zeros(B), np.zeros(B)
     for b in range(B):
         if closed:
-            h1, h2 = _acc(q2[b], v1[b], v2[b], effort[0, b], effort[1, b], J1, J2, beta, D1, D2)
-            r1, r2 = a_s[0, b] - h1, a_s[1, b] - h2
+            h1, h2 = _acc(q2[b], v1[b], v2[b], meas[6, b], meas[7, b], J1, J2, beta, D1, D2)
+            r1, r2 = meas[4, b] - h1, meas[5, b] - h2
             c = math.cos(q2[b])
             M11, M12 = J1 + J2 + 2.0 * beta * c, J2 + beta * c
             o1[b], o2[b] = M11 * r1 + M12 * r2, M12 * r1 + J2 * r2

@@ -73,7 +73,8 @@ def test_flight_ahead_equals_scalar_predictor_bit_for_bit():
     tq = rng.normal(size=(R, 2, B))
     d, start = rng.integers(0, R, size=B), rng.integers(-20, 40, size=B)
     for closed in (True, False):
-        out = flight_ahead(x, a, u, closed, tq, start, d, H, np.array(NOMINAL.coeffs))
+        out = flight_ahead(np.concatenate([x, a, u]), closed, tq, start, d, H,
+                           np.array(NOMINAL.coeffs))
         ref = _flight_reference(x, a, u, closed, tq, start, d, NOMINAL.coeffs)
         assert np.array_equal(out, ref), (closed, np.abs(out - ref).max())
 

@@ -185,13 +185,12 @@ class BatchedFDSMC:
 
     def _predict_slave(self, k, xs, a_s, effort):
         """:meth:`FDSMCController._predict_slave` per member, over its own horizon."""
-        x, a, u = np.array(xs), np.array(a_s), np.array(effort)
+        meas = np.array([*xs, *a_s, *effort])
         closed = self.cfg.compensation != "predictor-open"
         if self._arrival is not None:  # the expected torques of each horizon, from row 0
             E = self._arrival.torques(self._hist, k, effort)
-            p = flight_ahead(x, a, u, closed, E, np.zeros(self.B, dtype=np.int64), self.d,
-                             self.h, self._c_hat)
-        else:  # flight item i: the command of sample k - d + i (the last: the previous output)
-            p = flight_ahead(x, a, u, closed, self._hist, k - self.d, self.d, self.h,
+            p = flight_ahead(meas, closed, E, np.zeros(self.B, dtype=np.int64), self.d, self.h,
                              self._c_hat)
+        else:  # flight item i: the command of sample k - d + i (the last: the previous output)
+            p = flight_ahead(meas, closed, self._hist, k - self.d, self.d, self.h, self._c_hat)
         return (p[0], p[1], p[2], p[3]), (p[4], p[5])
