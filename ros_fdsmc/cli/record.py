@@ -81,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag()
     saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = None
+    node = executor = None
     try:
         node = GraphRecorder(args.bag, args.topics or None, force=args.force,
                              compression=args.compression)
@@ -97,6 +97,8 @@ def run(args: argparse.Namespace) -> int:
             executor.spin_until_future_complete(never, timeout_sec=left)
         node.publish_progress()
     finally:
+        if executor is not None:  # off the node first, as run_node does (no event in flight
+            executor.shutdown()   # holds an entity that destroy_node then waits for)
         if node is not None:
             node.destroy_node()  # closes the bag
         rclpy.try_shutdown()

@@ -1,7 +1,7 @@
 """Batched master-slave closed loop: B slaves, each with its own parameters, dead time or
 uncertain delay (:mod:`ros_fdsmc.sim.batch_delay`: the loop's newest-arrival rule over the
 member's seeded delays and losses), controller gains and measurement noise, stepped at once in
-numpy.
+numpy (the slaves' RK4 in a compiled kernel, :func:`ros_fdsmc.core.kernels.rk4_batch`).
 
 The order of operations is :func:`ros_fdsmc.sim.reference.simulate`'s (sample, command, delay
 line, RK4 over the held torque). The master does not depend on the slaves, so it runs once, on

@@ -44,8 +44,16 @@ def start_record(args: list[str], dom: int) -> subprocess.Popen:
 
 
 def stop_record(proc: subprocess.Popen, sig: int = signal.SIGINT) -> str:
+    """Signal the recorder and return its stderr; a recorder still running 30 s later fails
+    the test with its Python stacks (SIGABRT: the EventsExecutor enables faulthandler)."""
     proc.send_signal(sig)
-    _out, err = proc.communicate(timeout=30)
+    try:
+        _out, err = proc.communicate(timeout=30)
+    except subprocess.TimeoutExpired:
+        proc.send_signal(signal.SIGABRT)
+        _out, err = proc.communicate(timeout=30)
+        raise AssertionError(f"record did not stop within 30 s of signal {sig}; its stacks "
+                             f"at SIGABRT:\n{err[-6000:]}") from None
     return err
 
 

@@ -9,7 +9,10 @@ over ``4 B`` channels (layout ``[de1, de2, dde1|sw1, dde2|sw2]`` by rows of B). 
 change the code path (``surface``, ``switch``, ``slave_accel``, ``compensation``, ``integer``,
 ``activation_time``) are shared by the batch; ``method`` must be ``'fast'``. A member told delay
 bounds ``d_min < d_max`` predicts over the expected torques of the newest-arrival rule, as the
-loop controller does (:mod:`ros_fdsmc.control.batch.arrival`).
+loop controller does (:mod:`ros_fdsmc.control.batch.arrival`). The predictor's flight, the
+switching function and the torque rate run member by member in compiled kernels
+(:mod:`ros_fdsmc.core.kernels`, bit for bit the scalar formulas); the fractional operators and
+the master's Taylor prediction stay numpy.
 
 The loop controller's guards for non-finite input (hold the last output) are not reproduced: the
 batched simulator freezes a member as soon as its error is non-finite or above the divergence
@@ -78,9 +81,9 @@ class BatchedFDSMC:
         self.cfg, self.h, self.ref, self.pd = first, h, reference, pd
         self.B = B = len(configs)
         g = {n: np.array([getattr(c, n) for c in configs], dtype=float) for n in GAINS}
-        self.K_p, self.K_d, self.K_f, self.phi = g["K_p"], g["K_d"], g["K_f"], g["phi"]
-        self._kp, self._kd, self._ks = g["K_p"] / g["K_f"], g["K_d"] / g["K_f"], g["K_s"] / g["K_f"]
-        self._law_gains = np.array([self._kp, self._kd, self._ks])
+        # the kernels' gain tables: (K_p, K_d, K_s) / K_f for the law, (K_p, K_d, K_f, phi)
+        # for the switching function
+        self._law_gains = np.array([g["K_p"], g["K_d"], g["K_s"]]) / g["K_f"]
         self._sw_gains = np.array([g["K_p"], g["K_d"], g["K_f"], g["phi"]])
         self.c_hat, self.c_m = model.coeffs, master_model.coeffs
         self._c_hat = np.array(self.c_hat)
@@ -95,7 +98,6 @@ class BatchedFDSMC:
         self._depth = max(int(self.d.max()), max(p[1] for p in plans)) + 1
         self._L = float(self.d[0] * h) if (self.d == self.d[0]).all() else None
         self._hist = np.zeros((self._depth, 2, B))  # the commands in flight, by k % depth
-        self._cols = np.arange(B)
         lam = g["lam"]
         if first.integer:
             if first.surface != "position":
