@@ -44,3 +44,25 @@ def test_part_without_nodes_still_waits_for_its_peers(tmp_path):
         assert time.monotonic() - t0 >= 1.0
     finally:
         stop(procs)
+
+
+def test_part_rtf_from_the_probe_span_scaled_to_the_run(tmp_path):
+    """A part without the clock times its run from the probe's /clock span: a probe that
+    discovered /clock at t = 0.5 s of a 2 s run and saw 1.5 s of sim time in 0.5 s of wall
+    time gives RTF 3 (not 4); one that saw a single /clock gives an unknown RTF (NaN), never a
+    division by zero (seen in a fresh-clone run)."""
+    import json
+    import math
+
+    from ros_fdsmc.launch.records import collect
+
+    sc = GraphOptions(duration=2.0).build_scenario()
+    status = tmp_path / "peers.json"
+    status.write_text(json.dumps({"found": True, "wall_first": 10.0, "wall_last": 10.5,
+                                  "ns_first": 500_000_000, "ns_last": 2_000_000_000}))
+    assert collect(sc, tmp_path, [], 0).rtf == pytest.approx(3.0, rel=1e-12)
+    status.write_text(json.dumps({"found": True, "wall_first": 10.0, "wall_last": 10.0,
+                                  "ns_first": 2_000_000_000, "ns_last": 2_000_000_000}))
+    assert math.isnan(collect(sc, tmp_path, [], 0).rtf)
+    status.write_text(json.dumps({"found": True, "wall_first": None, "wall_last": None}))
+    assert math.isnan(collect(sc, tmp_path, [], 0).rtf)

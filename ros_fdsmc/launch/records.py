@@ -54,8 +54,9 @@ class GraphRun:
 
     @property
     def rtf(self) -> float:
-        """Real-time factor: sim seconds per wall second over the stepping phase."""
-        return self.duration / self.step_wall_s
+        """Real-time factor: sim seconds per wall second over the stepping phase (NaN when
+        the stepping phase was not timed: a split part's probe saw at most one ``/clock``)."""
+        return self.duration / self.step_wall_s if self.step_wall_s > 0 else float("nan")
 
 
 def read_records(workdir: str | Path, names: list[str]) -> dict[str, dict[str, np.ndarray]]:
@@ -88,6 +89,9 @@ def collect(sc: Scenario, workdir: Path, names: list[str], domain_id: int) -> Gr
         st = read_status(workdir / "peers.json", {})
         first, last = st.get("wall_first"), st.get("wall_last")  # None: /clock never seen
         wall = np.nan if first is None or last is None else float(last) - float(first)
+        # the probe may discover /clock late: scale its wall span to the whole run
+        seen_s = (st.get("ns_last", 0) - st.get("ns_first", 0)) * 1e-9
+        wall = wall * float(sc.duration) / seen_s if seen_s > 0 else np.nan
     whole = all(spec.name in records for spec in nodes_for(sc))
     return GraphRun(result=assemble(sc, records) if whole else None, step_wall_s=wall,
                     messages=messages, domain_id=domain_id, rejected=rejected,

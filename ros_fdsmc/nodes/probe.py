@@ -4,7 +4,8 @@ An rclpy node (hidden name ``_fdsmc_peers_<pid>``) that lists the graph's node n
 0.1 s and rewrites ``--status`` (JSON: ``found``, ``missing``) until every name of ``--peers``
 is there. Without ``--progress`` it then exits 0. With it (a part without the clock node) it
 follows ``/clock`` and writes the newest sample index to ``--progress`` like the clock node
-does, plus the wall times of ``t_0`` and the last stamp to the status, and exits 0 once
+does, plus the wall times and stamps (``wall_first``/``ns_first``, ``wall_last``/``ns_last``)
+of the first ``/clock`` it saw and of the newest to the status, and exits 0 once
 ``/clock`` reaches ``--last-ns``: the clock's part ends the run.
 """
 
@@ -54,8 +55,8 @@ class PeerWatch:
         now = time.perf_counter()
         self.newest_ns = ns
         if self.state["wall_first"] is None:
-            self.state["wall_first"] = now
-        self.state["wall_last"] = now
+            self.state["wall_first"], self.state["ns_first"] = now, ns
+        self.state["wall_last"], self.state["ns_last"] = now, ns
         if now - self._written > PROGRESS_EVERY or ns >= self.a.last_ns:
             self._written = now
             write_status(self.a.progress, ns // self.a.h_ns)
