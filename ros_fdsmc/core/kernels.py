@@ -91,22 +91,53 @@ def rk4_batch(x: np.ndarray, tau1: np.ndarray, tau2: np.ndarray, coeffs: np.ndar
 
 
 @_jit
-def flight_ahead(meas: np.ndarray, closed: bool, torques: np.ndarray, start: np.ndarray,
-                 d: np.ndarray, h: float, coeffs: np.ndarray) -> np.ndarray:
-    """The FDSMC predictor's flight (``FDSMCController._predict_slave``) for B members.
-
-    Member ``b`` first takes the acceleration residual ``a_s - a_hat`` (``a_hat``: the model's
-    acceleration under ``effort``) as a torque offset ``o = M r`` (zero unless ``closed``),
-    then runs ``d[b]`` semi-implicit Euler periods of the model under the torques of rows
-    ``(start[b] + i) % R`` of ``torques`` plus ``o``, and takes the acceleration under row
-    ``(start[b] + d[b] - 1) % R`` (the horizon's last torque, without the offset).
+def model_acceleration(s: np.ndarray, coeffs: np.ndarray) -> np.ndarray:
+    """The model's joint accelerations at B samples (``acceleration`` of
+    :mod:`ros_fdsmc.core.robot` member by member).
 
     Parameters
     ----------
-    meas : ndarray, shape (8, B)
-        Per member the measured state the flight starts from ``(theta1, theta2, dtheta1,
-        dtheta2)`` (rad, rad/s), the measured acceleration ``a_s`` (rad/s^2, rows 4-5) and the
-        torque applied at the measurement, ``effort`` (N*m, rows 6-7).
+    s : ndarray, shape (6, B)
+        ``(theta1, theta2, dtheta1, dtheta2, tau1, tau2)`` per member (rad, rad/s, N*m).
+    coeffs : ndarray, shape (5,)
+        ``(J1, J2, beta, D1, D2)``.
+
+    Returns
+    -------
+    ndarray, shape (2, B)
+        rad/s^2.
+    """
+    B = s.shape[1]
+    J1, J2, beta, D1, D2 = coeffs[0], coeffs[1], coeffs[2], coeffs[3], coeffs[4]
+    out = np.empty((2, B))
+    for b in range(B):
+        out[0, b], out[1, b] = _acc(s[1, b], s[2, b], s[3, b], s[4, b], s[5, b], J1, J2, beta,
+                                    D1, D2)
+    return out
+
+
+@_jit
+def flight_ahead(x: np.ndarray, a: np.ndarray, u: np.ndarray, closed: bool,
+                 torques: np.ndarray, start: np.ndarray, d: np.ndarray, h: float,
+                 coeffs: np.ndarray) -> np.ndarray:
+    """The FDSMC predictor's flight (``FDSMCController._predict_slave``) for B members.
+
+    Member ``b`` first takes the acceleration residual ``a - a_hat`` (``a_hat``: the model's
+    acceleration under ``u``) as a torque offset ``o = M r`` (zero unless ``closed``),
+    then runs ``d[b]`` semi-implicit Euler periods of the model under the torques of rows
+    ``(start[b] + i) % R`` of ``torques`` plus ``o``, and takes the acceleration under row
+    ``(start[b] + d[b] - 1) % R`` (the horizon's last torque, without the offset). A member
+    with ``d[b] = 0`` keeps its measurement ``(x, a)``.
+
+    Parameters
+    ----------
+    x : ndarray, shape (>= 4, B)
+        Rows 0-3: the measured state the flight starts from ``(theta1, theta2, dtheta1,
+        dtheta2)`` (rad, rad/s).
+    a : ndarray, shape (2, B)
+        The measured acceleration (rad/s^2).
+    u : ndarray, shape (2, B)
+        The torque applied at the measurement, ``effort`` (N*m).
     closed : bool
         Use the offset (``compensation`` 'predictor'; False: 'predictor-open').
     torques : ndarray, shape (R, 2, B)
@@ -125,15 +156,15 @@ def flight_ahead(meas: np.ndarray, closed: bool, torques: np.ndarray, start: np.
     ndarray, shape (6, B)
         The predicted ``(theta1, theta2, dtheta1, dtheta2, ddtheta1, ddtheta2)``.
     """
-    R, B = torques.shape[0], meas.shape[1]
+    R, B = torques.shape[0], x.shape[1]
     J1, J2, beta, D1, D2 = coeffs[0], coeffs[1], coeffs[2], coeffs[3], coeffs[4]
     out = np.empty((6, B))
-    q1, q2, v1, v2 = meas[0].copy(), meas[1].copy(), meas[2].copy(), meas[3].copy()
+    q1, q2, v1, v2 = x[0].copy(), x[1].copy(), x[2].copy(), x[3].copy()
     o1, o2 = np.zeros(B), np.zeros(B)
     for b in range(B):
-        if closed:
-            h1, h2 = _acc(q2[b], v1[b], v2[b], meas[6, b], meas[7, b], J1, J2, beta, D1, D2)
-            r1, r2 = meas[4, b] - h1, meas[5, b] - h2
+        if closed and d[b] > 0:
+            h1, h2 = _acc(q2[b], v1[b], v2[b], u[0, b], u[1, b], J1, J2, beta, D1, D2)
+            r1, r2 = a[0, b] - h1, a[1, b] - h2
             c = math.cos(q2[b])
             M11, M12 = J1 + J2 + 2.0 * beta * c, J2 + beta * c
             o1[b], o2[b] = M11 * r1 + M12 * r2, M12 * r1 + J2 * r2
@@ -150,18 +181,49 @@ def flight_ahead(meas: np.ndarray, closed: bool, torques: np.ndarray, start: np.
                 v1[b], v2[b] = v1[b] + h * b1, v2[b] + h * b2
                 q1[b], q2[b] = q1[b] + h * v1[b], q2[b] + h * v2[b]
     for b in range(B):
-        r = (start[b] + d[b] - 1) % R
-        a1, a2 = _acc(q2[b], v1[b], v2[b], torques[r, 0, b], torques[r, 1, b], J1, J2, beta,
-                      D1, D2)
+        if d[b] > 0:
+            r = (start[b] + d[b] - 1) % R
+            a1, a2 = _acc(q2[b], v1[b], v2[b], torques[r, 0, b], torques[r, 1, b], J1, J2,
+                          beta, D1, D2)
+        else:
+            a1, a2 = a[0, b], a[1, b]
         out[0, b], out[1, b], out[2, b], out[3, b] = q1[b], q2[b], v1[b], v2[b]
         out[4, b], out[5, b] = a1, a2
     return out
 
 
 @_jit
-def torque_rate_step(T: np.ndarray, x: np.ndarray, a: np.ndarray, terms: np.ndarray,
-                     gains: np.ndarray, jm1: float, jm2: float, h: float, coeffs: np.ndarray
-                     ) -> np.ndarray:
+def tracking_errors(x: np.ndarray, m: np.ndarray, position: bool, errors: np.ndarray,
+                    lead: np.ndarray) -> None:
+    """The FDSMC's errors of B members against the master (``FDSMCController._law``).
+
+    Parameters
+    ----------
+    x : ndarray, shape (6, B)
+        Slave ``(theta1, theta2, dtheta1, dtheta2, ddtheta1, ddtheta2)``.
+    m : ndarray, shape (6, B) or (6, 1)
+        The master's, per member or shared by the batch.
+    position : bool
+        The surface leads with the position error ``e`` (True) or with ``de`` (False).
+    errors : ndarray, shape (4, B)
+        Filled with ``(de1, de2, dde1, dde2)``: the input of the surface's operator.
+    lead : ndarray, shape (2, B)
+        Filled with the surface's leading term ``e`` or ``de``.
+    """
+    B, shared = x.shape[1], m.shape[1] == 1
+    for b in range(B):
+        c = 0 if shared else b
+        for j in range(2):
+            de = x[2 + j, b] - m[2 + j, c]
+            errors[j, b] = de
+            errors[2 + j, b] = x[4 + j, b] - m[4 + j, c]
+            lead[j, b] = x[j, b] - m[j, c] if position else de
+
+
+@_jit
+def torque_rate_step(T: np.ndarray, x: np.ndarray, a: np.ndarray, P: np.ndarray,
+                     dde: np.ndarray, W: np.ndarray, gains: np.ndarray, jm1: float, jm2: float,
+                     h: float, coeffs: np.ndarray) -> np.ndarray:
     """The FDSMC's dynamic law after its fractional terms: ``T + h dT/dt`` with
     ``dT/dt = M (jm + e3) + dM/dt a + dh/dt`` (``FDSMCController._law``, same order).
 
@@ -173,10 +235,10 @@ def torque_rate_step(T: np.ndarray, x: np.ndarray, a: np.ndarray, terms: np.ndar
         The (predicted) slave states (rad, rad/s).
     a : ndarray, shape (2, B)
         Their accelerations (rad/s^2).
-    terms : ndarray, shape (6, B)
-        The law's terms per link: ``(P1, P2, dde1, dde2, W1, W2)`` with ``P`` the position
-        term (``D^-lam de`` or ``D^(1-lam) de``), ``dde`` the acceleration error and ``W`` the
-        fractional integral of the switching function.
+    P, dde, W : ndarray, shape (2, B)
+        The law's terms per link: the position term ``P`` (``D^-lam de`` or ``D^(1-lam) de``),
+        the acceleration error ``dde`` and the fractional integral ``W`` of the switching
+        function (any strides).
     gains : ndarray, shape (3, B)
         ``(K_p, K_d, K_s) / K_f`` per member; the jerk correction is
         ``e3 = -kp P - kd dde - ks W`` (rad/s^3).
@@ -197,8 +259,8 @@ def torque_rate_step(T: np.ndarray, x: np.ndarray, a: np.ndarray, terms: np.ndar
     for b in range(B):
         th2, dth1, dth2, dd1, dd2 = x[1, b], x[2, b], x[3, b], a[0, b], a[1, b]
         kp, kd, ks = gains[0, b], gains[1, b], gains[2, b]
-        e31 = -kp * terms[0, b] - kd * terms[2, b] - ks * terms[4, b]
-        e32 = -kp * terms[1, b] - kd * terms[3, b] - ks * terms[5, b]
+        e31 = -kp * P[0, b] - kd * dde[0, b] - ks * W[0, b]
+        e32 = -kp * P[1, b] - kd * dde[1, b] - ks * W[1, b]
         j1, j2 = jm1 + e31, jm2 + e32
         c = math.cos(th2)
         s = math.sin(th2)
@@ -216,7 +278,8 @@ def torque_rate_step(T: np.ndarray, x: np.ndarray, a: np.ndarray, terms: np.ndar
 
 
 @_jit
-def switching(lead: np.ndarray, fr: np.ndarray, gains: np.ndarray, sgn: bool) -> np.ndarray:
+def switching(lead: np.ndarray, fr: np.ndarray, gains: np.ndarray, sgn: bool,
+              out: np.ndarray) -> None:
     """The FDSMC's switching function of its surface ``S = K_p lead + K_d fr_v + K_f fr_a``
     (``FDSMCController._law``): ``sign(S)`` or ``sat(S / phi)``.
 
@@ -230,13 +293,10 @@ def switching(lead: np.ndarray, fr: np.ndarray, gains: np.ndarray, sgn: bool) ->
         ``(K_p, K_d, K_f, phi)`` per member.
     sgn : bool
         ``sign`` (True) or the saturation of boundary layer ``phi`` (False).
-
-    Returns
-    -------
-    ndarray, shape (2, B)
+    out : ndarray, shape (2, B)
+        Filled with the switching function (any strides).
     """
     B = lead.shape[1]
-    out = np.empty((2, B))
     for j in range(2):
         for b in range(B):
             S = gains[0, b] * lead[j, b] + gains[1, b] * fr[j, b] + gains[2, b] * fr[j + 2, b]
@@ -245,4 +305,98 @@ def switching(lead: np.ndarray, fr: np.ndarray, gains: np.ndarray, sgn: bool) ->
             else:
                 v = S / gains[3, b]
                 out[j, b] = 1.0 if v > 1.0 else (-1.0 if v < -1.0 else v)
-    return out
+
+
+@_jit
+def freeze_and_score(x: np.ndarray, effort: np.ndarray, xm1: float, xm2: float,
+                     alive: np.ndarray, diverged_at: np.ndarray, t: float, limit: float,
+                     sq: np.ndarray, windows: np.ndarray) -> None:
+    """The batched loop's bookkeeping at a sample (:mod:`ros_fdsmc.sim.batch_loop`): divergence,
+    freezing, squared tracking errors.
+
+    A live member whose tracking error is non-finite or above ``limit`` on either link
+    diverges at ``t``. Every diverged member is frozen: its state and effort are set to zero
+    (and its error to zero). The squared errors of every member are added to the windows
+    that contain the sample.
+
+    Parameters
+    ----------
+    x : ndarray, shape (4, B)
+        The slaves' states (rad, rad/s); modified in place.
+    effort : ndarray, shape (2, B)
+        The torques applied over the last period (N*m); modified in place.
+    xm1, xm2 : float
+        The master's joint angles (rad).
+    alive : ndarray of bool, shape (B,)
+        Modified in place.
+    diverged_at : ndarray, shape (B,)
+        Time of divergence (s), set here.
+    t : float
+        Time of the sample (s).
+    limit : float
+        Divergence threshold (rad).
+    sq : ndarray, shape (W, 2, B)
+        Sums of squared errors per window and link (rad^2); added to.
+    windows : ndarray of bool, shape (W,)
+        Whether the sample is in each window.
+    """
+    B = x.shape[1]
+    for b in range(B):
+        e1, e2 = x[0, b] - xm1, x[1, b] - xm2
+        if alive[b] and not (abs(e1) <= limit and abs(e2) <= limit):
+            diverged_at[b] = t
+            alive[b] = False
+        if not alive[b]:
+            x[0, b] = x[1, b] = x[2, b] = x[3, b] = 0.0
+            effort[0, b] = effort[1, b] = 0.0
+            e1 = e2 = 0.0
+        for w in range(windows.size):
+            if windows[w]:
+                sq[w, 0, b] += e1 * e1
+                sq[w, 1, b] += e2 * e2
+
+
+@_jit
+def delay_apply(k: int, u: np.ndarray, alive: np.ndarray, ring: np.ndarray, d: np.ndarray,
+                ucol: np.ndarray, table_row: np.ndarray, applied: np.ndarray, tv: np.ndarray,
+                accumulate: bool) -> None:
+    """The slaves' delay lines at sample ``k``
+    (:class:`ros_fdsmc.sim.batch_delay.BatchedSlaveLine`): store the commands, take the
+    applied torques, add their total variation.
+
+    Parameters
+    ----------
+    k : int
+        Sample index.
+    u : ndarray, shape (2, B)
+        The commands of sample ``k`` (N*m); a diverged member's are stored as zero.
+    alive : ndarray of bool, shape (B,)
+    ring : ndarray, shape (R, 2, B)
+        The commands, slot ``j % R`` = command of sample ``j``; modified in place.
+    d : ndarray of int64, shape (B,)
+        Fixed dead time per member (periods).
+    ucol : ndarray of int64, shape (B,)
+        Column of ``table_row`` for a member with an uncertain delay, -1 for a fixed one.
+    table_row : ndarray of int32, shape (U,)
+        The index of the command applied at ``k`` of each uncertain member (< 0: none yet).
+    applied : ndarray, shape (2, B)
+        In: the torques applied at ``k - 1``; out: those applied at ``k`` (zero before the
+        first arrival).
+    tv : ndarray, shape (B,)
+        Total variation of the applied torques (N*m), added to when ``accumulate``.
+    accumulate : bool
+    """
+    R, B = ring.shape[0], u.shape[1]
+    slot = k % R
+    for b in range(B):
+        live = alive[b]
+        ring[slot, 0, b] = u[0, b] if live else 0.0
+        ring[slot, 1, b] = u[1, b] if live else 0.0
+        j = k - d[b] if ucol[b] < 0 else np.int64(table_row[ucol[b]])
+        a1 = a2 = 0.0
+        if j >= 0:
+            r = j % R
+            a1, a2 = ring[r, 0, b], ring[r, 1, b]
+        if accumulate:
+            tv[b] += abs(a1 - applied[0, b]) + abs(a2 - applied[1, b])
+        applied[0, b], applied[1, b] = a1, a2

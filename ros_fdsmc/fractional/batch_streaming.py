@@ -9,10 +9,18 @@ as the scalar operator of that order, so channel ``c`` equals a scalar operator 
 ``q[c]`` up to rounding (≲ 1e-13 relative to max|output|, tests/atlas).
 
 The far field only reads samples at least ``n0`` steps old, so it is computed in blocks of
-``n0`` steps by three matrix products (state -> next ``n0`` outputs, the block's inputs ->
-outputs through the Toeplitz matrix of ``sum_i c_i x_i^m``, inputs -> state after the block)
-instead of ``n0`` one-pole updates of all ``J`` poles: the same sums in another order, at BLAS
-speed. The near field (``n0 + 1`` taps, including the newest sample) runs every step.
+``n0`` steps by matrix products (state -> next ``n0`` outputs, the block's inputs -> outputs
+through the Toeplitz matrix of ``sum_i c_i x_i^m``, inputs -> state after the block) instead of
+``n0`` one-pole updates of all ``J`` poles, at BLAS speed. The two ``n0 x J`` maps between the
+``J`` pole states and a block of ``n0`` samples are numerically of low rank (exponentials
+``x_i^j`` sampled on only ``n0`` points): each is applied through its singular value
+decomposition truncated at :data:`RANK_TOL` relative, after scaling every pole by the size its
+state can reach (``min(1 / s_i, max_history)`` for a bounded input), so the truncation is below
+the rounding of the products themselves. About 20 of ``J`` ≈ 150-220 singular values are kept:
+half the operations of the full products. The near field (``n0`` taps, including the newest
+sample) is split the same way: its taps on the samples before the current block join the block's
+Toeplitz product (one ``n0 x n0`` matrix, no extra cost), so each step sums only the samples of
+its own block so far (``n0 / 2`` on average).
 
 The whole part ``m = floor(q)`` must be the same for every channel (the FDSMC's ``lam`` and
 ``-lam`` each satisfy this for ``lam`` in (0, 1)).
@@ -21,6 +29,7 @@ The whole part ``m = floor(q)`` must be the same for every channel (the FDSMC's 
 from __future__ import annotations
 
 import numpy as np
+import scipy.linalg
 
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.fractional.schemes import check_dt, check_q, split_order
@@ -29,6 +38,20 @@ from ros_fdsmc.fractional.weights import gl_weights
 
 #: Column padding of the far field's matrix products.
 PAD = 16
+#: Singular values of the far field's block maps kept: those above this fraction of the largest
+#: (of the pole-scaled maps; see the module docstring). Below ~1e-16 they are rounding noise.
+RANK_TOL = 1e-17
+
+
+def _low_rank(a: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``a ≈ P @ Q`` with ``P`` (m, r), ``Q`` (r, n): the SVD of ``diag(left) a diag(right)``
+    truncated at :data:`RANK_TOL`, unscaled."""
+    # gesvd: the divide-and-conquer driver's small singular values have a noise floor near
+    # 1e-16 relative, above the truncation level
+    u, sv, vt = scipy.linalg.svd(left[:, None] * a * right[None, :], full_matrices=False,
+                                 lapack_driver="gesvd")
+    r = max(1, int((sv > RANK_TOL * sv[0]).sum()))
+    return (u[:, :r] * sv[:r]) / left[:, None], vt[:r] / right[None, :]
 
 
 class BatchedStreamingGL:
@@ -96,16 +119,28 @@ class BatchedStreamingGL:
             w = np.concatenate([[c.sum()], to_far[:-1].sum(axis=1)])  # sum_i c_i x_i^m
             lag = j[:, None] - j[None, :]
             toeplitz = np.where(lag >= 0, w[np.clip(lag, 0, None)], 0.0)  # (K, K)
+            # plus the near field's taps on the samples before the block (see _fractional):
+            # output j of the block takes w_(j + n0 - p) of old sample p > j
+            taps = np.where(lag < 0, near[np.clip(j[:, None] + n0 - j[None, :], 0, n0 - 1)], 0.0)
+            toeplitz = toeplitz + taps
             to_state = x[:, None] ** (n0 - 1 - j[None, :])  # (J, K)
+            reach = np.minimum(1.0 / soe.rate, float(max_history))  # a state's size
+            ones = np.ones(n0)
+            far_maps = _low_rank(to_far, ones, reach)  # (K, r) @ (r, J)
+            state_maps = _low_rank(to_state, 1.0 / reach, ones)  # (J, r) @ (r, K)
             width = self._width if len(values) == 1 else -(-len(cols) // PAD) * PAD
-            state = np.zeros((len(x), width))
-            self._groups.append((cols, to_far, toeplitz, to_state, x[:, None] ** n0, state))
+            J = len(x)
+            buf = {name: np.zeros(shape) for name, shape in (
+                ("state", (J, width)), ("state_in", (J, width)), ("far", (n0, width)),
+                ("near_in", (n0, width)), ("padded", (n0, width)),
+                ("rf", (far_maps[1].shape[0], width)), ("rs", (state_maps[1].shape[0], width)))}
+            self._groups.append((cols, far_maps, toeplitz, state_maps, x[:, None] ** n0, buf))
         self._shared = len(values) == 1
         if self._shared:
             self._near_vec = self._near[:, 0].copy()
         else:
             self._near_groups = [(cols, self._near[:, cols[0]].copy(),
-                                  np.zeros((n0 + 1, g[5].shape[1])))
+                                  np.zeros((n0 + 1, g[5]["state"].shape[1])))
                                  for cols, g in zip([g[0] for g in self._groups], self._groups,
                                                     strict=True)]
 
@@ -116,20 +151,23 @@ class BatchedStreamingGL:
         OpenBLAS that keeps every column off the edge kernels, so a channel's value does not
         depend on how many channels the batch has (tests/atlas checks this bit for bit).
         """
-        for i, (cols, to_far, toeplitz, to_state, decay, state) in enumerate(self._groups):
+        for cols, (pf, qf), toeplitz, (ps, qs), decay, buf in self._groups:
+            state = buf["state"]
             if self._shared:
                 padded = old
             else:
-                g = old[:, cols]
-                padded = np.zeros((g.shape[0], state.shape[1]))
-                padded[:, : g.shape[1]] = g
-            far = to_far @ state + toeplitz @ padded
-            new = decay * state + to_state @ padded
+                padded = buf["padded"]
+                padded[:, : len(cols)] = old[:, cols]
+            # in place, into buffers kept from block to block (fresh arrays of this size cost
+            # page faults): far = pf qf state + toeplitz padded, state = decay state + ps qs padded
+            far = np.matmul(pf, np.matmul(qf, state, out=buf["rf"]), out=buf["far"])
+            far += np.matmul(toeplitz, padded, out=buf["near_in"])
+            state *= decay
+            state += np.matmul(ps, np.matmul(qs, padded, out=buf["rs"]), out=buf["state_in"])
             if self._shared:
                 self._far = far
             else:
                 self._far[:, cols] = far[:, : len(cols)]
-            self._groups[i] = (cols, to_far, toeplitz, to_state, decay, new)
 
     def update(self, x: np.ndarray) -> np.ndarray:
         """Take sample ``f[n]`` of every channel (shape (C,)) and return ``D^q f`` at ``n dt``.
@@ -161,11 +199,14 @@ class BatchedStreamingGL:
         buf[i + ln, :C] = g
         self._pos = i + 1 if i + 1 < ln else 0
         window = self._window = buf[i + 1 : i + 1 + ln]
+        # the near field's taps on the samples of this block so far (j + 1 of them, the newest
+        # last); those on the samples before the block are in the far field's block product
+        r = n0 - j
         if self._shared:  # one BLAS product over the padded columns (see _block)
-            near = self._near_vec @ window
+            near = self._near_vec[r:] @ window[r:]
         else:  # the same product per order, on its columns gathered and padded
             near = np.empty(C)
             for cols, vec, sub in self._near_groups:
-                sub[:, : len(cols)] = window[:, cols]
-                near[cols] = (vec @ sub)[: len(cols)]
+                sub[r:, : len(cols)] = window[r:, cols]
+                near[cols] = (vec[r:] @ sub[r:])[: len(cols)]
         return near[:C] + self._far[j, :C]

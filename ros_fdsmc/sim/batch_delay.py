@@ -21,6 +21,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ros_fdsmc.core.delay_model import DelayModel, applied_indices
+from ros_fdsmc.core.kernels import delay_apply
 
 
 class BatchedSlaveLine:
@@ -43,6 +44,8 @@ class BatchedSlaveLine:
         self.cols = np.arange(B)
         self.uncertain = np.array([m is not None and not m.is_fixed for m in models], dtype=bool)
         self.ui = np.flatnonzero(self.uncertain)
+        self.ucol = np.full(B, -1, dtype=np.int64)  # column in the table, -1: fixed
+        self.ucol[self.ui] = np.arange(self.ui.size)
         self.table = np.empty((n + 1, self.ui.size), dtype=np.int32)
         age = int(d[~self.uncertain].max()) if (~self.uncertain).any() else 0
         k = np.arange(n + 1)
@@ -54,16 +57,10 @@ class BatchedSlaveLine:
         self.depth = age + 1
         self.ring = np.zeros((self.depth, 2, B))
 
-    def push(self, k: int, u1: np.ndarray, u2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Store the commands of sample ``k``; return the torques applied at ``k`` (N*m, (B,))."""
-        slot = self.ring[k % self.depth]
-        slot[0], slot[1] = u1, u2
-        j = k - self.d
-        if self.ui.size:
-            j = j.copy()
-            j[self.ui] = self.table[k]
-        app = self.ring[j % self.depth, :, self.cols]
-        none = j < 0
-        if none.any():
-            app[none] = 0.0
-        return app[:, 0], app[:, 1]
+    def apply(self, k: int, u: np.ndarray, alive: np.ndarray, applied: np.ndarray,
+              tv: np.ndarray) -> None:
+        """Store the commands ``u`` (N*m, (2, B); zero for a member not ``alive``) of sample
+        ``k``; overwrite ``applied`` (2, B) with the torques applied at ``k`` and add their
+        change to ``tv`` (from the second sample on): :func:`~ros_fdsmc.core.kernels.delay_apply`.
+        """
+        delay_apply(k, u, alive, self.ring, self.d, self.ucol, self.table[k], applied, tv, k > 0)

@@ -12,9 +12,13 @@ relative 1e-12 on the RMSEs of a tracking run (tests/atlas).
 
 A member *diverges* at the first sample where its tracking error is non-finite or above
 :data:`~ros_fdsmc.sim.result.DIVERGED` rad (the rule of the loop's
-:func:`~ros_fdsmc.analysis.sync_metrics.sync_metrics`). From then on it is frozen: its state
-and commands are replaced by zeros, so it can neither overflow nor spread NaN to the others;
-its RMSEs and total variation are NaN.
+:func:`~ros_fdsmc.analysis.sync_metrics.sync_metrics`). From then on it is frozen: at every
+sample its state, effort and commands are replaced by zeros, so it can neither overflow nor
+spread NaN to the others; its RMSEs and total variation are NaN.
+
+The per-sample bookkeeping (divergence, squared errors, delay lines, total variation) runs in
+compiled kernels (:func:`~ros_fdsmc.core.kernels.freeze_and_score`,
+:func:`~ros_fdsmc.core.kernels.delay_apply`): the loop in Python only sequences them.
 """
 
 from __future__ import annotations
@@ -30,7 +34,7 @@ from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.delay_model import DelayModel
 from ros_fdsmc.core.integrator import rk4_period
-from ros_fdsmc.core.kernels import rk4_batch
+from ros_fdsmc.core.kernels import freeze_and_score, rk4_batch
 from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.sim.batch_delay import BatchedSlaveLine
@@ -170,50 +174,35 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
     masks = [(t_arr >= t0) & (t_arr <= t1) for t0, t1 in wins]
     counts = np.array([mk.sum() for mk in masks], dtype=float)
     sq = np.zeros((len(wins), 2, B))
-    tv, prev_app = np.zeros(B), None
+    tv = np.zeros(B)
     alive, div_at = np.ones(B, dtype=bool), np.full(B, np.nan)
     th = np.empty((n + 1, B, 2)) if record else None
     thm = np.empty((n + 1, 2)) if record else None
     line_m = DelayLine(sc.master.delay_steps)
     xm, em = (0.0, 0.0, 0.0, 0.0), (0.0, 0.0)
-    zero = np.zeros(B)
-    xs, es = (zero,) * 4, (zero, zero)
+    X = np.zeros((4, B))  # the slaves' states
+    app = np.zeros((2, B))  # the torques applied over the last period (the effort)
+    S = np.empty((6, B))  # the controller's sample: measured state and effort
+    in_window = np.ascontiguousarray(np.array(masks).T)  # (n + 1, W)
     for k in range(n + 1):
         t = k * h
         um = pd_torque(t, xm, sc.reference, sc.master_pd)
         am = line_m.push(um)
-        e1, e2 = xs[0] - xm[0], xs[1] - xm[1]
-        bad = alive & ~((np.abs(e1) <= DIVERGED) & (np.abs(e2) <= DIVERGED))
-        if bad.any():
-            div_at[bad] = t
-            alive &= ~bad
-            xs = tuple(np.where(alive, v, 0.0) for v in xs)
-            es = tuple(np.where(alive, v, 0.0) for v in es)
-            e1, e2 = np.where(alive, e1, 0.0), np.where(alive, e2, 0.0)
+        freeze_and_score(X, app, xm[0], xm[1], alive, div_at, t, DIVERGED, sq, in_window[k])
         if record:
-            th[k, :, 0], th[k, :, 1] = xs[0], xs[1]
+            th[k] = X[:2].T
             thm[k] = xm[:2]
-        for w, mk in enumerate(masks):
-            if mk[k]:
-                sq[w, 0] += e1 * e1
-                sq[w, 1] += e2 * e2
-        meas = xs
+        S[:4] = X
         if noise is not None:
-            nz = noise.at(k)
-            meas = (xs[0] + nz[0], xs[1] + nz[1], xs[2] + nz[2], xs[3] + nz[3])
-        u1, u2 = ctrl.step(k, t, (*xm, *em), (*meas, *es))
-        a1, a2 = line.push(k, np.where(alive, u1, 0.0), np.where(alive, u2, 0.0))
-        if prev_app is not None:
-            tv += np.abs(a1 - prev_app[0]) + np.abs(a2 - prev_app[1])
-        prev_app = (a1, a2)
+            S[:4] += noise.at(k)
+        S[4:] = app
+        u = np.asarray(ctrl.step(k, t, (*xm, *em), S), dtype=float)
+        line.apply(k, u, alive, app, tv)
         if k == n:
             break
         xm = rk4_period(xm, am[0], am[1], cm, h, sc.master.substeps, math)
         em = am
-        x = rk4_batch(np.array(xs), np.asarray(a1, dtype=float), np.asarray(a2, dtype=float),
-                      cs, h, sc.slave.substeps)
-        xs = (x[0], x[1], x[2], x[3])
-        es = (a1, a2)
+        X = rk4_batch(X, app[0], app[1], cs, h, sc.slave.substeps)
     rmse = np.sqrt(sq / counts[:, None, None]).transpose(2, 0, 1)
     short = np.array([t1 - t0 < 10 * h for t0, t1 in wins])
     rmse[:, short, :] = np.nan

@@ -28,7 +28,13 @@ import numpy as np
 from ros_fdsmc.control.arrival import predictor_plan
 from ros_fdsmc.control.batch.arrival import BatchedArrivalTorques
 from ros_fdsmc.control.fdsmc import FDSMCConfig, taylor_ahead
-from ros_fdsmc.core.kernels import flight_ahead, switching, torque_rate_step
+from ros_fdsmc.core.kernels import (
+    flight_ahead,
+    model_acceleration,
+    switching,
+    torque_rate_step,
+    tracking_errors,
+)
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import (
     NOMINAL,
@@ -111,88 +117,89 @@ class BatchedFDSMC:
         self._op_p = (BatchedStreamingGL(np.tile(q_p, 2), h) if first.surface == "paper"
                       else None)
         self._active = False
-        zero = np.zeros(B)
-        self._T = (zero, zero)
-        self._out = (zero, zero)
+        self._T = np.zeros((2, B))
+        self._out = np.zeros((2, B))
         self._prev_acc_m: tuple[float, float] | None = None
         self._prev_dq_s = None
+        # work arrays of the law (see _law)
+        self._x = np.empty((6, B))
+        self._err, self._lead, self._law_in = np.empty((4, B)), np.empty((2, B)), np.empty((4, B))
+        self._zeros = np.zeros(B, dtype=np.int64)
 
-    def step(self, k: int, t: float, m: tuple, s: tuple) -> tuple[np.ndarray, np.ndarray]:
-        """Torque commands (N*m) for sample ``k``: two arrays of shape (B,).
+    def step(self, k: int, t: float, m: tuple, s: np.ndarray) -> np.ndarray:
+        """Torque commands (N*m) for sample ``k``, shape (2, B).
 
-        ``m`` is the master's sample (six floats), ``s`` the slaves' (six arrays).
+        ``m`` is the master's sample (six floats), ``s`` the slaves' (shape (6, B): state and
+        effort; only read during the call).
         """
         out = self._step(k, t, m, s)
         self._out = out
-        slot = self._hist[k % self._depth]
-        slot[0], slot[1] = out
+        self._hist[k % self._depth] = out
         return out
 
-    def _step(self, k: int, t: float, m: tuple, s: tuple):
+    def _step(self, k: int, t: float, m: tuple, s: np.ndarray) -> np.ndarray:
         h, c = self.h, self.cfg
         am = acceleration(m[1], m[2], m[3], m[4], m[5], self.c_m)
         jm = ((am[0] - self._prev_acc_m[0]) / h, (am[1] - self._prev_acc_m[1]) / h
               ) if self._prev_acc_m is not None else (0.0, 0.0)
         self._prev_acc_m = am
         if c.slave_accel == "difference":
-            zero = np.zeros(self.B)
-            a_s = ((s[2] - self._prev_dq_s[0]) / h, (s[3] - self._prev_dq_s[1]) / h
-                   ) if self._prev_dq_s is not None else (zero, zero)
+            a_s = ((s[2:4] - self._prev_dq_s) / h if self._prev_dq_s is not None
+                   else np.zeros((2, self.B)))
         else:
-            a_s = acceleration(s[1], s[2], s[3], s[4], s[5], self.c_hat, np)
-        self._prev_dq_s = (s[2], s[3])
+            a_s = model_acceleration(s, self._c_hat)
+        self._prev_dq_s = s[2:4].copy()
         if not self._active:
             if t + 1e-12 < c.activation_time:
-                return pd_torque(t, s[:4], self.ref, self.pd)
+                return np.array(pd_torque(t, s[:4], self.ref, self.pd))
             self._active = True
-            zero = np.zeros(self.B)
-            self._T = self._out if k > 0 else (zero, zero)
-        xs, xm = tuple(s[:4]), tuple(m[:4])
+            self._T = self._out if k > 0 else np.zeros((2, self.B))
+        x = self._x
         if c.compensation != "none" and self.d.max() > 0:
-            xs, a_s, xm, am = self._predicted(k, xs, a_s, (s[4], s[5]), xm, am, jm)
-        return self._law(xs, a_s, xm, am, jm)
+            x, mp = self._predicted(k, s, a_s, m[:4], am, jm)
+        else:
+            x[:4], x[4:] = s[:4], a_s
+            mp = np.array([*m[:4], *am])[:, None]
+        return self._law(x, mp, jm)
 
-    def _law(self, xs, a_s, xm, am, jm):
-        c, h = self.cfg, self.h
-        e = (xs[0] - xm[0], xs[1] - xm[1])
-        de = (xs[2] - xm[2], xs[3] - xm[3])
-        dde = (a_s[0] - am[0], a_s[1] - am[1])
-        fr = self._op_s.update(np.concatenate([de[0], de[1], dde[0], dde[1]])).reshape(4, -1)
-        lead = e if c.surface == "position" else de
-        sw = switching(np.array(lead), fr, self._sw_gains, c.switch == "sgn")
-        lw = self._op_law.update(np.concatenate([de[0], de[1], sw[0], sw[1]])).reshape(4, -1)
+    def _law(self, x: np.ndarray, mp: np.ndarray, jm: tuple) -> np.ndarray:
+        """The law on the (predicted) slave ``x`` (6, B) and master ``mp`` ((6, B), or (6, 1)
+        when shared): state and acceleration."""
+        c, B = self.cfg, self.B
+        err, lead, law_in = self._err, self._lead, self._law_in
+        tracking_errors(x, mp, c.surface == "position", err, lead)  # err: de, dde
+        fr = self._op_s.update(err.reshape(-1)).reshape(4, B)
+        law_in[:2] = err[:2]
+        switching(lead, fr, self._sw_gains, c.switch == "sgn", law_in[2:])
+        lw = self._op_law.update(law_in.reshape(-1)).reshape(4, B)
         if c.surface == "position":
             pterm = lw[:2]  # D^-lam de
         else:
-            pterm = self._op_p.update(np.concatenate([de[0], de[1]])).reshape(2, -1)
-        terms = np.concatenate([pterm, np.array(dde), lw[2:]])
-        T = torque_rate_step(np.array(self._T), np.array(xs), np.array(a_s), terms,
-                             self._law_gains, float(jm[0]), float(jm[1]), h, self._c_hat)
-        self._T = (T[0], T[1])
+            pterm = self._op_p.update(err[:2].reshape(-1)).reshape(2, B)
+        self._T = torque_rate_step(self._T, x[:4], x[4:], pterm, err[2:], lw[2:],
+                                   self._law_gains, float(jm[0]), float(jm[1]), self.h,
+                                   self._c_hat)
         return self._T
 
-    def _predicted(self, k, xs, a_s, effort, xm, am, jm):
-        """Predicted slave and master states for the members with a horizon > 0."""
-        xs_p, a_p = self._predict_slave(k, xs, a_s, effort)
+    def _predicted(self, k, s, a_s, xm, am, jm):
+        """Predicted slave (6, B) and master ((6, B), or (6, 1) for one horizon): state and
+        acceleration; a member with horizon 0 keeps its measurement and the master's."""
+        closed = self.cfg.compensation != "predictor-open"
+        if self._arrival is not None:  # the expected torques of each horizon, from row 0
+            E = self._arrival.torques(self._hist, k, (s[4], s[5]))
+            x = flight_ahead(s, a_s, s[4:], closed, E, self._zeros, self.d, self.h,
+                             self._c_hat)
+        else:  # flight item i: the command of sample k - d + i (the last: the previous output)
+            x = flight_ahead(s, a_s, s[4:], closed, self._hist, k - self.d, self.d, self.h,
+                             self._c_hat)
         # one horizon for the whole batch (the common case): the master's prediction on floats
         L = self.d * self.h if self._L is None else self._L
         xm_p, am_p = taylor_ahead(xm, am, jm, L)
+        if self._L is not None:
+            return x, np.array([*xm_p, *am_p])[:, None]
+        mp = np.array(np.broadcast_arrays(*xm_p, *am_p))
         on = self.d > 0
-        if on.all():
-            return xs_p, a_p, xm_p, am_p
-        pick = lambda new, old: tuple(np.where(on, n, o) for n, o in zip(new, old, strict=True))  # noqa: E731
-        xm_b = tuple(np.broadcast_to(v, (self.B,)) for v in xm)
-        am_b = tuple(np.broadcast_to(v, (self.B,)) for v in am)
-        return pick(xs_p, xs), pick(a_p, a_s), pick(xm_p, xm_b), pick(am_p, am_b)
-
-    def _predict_slave(self, k, xs, a_s, effort):
-        """:meth:`FDSMCController._predict_slave` per member, over its own horizon."""
-        meas = np.array([*xs, *a_s, *effort])
-        closed = self.cfg.compensation != "predictor-open"
-        if self._arrival is not None:  # the expected torques of each horizon, from row 0
-            E = self._arrival.torques(self._hist, k, effort)
-            p = flight_ahead(meas, closed, E, np.zeros(self.B, dtype=np.int64), self.d, self.h,
-                             self._c_hat)
-        else:  # flight item i: the command of sample k - d + i (the last: the previous output)
-            p = flight_ahead(meas, closed, self._hist, k - self.d, self.d, self.h, self._c_hat)
-        return (p[0], p[1], p[2], p[3]), (p[4], p[5])
+        if not on.all():
+            now = np.array([*xm, *am])[:, None]
+            mp = np.where(on, mp, now)
+        return x, mp
