@@ -16,11 +16,11 @@ through the Toeplitz matrix of ``sum_i c_i x_i^m``, inputs -> state after the bl
 ``x_i^j`` sampled on only ``n0`` points): each is applied through its singular value
 decomposition truncated at :data:`RANK_TOL` relative, after scaling every pole by the size its
 state can reach (``min(1 / s_i, max_history)`` for a bounded input), so the truncation is below
-the rounding of the products themselves. About 20 of ``J`` ≈ 150-220 singular values are kept:
-half the operations of the full products. The near field (``n0`` taps, including the newest
-sample) is split the same way: its taps on the samples before the current block join the block's
-Toeplitz product (one ``n0 x n0`` matrix, no extra cost), so each step sums only the samples of
-its own block so far (``n0 / 2`` on average).
+the rounding of the products themselves. 15-18 of ``J`` ≈ 150-220 singular values are kept:
+less than half the operations of the full products. The near field (``n0`` taps, including the
+newest sample) is split the same way: its taps on the samples before the current block join the
+block's Toeplitz product (one ``n0 x n0`` matrix, no extra cost), so each step sums only the
+samples of its own block so far (``n0 / 2`` on average).
 
 The whole part ``m = floor(q)`` must be the same for every channel (the FDSMC's ``lam`` and
 ``-lam`` each satisfy this for ``lam`` in (0, 1)).
@@ -39,8 +39,10 @@ from ros_fdsmc.fractional.weights import gl_weights
 #: Column padding of the far field's matrix products.
 PAD = 16
 #: Singular values of the far field's block maps kept: those above this fraction of the largest
-#: (of the pole-scaled maps; see the module docstring). Below ~1e-16 they are rounding noise.
-RANK_TOL = 1e-17
+#: (of the pole-scaled maps; see the module docstring). 1e-16 keeps 15 and 18 of the ~170 and
+#: moves the outputs by <= 2e-16 of max|output| from the full products (1e-15 would move them
+#: by 3e-15; tests/atlas).
+RANK_TOL = 1e-16
 
 
 def _low_rank(a: np.ndarray, left: np.ndarray, right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
