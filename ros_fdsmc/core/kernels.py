@@ -32,8 +32,13 @@ _jit = numba.njit(cache=True, nogil=True, error_model="numpy")
 def _acc(th2: float, dth1: float, dth2: float, tau1: float, tau2: float, J1: float, J2: float,
          beta: float, D1: float, D2: float) -> tuple[float, float]:
     """:func:`ros_fdsmc.core.robot.acceleration` for floats (same order of operations)."""
-    c = math.cos(th2)
-    s = math.sin(th2)
+    return _acc_cs(math.cos(th2), math.sin(th2), dth1, dth2, tau1, tau2, J1, J2, beta, D1, D2)
+
+
+@_jit
+def _acc_cs(c: float, s: float, dth1: float, dth2: float, tau1: float, tau2: float, J1: float,
+            J2: float, beta: float, D1: float, D2: float) -> tuple[float, float]:
+    """:func:`_acc` given ``c = cos(theta2)``, ``s = sin(theta2)``."""
     M11 = J1 + J2 + 2.0 * beta * c
     M12 = J2 + beta * c
     r1 = tau1 + beta * (2.0 * dth1 * dth2 + dth2 * dth2) * s - D1 * dth1
@@ -161,11 +166,13 @@ def flight_ahead(x: np.ndarray, a: np.ndarray, u: np.ndarray, closed: bool,
     out = np.empty((6, B))
     q1, q2, v1, v2 = x[0].copy(), x[1].copy(), x[2].copy(), x[3].copy()
     o1, o2 = np.zeros(B), np.zeros(B)
+    c0, s0 = np.empty(B), np.empty(B)  # cos, sin of the measured theta2 (used 3 times)
     for b in range(B):
+        c0[b], s0[b] = math.cos(q2[b]), math.sin(q2[b])
         if closed and d[b] > 0:
-            h1, h2 = _acc(q2[b], v1[b], v2[b], u[0, b], u[1, b], J1, J2, beta, D1, D2)
+            c = c0[b]
+            h1, h2 = _acc_cs(c, s0[b], v1[b], v2[b], u[0, b], u[1, b], J1, J2, beta, D1, D2)
             r1, r2 = a[0, b] - h1, a[1, b] - h2
-            c = math.cos(q2[b])
             M11, M12 = J1 + J2 + 2.0 * beta * c, J2 + beta * c
             o1[b], o2[b] = M11 * r1 + M12 * r2, M12 * r1 + J2 * r2
     # flight item i of every member in turn (members are independent: their model
@@ -176,8 +183,12 @@ def flight_ahead(x: np.ndarray, a: np.ndarray, u: np.ndarray, closed: bool,
             if i < d[b]:
                 r = row[b] + i
                 r = r - R if r >= R else r
-                b1, b2 = _acc(q2[b], v1[b], v2[b], torques[r, 0, b] + o1[b],
-                              torques[r, 1, b] + o2[b], J1, J2, beta, D1, D2)
+                if i == 0:
+                    cs, sn = c0[b], s0[b]
+                else:
+                    cs, sn = math.cos(q2[b]), math.sin(q2[b])
+                b1, b2 = _acc_cs(cs, sn, v1[b], v2[b], torques[r, 0, b] + o1[b],
+                                 torques[r, 1, b] + o2[b], J1, J2, beta, D1, D2)
                 v1[b], v2[b] = v1[b] + h * b1, v2[b] + h * b2
                 q1[b], q2[b] = q1[b] + h * v1[b], q2[b] + h * v2[b]
     for b in range(B):
