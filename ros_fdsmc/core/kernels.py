@@ -6,7 +6,9 @@ period cost about 600 array operations (the plant's RK4, the FDSMC's dead-time p
 its 15 sequential model evaluations, the law): at B = 256 the per-call overhead, and at larger
 B the memory traffic of the temporaries, held it at about 3-5e5 scenario-steps per second
 whatever B (docs/atlas.md). These kernels run the same arithmetic member by member in compiled
-loops; the fractional operators stay BLAS products (:mod:`ros_fdsmc.fractional.batch_streaming`).
+loops — the plant, the FDSMC's law and predictor, and the loop's per-sample bookkeeping (divergence,
+squared errors, delay lines) — on (rows, B) arrays; the fractional operators stay BLAS products
+(:mod:`ros_fdsmc.fractional.batch_streaming`).
 
 They are the scalar formulas of :mod:`ros_fdsmc.core.robot`, :mod:`ros_fdsmc.core.integrator`
 and :class:`ros_fdsmc.control.fdsmc.FDSMCController` in the same order of operations, without

@@ -9,10 +9,11 @@ over ``4 B`` channels (layout ``[de1, de2, dde1|sw1, dde2|sw2]`` by rows of B). 
 change the code path (``surface``, ``switch``, ``slave_accel``, ``compensation``, ``integer``,
 ``activation_time``) are shared by the batch; ``method`` must be ``'fast'``. A member told delay
 bounds ``d_min < d_max`` predicts over the expected torques of the newest-arrival rule, as the
-loop controller does (:mod:`ros_fdsmc.control.batch.arrival`). The predictor's flight, the
-switching function and the torque rate run member by member in compiled kernels
-(:mod:`ros_fdsmc.core.kernels`, bit for bit the scalar formulas); the fractional operators and
-the master's Taylor prediction stay numpy.
+loop controller does (:mod:`ros_fdsmc.control.batch.arrival`). The model acceleration, the
+predictor's flight, the tracking errors, the switching function and the torque rate run member
+by member in compiled kernels (:mod:`ros_fdsmc.core.kernels`, bit for bit the scalar formulas)
+on (rows, B) work arrays kept from step to step; the fractional operators and the master's
+Taylor prediction stay numpy.
 
 The loop controller's guards for non-finite input (hold the last output) are not reproduced: the
 batched simulator freezes a member as soon as its error is non-finite or above the divergence
