@@ -32,7 +32,7 @@ MAX_DOMAIN_ID = 101
 
 
 #: Default ``GraphOptions.compose`` (the fastest here, docs/graph.md, Performance).
-DEFAULT_COMPOSE = "sides"
+DEFAULT_COMPOSE = "all"
 
 #: ``GraphOptions.discovery`` -> ``ROS_AUTOMATIC_DISCOVERY_RANGE``.
 DISCOVERY_RANGES = {"localhost": "LOCALHOST", "subnet": "SUBNET"}
