@@ -35,10 +35,10 @@ def _controller() -> str:
     return "fdsmc" if "fdsmc" in CONTROLLERS else "pd"
 
 
-def measure(compose: str = DEFAULT_COMPOSE, bag: bool = False, duration: float = DURATION_S
-            ) -> dict[str, float | dict[str, float]]:
+def measure(compose: str = DEFAULT_COMPOSE, bag: bool = False, duration: float = DURATION_S,
+            recorder_in_container: bool = False) -> dict[str, float | dict[str, float]]:
     """One run: ``rtf``, ``startup_s``, ``msgs_per_s`` and ``cpu_us`` (per node, CPU µs per
-    step, a container's shared evenly)."""
+    step, a container's shared evenly; with ``recorder_in_container`` the recorder's too)."""
     from ros_fdsmc.launch import GraphOptions, run_graph
 
     with tempfile.TemporaryDirectory() as tmp:
@@ -46,6 +46,7 @@ def measure(compose: str = DEFAULT_COMPOSE, bag: bool = False, duration: float =
         run = run_graph(GraphOptions(scenario="sync-nominal", controller=_controller(),
                                      duration=duration, clock_stride=CLOCK_STRIDE,
                                      compose=compose,
+                                     recorder_in_container=recorder_in_container,
                                      bag=str(Path(tmp) / "bag") if bag else None))
     n = run.result.t.size - 1
     cpu = {name: float(rec["cpu_spin_s"]) / n * 1e6 for name, rec in run.records.items()}

@@ -15,7 +15,8 @@ client's ``/clock`` kept wall time to 1 %. Timeouts scale with the bag's length.
 ``graph_rtf_recording``: the run of ``graph_rtf`` (``ros_fdsmc.bench.graph``: 10 s
 sync-nominal, same controller, timed by the clock node) with the recorder taking part
 (``GraphOptions.bag``): the launcher fails the run unless the bag holds every published
-message. Target: at least 0.7 x ``graph_rtf``.
+message. Target: at least 0.7 x ``graph_rtf``. ``graph_rtf_recording_in_container``: the same
+with ``--recorder-in-container`` (the recorder on the ``all`` container's executor).
 
 The helpers :func:`sample_stream`, :class:`StreamPublisher` and :func:`start_recorder` are
 also what ``tests/nodes`` use.
@@ -285,6 +286,15 @@ def graph_rtf_recording(repeats: int) -> float:
     return median(measure(bag=True)["rtf"] for _ in range(max(1, repeats)))
 
 
+def graph_rtf_recording_in_container(repeats: int) -> float:
+    """The same with ``--recorder-in-container`` (the recorder on the ``all`` container's
+    executor; needs the default composition ``all``)."""
+    from ros_fdsmc.bench.graph import measure
+
+    return median(measure("all", bag=True, recorder_in_container=True)["rtf"]
+                  for _ in range(max(1, repeats)))
+
+
 class PlayClient:
     """A plain rclpy client of ``ros-fdsmc play``: subscribed to ``topics`` only, RELIABLE,
     KEEP_ALL (``depth=0``) or KEEP_LAST(``depth``); it notes each message's wall arrival and,
@@ -375,4 +385,5 @@ FIGURES = {
     "play_msgs_per_s": play_msgs_per_s,
     "play_rtf": play_rtf,
     "graph_rtf_recording": graph_rtf_recording,
+    "graph_rtf_recording_in_container": graph_rtf_recording_in_container,
 }

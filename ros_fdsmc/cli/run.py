@@ -67,6 +67,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "master-pd and one for slave, relay-slave, controller; all = one "
                         "container. The recorder keeps a process of its own. Default: "
                         "%(default)s (the fastest here, docs/graph.md)")
+    p.add_argument("--recorder-in-container", action="store_true",
+                   help="with --compose all and a bag: run the recorder inside the graph's "
+                        "container, on its executor (recording runs about a third faster, "
+                        "docs/graph.md) - but if that process is killed by a signal the bag "
+                        "is left unclosed (ros-fdsmc bag info recovers what was flushed), "
+                        "where a recorder process of its own would still close it")
     p.add_argument("--window", type=int, default=DEFAULT_WINDOW, metavar="N",
                    help="back-pressure window: samples a simulator may run ahead of /clock "
                         "(default %(default)s)")
@@ -185,6 +191,7 @@ def options_from_args(args: argparse.Namespace):
                         discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
                         remote_recorder=remote_recorder, external=external,
                         controller_module=args.controller_module or "", compose=args.compose,
+                        recorder_in_container=args.recorder_in_container,
                         delay=tuple((k, getattr(args, k)) for k in DELAY_FLAGS))
     return opts
 

@@ -142,12 +142,18 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
     }
 
 
-def recorder_command(params: dict, workdir: Path) -> list[str]:
-    """Command line of the recorder; ``params`` go through a parameter file (JSON is YAML)."""
+def recorder_params_file(params: dict, workdir: Path) -> Path:
+    """``<workdir>/recorder_params.yaml`` with the recorder's ``params`` (JSON is YAML)."""
     path = workdir / "recorder_params.yaml"
     path.write_text(json.dumps({RECORDER: {"ros__parameters": params}}, indent=1))
+    return path
+
+
+def recorder_command(params: dict, workdir: Path) -> list[str]:
+    """Command line of the recorder; ``params`` go through a parameter file."""
     return [sys.executable, "-m", "ros_fdsmc.nodes.recorder", "--ros-args",
-            "-r", f"__node:={RECORDER}", "--params-file", str(path)]
+            "-r", f"__node:={RECORDER}", "--params-file",
+            str(recorder_params_file(params, workdir))]
 
 
 def probe_command(part: Part, sc: Scenario, workdir: Path) -> list[str]:

@@ -88,6 +88,10 @@ class GraphOptions:
         recorder's acknowledgement, and the recorder is one of the peers).
     compose : {'none', 'sides', 'all'}
         Which graph nodes share a container process (:mod:`ros_fdsmc.launch.compose`).
+    recorder_in_container : bool
+        Run the recorder inside the ``all`` container, on the graph's executor (faster
+        recording; but a container killed by a signal leaves the bag unclosed, for the reader
+        to recover). Needs ``compose='all'``, a bag, no ``--only`` and no ``external``.
     controller_module : str
         ``PATH:CLASS`` of a user's controller class (replaces ``controller``; ``''``: none).
     external : tuple of str
@@ -120,6 +124,7 @@ class GraphOptions:
     peer_timeout: float = 60.0
     remote_recorder: bool = False
     compose: str = DEFAULT_COMPOSE
+    recorder_in_container: bool = False
     external: tuple[str, ...] = ()
     controller_module: str = ""
     delay: tuple[tuple[str, Any], ...] = ()
@@ -156,6 +161,13 @@ class GraphOptions:
                                  f"[0, {MAX_DOMAIN_ID}] (Fast DDS on Linux)")
         choice("executor", self.executor, ("events", "single"))
         choice("compose", self.compose, ("none", "sides", "all"))
+        if self.recorder_in_container and (self.compose != "all" or not self.bag or only
+                                           or self.external):
+            raise ParameterError("`--recorder-in-container` needs `--compose all`, a bag and "
+                                 f"no `--only` or `--external` (got compose {self.compose!r}, "
+                                 f"{'a bag' if self.bag else 'no bag'}"
+                                 f"{', --only' if only else ''}"
+                                 f"{', --external' if self.external else ''})")
         if self.clock_stride >= 1 and self.window < 1:
             raise ParameterError(f"`window` = {self.window!r} must be a whole number >= 1")
         validate_stride(self.clock_stride, self.window, "--clock-stride")

@@ -60,7 +60,7 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
     local = part.local if part is not None else tuple(published_topics(sc))
     expected = _expected_counts(sc, workdir, local)
     t_n = sc.n_steps * period_ns(sc.control_period)
-    rec, status_path = procs[RECORDER], workdir / "recorder_status.json"
+    rec, status_path = procs.get(RECORDER), workdir / "recorder_status.json"
     last, last_change, counts = -1, time.monotonic(), {}
 
     def complete(n: int, ts: list[str]) -> bool:
@@ -68,6 +68,10 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
             return read_int_map(status_path, "newest_ns").get("/clock", -1) >= t_n
         return sum(counts.get(t, 0) for t in ts) >= n
 
+    if rec is None:  # it ran in the graph's container, which closed the bag before exiting 0
+        counts = read_int_map(status_path, "counts")
+        _check_counts(expected, counts)
+        return counts
     while True:
         counts = read_int_map(status_path, "counts")
         if all(complete(n, ts) for n, ts in expected.values()):
@@ -96,8 +100,13 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
     if rc != 0:
         raise NodeDiedError(f"node {RECORDER!r} exited with status {rc} closing the bag",
                             RECORDER, tail(workdir / f"{RECORDER}.log"))
+    _check_counts(expected, counts)
+    return counts
+
+
+def _check_counts(expected: dict[str, tuple[int, list[str]]], counts: dict[str, int]) -> None:
+    """Raise GraphError unless the bag holds exactly what each node published."""
     for n, (want, ts) in expected.items():
         got = sum(counts.get(t, 0) for t in ts)
         if want >= 0 and got != want:
             raise GraphError(f"node {n!r} published {want} messages, the bag has {got}")
-    return counts

@@ -27,8 +27,9 @@ from ros_fdsmc.launch.commands import (
     probe_command,
     recorder_command,
     recorder_parameters,
+    recorder_params_file,
 )
-from ros_fdsmc.launch.compose import process_commands
+from ros_fdsmc.launch.compose import ALL, process_commands
 from ros_fdsmc.launch.description import LaunchDescription, graph_description
 from ros_fdsmc.launch.domain import allocate_domain
 from ros_fdsmc.launch.external import (
@@ -114,7 +115,13 @@ def run_description(desc: LaunchDescription, opts: GraphOptions,
                                          status_path=str(workdir / "recorder_status.json"))
             if opts.external:
                 params = label_run_config(params, opts, labels)
-            commands.insert(0, (RECORDER, recorder_command(params, workdir)))
+            if opts.recorder_in_container and ALL in members:  # on the graph's executor
+                path = str(recorder_params_file(params, workdir))
+                commands = [(proc, [*cmd, "--recorder", path] if proc == ALL else cmd)
+                            for proc, cmd in commands]
+                members[ALL] = (*members[ALL], RECORDER)
+            else:
+                commands.insert(0, (RECORDER, recorder_command(params, workdir)))
         if part.split:
             commands.insert(0, (PROBE, probe_command(part, sc, workdir)))
             commands.insert(0, (WATCH, watch_command(part, opts, sc, workdir)))

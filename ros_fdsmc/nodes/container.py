@@ -9,6 +9,11 @@ messages between them skip the process wake-ups (DDS still carries them, intra-p
     python -m ros_fdsmc.nodes.container --nodes clock=clock,master=robot_sim \\
         [--node-args ARGS.json] [--status STATUS.json] [--ros-args GLOBAL_ARGS...]
 
+With ``--recorder PARAMS.yaml`` the container also runs the bag recorder
+(:class:`~ros_fdsmc.nodes.recorder.Recorder`, node ``recorder``, its parameters from that file)
+on the same executor: when every node has finished, it spins on until the recorder has written
+every message the nodes published, closes the bag, writes the recorder's status and exits.
+
 ``--nodes`` lists ``name=module`` (a module of :data:`NODE_CLASSES`); ``ARGS.json`` maps a
 node name to its own ``--ros-args`` list (parameter files, ``-p`` values), as the node's
 process would have had them; the arguments after ``--ros-args`` apply to every node. The
@@ -27,7 +32,7 @@ import sys
 import time
 import traceback
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 if TYPE_CHECKING:
     from ros_fdsmc.nodes.graph_node import GraphNode
@@ -43,6 +48,8 @@ NODE_CLASSES = {
 }
 #: Exit status of a container one of whose nodes failed in a callback.
 EXIT_NODE_FAILED = 1
+#: Wall seconds without a newly recorded message after which the drain gives up.
+DRAIN_STALL_S = 30.0
 
 
 def node_class(module: str) -> type[GraphNode]:
@@ -111,8 +118,40 @@ def _create(specs: list[tuple[str, str]], node_args: dict[str, list[str]]
     return nodes
 
 
-def _spin(nodes: dict[str, GraphNode], kind: str) -> None:
-    """Spin every node on one executor until each has finished, then finalize them all."""
+def _recorded_all(recorder: Any, nodes: dict[str, GraphNode]) -> dict[str, tuple[int, int]]:
+    """``{node: (recorded, published)}`` of the nodes whose messages the bag lacks (empty: all
+    there), the controller's live gain changes as :data:`~ros_fdsmc.nodes.topology.PARAM_CHANGES`
+    (the launcher's check, :func:`ros_fdsmc.launch.recording.finish_recording`)."""
+    from ros_fdsmc.nodes.topology import PARAM_CHANGES, event_topics, published_topics
+
+    sc = next(iter(nodes.values())).scenario
+    want = {name: (node.n_published, [t for t, _ in ts])
+            for name, ts in published_topics(sc).items() if (node := nodes.get(name))}
+    if event_topics(sc) and "controller" in nodes:
+        want[PARAM_CHANGES] = (len(nodes["controller"].tuning.record()), [PARAM_CHANGES])
+    got = {n: sum(recorder.counts.get(t, 0) for t in ts) for n, (_w, ts) in want.items()}
+    return {n: (got[n], w) for n, (w, _ts) in want.items() if got[n] < w}
+
+
+def _drain(recorder: Any, nodes: dict[str, GraphNode], executor: Any) -> None:
+    """Spin until the recorder has every message the finished nodes published."""
+    from rclpy.task import Future
+
+    never = Future()
+    last, t_last = -1, time.monotonic()
+    while short := _recorded_all(recorder, nodes):
+        total = sum(recorder.counts.values())
+        if total > last:
+            last, t_last = total, time.monotonic()
+        elif time.monotonic() - t_last > DRAIN_STALL_S:
+            raise _NodeFailedError("recorder", EXIT_NODE_FAILED, "the recorder lost messages: "
+                                   f"recorded/published per node {short}")
+        executor.spin_until_future_complete(never, timeout_sec=0.05)
+
+
+def _spin(nodes: dict[str, GraphNode], kind: str, recorder: Any = None) -> None:
+    """Spin every node (and ``recorder``) on one executor until each node has finished, then
+    (the recorder has everything they published and) finalize them all."""
     from rclpy.task import Future
 
     from ros_fdsmc.nodes.spin import make_executor
@@ -124,6 +163,8 @@ def _spin(nodes: dict[str, GraphNode], kind: str) -> None:
         if all(nd.done for nd in nodes.values()) and not all_done.done():
             all_done.set_result(True)
 
+    if recorder is not None:
+        executor.add_node(recorder)
     for node in nodes.values():
         executor.add_node(node)
         node.done_future.add_done_callback(check)
@@ -144,6 +185,8 @@ def _spin(nodes: dict[str, GraphNode], kind: str) -> None:
                 name = failing_node(exc, nodes) or "?"
                 raise _NodeFailedError(name, EXIT_NODE_FAILED,
                                "".join(traceback.format_exception_only(exc)).strip()) from exc
+        if recorder is not None and all_done.done():
+            _drain(recorder, nodes, executor)
         cpu = time.process_time() - cpu0
         for node in nodes.values():
             # the container's CPU, shared evenly: the records still add up to the process's
@@ -161,9 +204,23 @@ def _spin(nodes: dict[str, GraphNode], kind: str) -> None:
         executor.shutdown()
 
 
+def _create_recorder(params_file: str) -> Any:
+    """The recorder node of ``params_file``; a bad parameter or bag path is named."""
+    from ros_fdsmc.errors import FdsmcError
+    from ros_fdsmc.nodes.recorder import Recorder
+    from ros_fdsmc.nodes.topology import RECORDER
+
+    try:
+        return Recorder(RECORDER, cli_args=["--ros-args", "-r", f"__node:={RECORDER}",
+                                            "--params-file", params_file])
+    except FdsmcError as exc:
+        raise _NodeFailedError(RECORDER, 2, str(exc).splitlines()[0]) from None
+
+
 def run_container(specs: list[tuple[str, str]], node_args: dict[str, list[str]],
-                  ros_args: list[str], status_path: str = "") -> int:
-    """Create, spin and finish the nodes ``specs``; return the exit status."""
+                  ros_args: list[str], status_path: str = "", recorder_params: str = "") -> int:
+    """Create, spin and finish the nodes ``specs`` (and the recorder of ``recorder_params``,
+    closed in any case); return the exit status."""
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
@@ -172,11 +229,14 @@ def run_container(specs: list[tuple[str, str]], node_args: dict[str, list[str]],
 
     rclpy.init(args=["container", "--ros-args", *ros_args] if ros_args else None)
     nodes: dict[str, GraphNode] = {}
+    recorder = None
     status = EXIT_INTERRUPTED
     try:
+        if recorder_params:  # first, as the launcher starts its process first
+            recorder = _create_recorder(recorder_params)
         nodes = _create(specs, node_args)
         kinds = {node.executor_kind for node in nodes.values()}
-        _spin(nodes, "single" if "single" in kinds else "events")
+        _spin(nodes, "single" if "single" in kinds else "events", recorder)
         status = 0 if all(node.done for node in nodes.values()) else EXIT_INTERRUPTED
     except _NodeFailedError as fail:
         print(f"container: node {fail.node!r} failed: {fail.error}", file=sys.stderr,
@@ -190,6 +250,9 @@ def run_container(specs: list[tuple[str, str]], node_args: dict[str, list[str]],
     finally:
         for node in nodes.values():
             node.destroy_node()
+        if recorder is not None:  # closes the bag, then the final counts for the launcher
+            recorder.destroy_node()
+            recorder.write_status()
         rclpy.try_shutdown()
     return status
 
@@ -208,6 +271,8 @@ def main(argv: list[str] | None = None) -> int:
                    help="JSON: node name -> list of that node's own ROS arguments")
     p.add_argument("--status", default="", metavar="STATUS.json",
                    help="write the failing node's name here")
+    p.add_argument("--recorder", default="", metavar="PARAMS.yaml",
+                   help="also run the bag recorder, with this parameter file")
     ns = p.parse_args(argv)
     from ros_fdsmc.errors import ParameterError
 
@@ -217,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     except (ParameterError, OSError, ValueError) as exc:
         print(f"container: error: {exc}", file=sys.stderr)
         return 2
-    return run_container(specs, node_args, ros_args, ns.status)
+    return run_container(specs, node_args, ros_args, ns.status, ns.recorder)
 
 
 if __name__ == "__main__":  # pragma: no cover - the container process

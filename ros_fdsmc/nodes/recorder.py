@@ -291,7 +291,7 @@ class Recorder(Node):
         if self._ack_pub is not None:
             self._publish_ack()
         if self._status_path:
-            self._write_status()
+            self.write_status()
 
     def _publish_ack(self) -> None:
         ack = self._ack.next_ack(self.newest, self._first, self._all_matched)
@@ -306,7 +306,8 @@ class Recorder(Node):
                    if name not in optional) and (
             self._ack_pub.get_subscription_count() > 0)
 
-    def _write_status(self) -> None:
+    def write_status(self) -> None:
+        """Write ``status_path`` (counts, newest stamps, acknowledged stamps, rejections)."""
         write_status(self._status_path, {"counts": self.counts, "newest_ns": self.newest,
                                          "acked_ns": self._ack.acked,
                                          "rejected": self.rejected})

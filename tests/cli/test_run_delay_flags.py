@@ -48,6 +48,8 @@ def test_flags_reach_the_graph_options():
     (["--delay-loss", "1.0"], "`relay_slave.delay_loss` = 1.0 must be a probability in [0, 1)"),
     (["--delay-model", "trace"], "`relay_slave.delay_trace` is required"),
     (["--delay-model", "trace", "--delay-trace", "/no/such.csv"], "cannot read"),
+    (["--recorder-in-container", "--compose", "sides"],
+     "`--recorder-in-container` needs `--compose all`"),
 ])
 def test_bad_delay_flags_exit_2_before_anything_starts(args, needle, tmp_path):
     """Exit 2, one line naming the parameter; no log dir, no bag: nothing was started."""

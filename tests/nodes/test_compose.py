@@ -66,6 +66,32 @@ def test_every_composition_is_exact_bag_included(tmp_path, domain_id, compose, s
     assert sum(run.rejected.values()) == 0
 
 
+@pytest.mark.slow
+def test_recorder_in_the_container_is_exact_and_closes_the_bag(tmp_path, domain_id):
+    """``--recorder-in-container`` (the recorder on the ``all`` container's executor): graph
+    and bag equal the reference bit for bit, every message recorded, the bag closed."""
+    from ros_fdsmc.bag.reader import info
+
+    bag = tmp_path / "bag"
+    run = run_graph(GraphOptions(scenario="sync-uncertain", controller="fdsmc",
+                                 duration=DURATION, domain_id=domain_id, bag=str(bag),
+                                 compose="all", recorder_in_container=True,
+                                 log_dir=str(tmp_path / "logs")))
+    ref = simulate(build_scenario("sync-uncertain", duration=DURATION,
+                                  controller={"type": "fdsmc"}))
+    played = load_run(bag)
+    for robot in ("master", "slave"):
+        for field in ("theta", "dtheta", "tau_cmd", "tau_app"):
+            a = getattr(getattr(played, robot), field)
+            b = getattr(getattr(ref, robot), field)
+            assert np.array_equal(a, b), (robot, field, _worst(a, b))
+    summary = info(bag)
+    assert not summary.recovered
+    assert summary.message_count == run.messages + 1  # + the run configuration
+    pids = json.loads((tmp_path / "logs" / "pids.json").read_text())
+    assert pids["recorder"] == pids["clock"]  # one process
+
+
 def test_groups_of_each_mode():
     """``sides`` splits master and slave side, ``all`` is one container, ``none`` one process
     per node; a group of one node (a split part) is a plain node process."""

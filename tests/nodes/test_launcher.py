@@ -92,9 +92,12 @@ def test_killed_node_stops_the_graph(tmp_path, domain_id):
     assert not summary.recovered and summary.message_count > 50
 
 
-def test_sigterm_stops_all_nodes_within_5_s(tmp_path, domain_id):
+@pytest.mark.parametrize("extra", [(), ("--recorder-in-container",)],
+                         ids=["own-process", "in-container"])
+def test_sigterm_stops_all_nodes_within_5_s(tmp_path, domain_id, extra):
     """SIGTERM to the launcher: every node, the recorder included, is gone within 5 s, and
-    the bag is closed properly.
+    the bag is closed properly, by the recorder's own process or (``--recorder-in-container``)
+    by the graph's container.
 
     The 5 s are measured from the moment the signal is sent (``t0`` is taken right before
     ``send_signal``), not from the start of the run, so a slow start-up on a loaded machine does
@@ -104,7 +107,7 @@ def test_sigterm_stops_all_nodes_within_5_s(tmp_path, domain_id):
     logs, bag = tmp_path / "logs", tmp_path / "bag"
     proc = subprocess.Popen(_run_cmd("--duration", "60", "--controller", "pd", "--log-dir",
                                      str(logs), "--domain-id", str(domain_id),
-                                     "--bag", str(bag)),
+                                     "--bag", str(bag), *extra),
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         pids = _wait_for(lambda: (logs / "pids.json").is_file()
