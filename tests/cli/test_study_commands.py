@@ -77,7 +77,8 @@ def test_reproduce_demo_writes_the_report(tmp_path):
     assert {"chaos-L15ms", "chaos-L5ms", "bifurcation", "lyapunov_benettin", "sync-nominal",
             "sync-uncertain", "wall_s"} <= set(m)
     for scen in ("sync-nominal", "sync-uncertain"):
-        assert "graph" in m[scen]["source"], m[scen]["source"]
+        failed = [ln for ln in r.stderr.splitlines() if "graph run failed" in ln]
+        assert "graph" in m[scen]["source"], (m[scen]["source"], failed or r.stderr[-3000:])
         ref = simulate(build_scenario(scen, duration=20.0, controller={
             "type": "fdsmc", "delay_placement": "through-relay"}))
         assert m[scen]["rmse"] == sync_metrics(ref)["rmse"], scen
