@@ -128,11 +128,12 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
         "topics": [f"{n}:{t}" for n, t in topics + events],
         "optional_topics": [n for n, _ in events],
         "stamp_policy": [f"{n}=index:{h_ns}" for n in arrays],
-        # the graph's streams are 0, h, 2h, ... (/clock: 0, then steps of at most the
-        # stride): anything else on them (a foreign publisher's garbage, stale or future
+        # the graph's streams are 0, h, 2h, ... (/clock: 0, then newer stamps that never
+        # pass this recorder's acknowledgement; kept as the latest sample only, it may skip
+        # some): anything else on them (a foreign publisher's garbage, stale or future
         # samples) is dropped and counted
-        "strict_stamps": [f"{n}=max:{opts.clock_stride * h_ns}" if n == "/clock" else
-                          f"{n}={h_ns}" for n, _ in topics],
+        "strict_stamps": [f"{n}=acked" if n == "/clock" else f"{n}={h_ns}"
+                          for n, _ in topics],
         "durability": "transient_local", "queue_depth": 0,
         "ack_topic": RECORDER_ACK,
         "ack_topics": [n for n, _ in topics if n != "/clock"],

@@ -213,6 +213,7 @@ class Recorder(Node):
 
         step = self._strict.get(name)
         rejected = self.rejected
+        ack = self._ack
 
         def on_message(raw: bytes) -> None:
             nonlocal handle
@@ -222,8 +223,17 @@ class Recorder(Node):
                 stamp = None
             if step is not None:  # strict: only the stream's next stamp is data
                 t = newest[name]
-                if stamp is None or (stamp != t + step[0] if t >= 0 and step[1] else
-                                     not t < stamp <= t + step[0] if t >= 0 else stamp != 0):
+                if stamp is None:
+                    bad = True
+                elif t < 0:
+                    bad = stamp != 0
+                elif step[1] == "exact":
+                    bad = stamp != t + step[0]
+                elif step[1] == "max":
+                    bad = not t < stamp <= t + step[0]
+                else:  # "acked": newer, never beyond what this recorder acknowledged
+                    bad = not t < stamp <= ack.acked
+                if bad:
                     rejected[name] = rejected.get(name, 0) + 1
                     return
             if stamp is None:

@@ -45,7 +45,9 @@ class RecorderParams:
         "doc": "'/topic=header|data0|receive|auto|index:H_NS'"})
     strict_stamps: tuple[str, ...] = field(default=(), metadata={
         "doc": "'/topic=STEP_NS': write only the next stamp (0, STEP, 2 STEP, ...); "
-               "'/topic=max:STEP_NS': 0 first, then newer by at most STEP; drop and count the "
+               "'/topic=max:STEP_NS': 0 first, then newer by at most STEP; "
+               "'/topic=acked': 0 first, then newer but not beyond the recorder's own last "
+               "acknowledgement (a topic like /clock that follows it); drop and count the "
                "rest"})
     queue_depth: int = field(default=0, metadata={"doc": "0 = KEEP_ALL, else KEEP_LAST depth"})
     reliability: str = field(default="reliable", metadata={"doc": "reliable | best_effort"})
@@ -85,22 +87,28 @@ class RecorderParams:
         self.config()  # validate the JSON now
         self.strict()
 
-    def strict(self) -> dict[str, tuple[int, bool]]:
-        """``strict_stamps`` as ``{topic: (step_ns, exact)}``.
+    def strict(self) -> dict[str, tuple[int, str]]:
+        """``strict_stamps`` as ``{topic: (step_ns, mode)}``.
 
-        ``'/topic=STEP_NS'``: stamps 0, STEP, 2 STEP, ... exactly (``exact``);
-        ``'/topic=max:STEP_NS'``: 0 first, then each newer than the last by at most STEP.
+        ``'/topic=STEP_NS'``: stamps 0, STEP, 2 STEP, ... exactly (mode ``'exact'``);
+        ``'/topic=max:STEP_NS'``: 0 first, then each newer than the last by at most STEP
+        (``'max'``); ``'/topic=acked'``: 0 first, then each newer than the last and not beyond
+        the recorder's last acknowledgement (``'acked'``, step 0): for ``/clock``, which never
+        passes the acknowledgement and, kept as the latest sample only, may skip some.
         """
         out = {}
         for entry in self.strict_stamps:
             topic, _, step = entry.partition("=")
-            exact = not step.startswith("max:")
+            if topic.startswith("/") and step == "acked":
+                out[topic] = (0, "acked")
+                continue
+            mode = "max" if step.startswith("max:") else "exact"
             step = step.removeprefix("max:")
             if not topic.startswith("/") or not step.isdigit() or int(step) < 1:
                 raise ParameterError(f"`strict_stamps` entry {entry!r}; allowed: "
-                                     "'/topic=STEP_NS' or '/topic=max:STEP_NS' with STEP_NS a "
-                                     "whole number >= 1")
-            out[topic] = (int(step), exact)
+                                     "'/topic=STEP_NS', '/topic=max:STEP_NS' with STEP_NS a "
+                                     "whole number >= 1, or '/topic=acked'")
+            out[topic] = (int(step), mode)
         return out
 
     def config(self) -> dict | None:

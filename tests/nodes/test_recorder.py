@@ -97,6 +97,43 @@ def test_in_process_records_everything(tmp_path, domain_id):
     assert js.qos and js.qos[0]["reliability"] == "reliable"
 
 
+def test_acked_strict_clock_tolerates_skipped_samples(tmp_path, domain_id):
+    """``/clock=acked`` (the launcher's rule for the latest-only ``/clock``): 0 first, then any
+    newer stamp up to the recorder's own acknowledgement. A skipped sample (10 ms missing) does
+    not make every later one a reject; stale, repeated and beyond-the-acknowledgement stamps
+    are rejected and counted."""
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+
+    def clock(ns):
+        m = Clock()
+        m.clock.sec, m.clock.nanosec = divmod(ns, 1_000_000_000)
+        return serialize_message(m)
+
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    rec = Recorder(context=ctx, parameter_overrides=[
+        Parameter("bag", value=str(tmp_path / "bag")),
+        Parameter("topics", value=["/clock:rosgraph_msgs/msg/Clock"]),
+        Parameter("strict_stamps", value=["/clock=acked"]),
+    ])
+    try:
+        if "/clock" not in rec._subs:  # as its discovery timer would
+            rec._subscribe("/clock", "rosgraph_msgs/msg/Clock", ReliabilityPolicy.RELIABLE,
+                           DurabilityPolicy.VOLATILE)
+        cb = rec._subs["/clock"].callback  # the recorder's own callback, fed directly
+        ms = 1_000_000
+        rec._ack.acked = 40 * ms
+        for t in (0, 10, 30, 30, 20, 50, 40):  # 20 skipped; 30 repeated, 20 stale, 50 unacked
+            cb(clock(t * ms))
+        assert rec.counts["/clock"] == 4 and rec.newest["/clock"] == 40 * ms
+        assert rec.rejected == {"/clock": 3}
+    finally:
+        rec.destroy_node()
+        rclpy.shutdown(context=ctx)
+
+
 def _stream_into_subprocess(bag, n_samples, end_signal, dom):
     proc = start_recorder(bag, dom, ["-p", "flush_period:=0.2"])
     ctx = Context()
