@@ -56,23 +56,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="compress the bag's MCAP chunks with zstd (default: uncompressed)")
     p.add_argument("--out", metavar="FILE.csv|FILE.npz",
                    help="write the graph's trajectories in the format of `simulate --out`")
-    p.add_argument("--executor", choices=("events", "single"), default="events",
-                   help="rclpy executor of every node: events = rclpy.experimental."
-                        "EventsExecutor (fast), single = SingleThreadedExecutor (fallback). "
-                        "Default: %(default)s")
-    p.add_argument("--compose", choices=COMPOSE_MODES, default=DEFAULT_COMPOSE,
-                   help="which nodes share a process (one executor, separate rclpy nodes with "
-                        "their own names, parameters and topics): none = one process per "
-                        "node; sides = one container for clock, master, relay-master, "
-                        "master-pd and one for slave, relay-slave, controller; all = one "
-                        "container. The recorder keeps a process of its own. Default: "
-                        "%(default)s (the fastest here, docs/graph.md)")
-    p.add_argument("--recorder-in-container", action="store_true",
-                   help="with --compose all and a bag: run the recorder inside the graph's "
-                        "container, on its executor (recording runs about a third faster, "
-                        "docs/graph.md) - but if that process is killed by a signal the bag "
-                        "is left unclosed (ros-fdsmc bag info recovers what was flushed), "
-                        "where a recorder process of its own would still close it")
+    _add_process_options(p)
     p.add_argument("--window", type=int, default=DEFAULT_WINDOW, metavar="N",
                    help="back-pressure window: samples a simulator may run ahead of /clock "
                         "(default %(default)s)")
@@ -111,6 +95,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "parameter)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
+
+
+def _add_process_options(p: argparse.ArgumentParser) -> None:
+    """``--executor``, ``--compose``, ``--recorder-in-container``: how the nodes run."""
+    p.add_argument("--executor", choices=("events", "single"), default="events",
+                   help="rclpy executor of every node: events = rclpy.experimental."
+                        "EventsExecutor (fast), single = SingleThreadedExecutor (fallback). "
+                        "Default: %(default)s")
+    p.add_argument("--compose", choices=COMPOSE_MODES, default=DEFAULT_COMPOSE,
+                   help="which nodes share a process (one executor, separate rclpy nodes with "
+                        "their own names, parameters and topics): none = one process per "
+                        "node; sides = one container for clock, master, relay-master, "
+                        "master-pd and one for slave, relay-slave, controller; all = one "
+                        "container. The recorder keeps a process of its own. Default: "
+                        "%(default)s (the fastest here, docs/graph.md)")
+    p.add_argument("--recorder-in-container", action="store_true",
+                   help="with --compose all and a bag: run the recorder inside the graph's "
+                        "container, on its executor (recording runs about a third faster, "
+                        "docs/graph.md) - but if that process is killed by a signal the bag "
+                        "is left unclosed (ros-fdsmc bag info recovers what was flushed), "
+                        "where a recorder process of its own would still close it")
 
 
 def _sigterm(_signum, _frame) -> None:
