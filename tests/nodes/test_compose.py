@@ -39,6 +39,16 @@ def _worst(a, b) -> float:
     return max(float(np.nanmax(np.abs(np.asarray(a) - np.asarray(b)))), 0.0)
 
 
+def _assert_bag_equals(bag, ref) -> None:
+    """The bag's robot trajectories equal the reference's bit for bit."""
+    played = load_run(bag)
+    for robot in ("master", "slave"):
+        for field in ("theta", "dtheta", "tau_cmd", "tau_app"):
+            a = getattr(getattr(played, robot), field)
+            b = getattr(getattr(ref, robot), field)
+            assert np.array_equal(a, b), (robot, field, _worst(a, b))
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("compose", ["none", "sides", "all"])
 @pytest.mark.parametrize(("scenario", "placement"), CASES)
@@ -57,12 +67,7 @@ def test_every_composition_is_exact_bag_included(tmp_path, domain_id, compose, s
     assert set(cols) <= set(got)
     for c in cols:
         assert np.array_equal(got[c], cols[c], equal_nan=True), (c, _worst(got[c], cols[c]))
-    played = load_run(bag)
-    for robot in ("master", "slave"):
-        for field in ("theta", "dtheta", "tau_cmd", "tau_app"):
-            a = getattr(getattr(played, robot), field)
-            b = getattr(getattr(ref, robot), field)
-            assert np.array_equal(a, b), (robot, field, _worst(a, b))
+    _assert_bag_equals(bag, ref)
     assert sum(run.rejected.values()) == 0
 
 
@@ -79,12 +84,7 @@ def test_recorder_in_the_container_is_exact_and_closes_the_bag(tmp_path, domain_
                                  log_dir=str(tmp_path / "logs")))
     ref = simulate(build_scenario("sync-uncertain", duration=DURATION,
                                   controller={"type": "fdsmc"}))
-    played = load_run(bag)
-    for robot in ("master", "slave"):
-        for field in ("theta", "dtheta", "tau_cmd", "tau_app"):
-            a = getattr(getattr(played, robot), field)
-            b = getattr(getattr(ref, robot), field)
-            assert np.array_equal(a, b), (robot, field, _worst(a, b))
+    _assert_bag_equals(bag, ref)
     summary = info(bag)
     assert not summary.recovered
     assert summary.message_count == run.messages + 1  # + the run configuration
