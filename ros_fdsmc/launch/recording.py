@@ -18,7 +18,13 @@ from ros_fdsmc.launch.options import Part
 from ros_fdsmc.launch.supervise import tail
 from ros_fdsmc.nodes.lockstep import period_ns
 from ros_fdsmc.nodes.status import read_int_map
-from ros_fdsmc.nodes.topology import PARAM_CHANGES, RECORDER, event_topics, published_topics
+from ros_fdsmc.nodes.topology import (
+    PARAM_CHANGES,
+    RECORDER,
+    event_topics,
+    published_topics,
+    shortfall,
+)
 from ros_fdsmc.sim.scenario import Scenario
 
 #: Wall seconds the recorder gets to close the bag after SIGINT at the end of a run.
@@ -84,10 +90,8 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
         if total > last:
             last, last_change = total, now
         elif now - last_change > stall_timeout:
-            short = {n: (sum(counts.get(t, 0) for t in ts), want)
-                     for n, (want, ts) in expected.items()
-                     if sum(counts.get(t, 0) for t in ts) < want}
-            raise GraphError(f"the recorder lost messages: recorded/published per node {short}")
+            raise GraphError("the recorder lost messages: recorded/published per node "
+                             f"{shortfall(expected, counts)}")
         time.sleep(0.02)  # poll period of the supervisor, not a synchronisation
     rec.send_signal(signal.SIGINT)
     try:

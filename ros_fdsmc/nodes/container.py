@@ -118,10 +118,10 @@ def _create(specs: list[tuple[str, str]], node_args: dict[str, list[str]]
     return nodes
 
 
-def _recorded_all(recorder: Any, nodes: dict[str, GraphNode]) -> dict[str, tuple[int, int]]:
-    """``{node: (recorded, published)}`` of the nodes whose messages the bag lacks (empty: all
-    there), the controller's live gain changes as :data:`~ros_fdsmc.nodes.topology.PARAM_CHANGES`
-    (the launcher's check, :func:`ros_fdsmc.launch.recording.finish_recording`)."""
+def _expected_counts(nodes: dict[str, GraphNode]) -> dict[str, tuple[int, list[str]]]:
+    """Per node, the messages it published and its topics; the controller's live gain
+    changes as :data:`~ros_fdsmc.nodes.topology.PARAM_CHANGES` (the launcher's expectation,
+    :func:`ros_fdsmc.launch.recording.finish_recording`, from the live nodes)."""
     from ros_fdsmc.nodes.topology import PARAM_CHANGES, event_topics, published_topics
 
     sc = next(iter(nodes.values())).scenario
@@ -129,17 +129,18 @@ def _recorded_all(recorder: Any, nodes: dict[str, GraphNode]) -> dict[str, tuple
             for name, ts in published_topics(sc).items() if (node := nodes.get(name))}
     if event_topics(sc) and "controller" in nodes:
         want[PARAM_CHANGES] = (len(nodes["controller"].tuning.record()), [PARAM_CHANGES])
-    got = {n: sum(recorder.counts.get(t, 0) for t in ts) for n, (_w, ts) in want.items()}
-    return {n: (got[n], w) for n, (w, _ts) in want.items() if got[n] < w}
+    return want
 
 
 def _drain(recorder: Any, nodes: dict[str, GraphNode], executor: Any) -> None:
     """Spin until the recorder has every message the finished nodes published."""
     from rclpy.task import Future
 
-    never = Future()
+    from ros_fdsmc.nodes.topology import shortfall
+
+    expected, never = _expected_counts(nodes), Future()
     last, t_last = -1, time.monotonic()
-    while short := _recorded_all(recorder, nodes):
+    while short := shortfall(expected, recorder.counts):
         total = sum(recorder.counts.values())
         if total > last:
             last, t_last = total, time.monotonic()

@@ -10,6 +10,7 @@ that both agree.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 from ros_fdsmc.sim.scenario import Scenario
@@ -121,3 +122,16 @@ def event_topics(sc: Scenario) -> list[tuple[str, str]]:
 
 _RECORD_ORDER = ("clock", "master", "relay_master", "slave", "relay_slave", "master_pd",
                  "controller")
+
+
+def shortfall(expected: Mapping[str, tuple[int, Sequence[str]]], counts: Mapping[str, int]
+              ) -> dict[str, tuple[int, int]]:
+    """``{node: (recorded, published)}`` for each entry of ``expected`` (node -> the number of
+    messages it published and its topics) that ``counts`` (messages recorded per topic) does
+    not cover yet; empty when all are there."""
+    out = {}
+    for node, (want, topics) in expected.items():
+        got = sum(counts.get(t, 0) for t in topics)
+        if got < want:
+            out[node] = (got, want)
+    return out
