@@ -1,4 +1,5 @@
-"""Test-wide settings: DDS stays on loopback, and every test gets a ROS domain of its own.
+"""Test-wide settings: DDS stays on loopback with the project's Fast DDS profile, and every
+test gets a ROS domain of its own.
 
 Domain ids come from the project's one allocator (:func:`ros_fdsmc.launch.allocate_domain`),
 which holds the id's lock file: two test sessions, a bench or a ``ros-fdsmc run`` beside them
@@ -11,8 +12,10 @@ import os
 import pytest
 
 from ros_fdsmc.launch.domain import allocate_domain
+from ros_fdsmc.nodes.dds_profile import dds_defaults
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+dds_defaults()  # the project's Fast DDS profile, in-process rclpy and child processes alike
 #: The session's id (held until the session ends), for tests that start DDS without a fixture.
 SESSION_DOMAIN = allocate_domain()
 os.environ["ROS_DOMAIN_ID"] = str(SESSION_DOMAIN.domain_id)

@@ -80,8 +80,10 @@ def run(args: argparse.Namespace) -> int:
             f"{args.wait_timeout}; allowed: >= 0 and > 0"
         )
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    # publish from this thread (as the graph's nodes do): no hand-off to an async writer
-    os.environ.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    # the graph's Fast DDS profile; publish from this thread, as the graph's nodes do
+    from ros_fdsmc.nodes.dds_profile import dds_defaults
+
+    dds_defaults()
 
     from ros_fdsmc.bag.reader import open_bag
 

@@ -71,6 +71,9 @@ def run(args: argparse.Namespace) -> int:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
+    from ros_fdsmc.nodes.dds_profile import dds_defaults
+
+    dds_defaults()  # the graph's Fast DDS profile
     import rclpy
     from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future

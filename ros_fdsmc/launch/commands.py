@@ -11,6 +11,7 @@ from pathlib import Path
 from ros_fdsmc.core.params_file import config_dir
 from ros_fdsmc.errors import BagError
 from ros_fdsmc.launch.options import DISCOVERY_RANGES, GraphOptions, Part
+from ros_fdsmc.nodes.dds_profile import dds_defaults
 from ros_fdsmc.nodes.lockstep import period_ns
 from ros_fdsmc.nodes.topology import (
     PROTOCOL_VERSION,
@@ -25,7 +26,8 @@ from ros_fdsmc.sim.scenario import Scenario
 
 def dds_env(opts: GraphOptions, domain_id: int, base: dict[str, str] | None = None
             ) -> dict[str, str]:
-    """Environment of every process of the run: domain, discovery range, static peers."""
+    """Environment of every process of the run: domain, discovery range, static peers, the
+    project's Fast DDS profile (:func:`~ros_fdsmc.nodes.dds_profile.dds_defaults`)."""
     env = dict(os.environ if base is None else base)
     for key in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):
         env.pop(key, None)  # only what the options say: LOCALHOST stays loopback-only
@@ -34,9 +36,8 @@ def dds_env(opts: GraphOptions, domain_id: int, base: dict[str, str] | None = No
                PYTHONUNBUFFERED="1")
     if opts.peers:
         env["ROS_STATIC_PEERS"] = ";".join(opts.peers)
-    # Publish from the caller's thread (no hand-off to an asynchronous writer thread): ~25 %
-    # faster here; the protocol bounds what is in flight, so nothing needs the async queue.
-    env.setdefault("RMW_FASTRTPS_PUBLICATION_MODE", "SYNCHRONOUS")
+    # the project's Fast DDS profile and synchronous publication (nodes/dds_profile.py)
+    dds_defaults(env)
     return env
 
 

@@ -225,9 +225,11 @@ def run_container(specs: list[tuple[str, str]], node_args: dict[str, list[str]],
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
+    from ros_fdsmc.nodes.dds_profile import dds_defaults
     from ros_fdsmc.nodes.spin import EXIT_INTERRUPTED
     from ros_fdsmc.nodes.status import write_status
 
+    dds_defaults()
     rclpy.init(args=["container", "--ros-args", *ros_args] if ros_args else None)
     nodes: dict[str, GraphNode] = {}
     recorder = None

@@ -291,9 +291,11 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
+    from ros_fdsmc.nodes.dds_profile import dds_defaults
     from ros_fdsmc.nodes.spin import EXIT_INTERRUPTED, StopFlag
     from ros_fdsmc.nodes.status import write_status
 
+    dds_defaults()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag().install()
     inbox: list = []

@@ -90,6 +90,9 @@ def main(argv: list[str] | None = None) -> int:
     from ros_fdsmc.nodes.topology import CLOCK
 
     watch = PeerWatch(a)
+    from ros_fdsmc.nodes.dds_profile import dds_defaults
+
+    dds_defaults()
     rclpy.init()
     node = rclpy.create_node(f"_fdsmc_peers_{os.getpid()}")
     if a.progress:

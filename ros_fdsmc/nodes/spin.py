@@ -18,6 +18,8 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
+from ros_fdsmc.nodes.dds_profile import dds_defaults
+
 if TYPE_CHECKING:
     from ros_fdsmc.nodes.graph_node import GraphNode
 
@@ -86,6 +88,7 @@ def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
     """
     from ros_fdsmc.nodes.graph_node import PARAMETER_EXCEPTIONS
 
+    dds_defaults()
     rclpy.init(args=args)
     node = None
     try:
