@@ -14,6 +14,11 @@ additions:
 - a chunk is closed once its records reach ``chunk_size`` bytes or its stamps span
   ``chunk_span_ns``, and the file is flushed after each chunk, so a closed chunk is in the
   operating system's hands and survives a SIGKILL of the recorder (see ``docs/bags.md``).
+
+:meth:`McapStorageWriter.message_writer` is the recorder's per-message path: the same bytes as
+rosbags' ``write`` (one Message record: opcode 0x05, length, channel id, sequence 0, log and
+publish time, data) packed with one :class:`struct.Struct`, about a third of its cost
+(``tests/bag/test_writer.py`` compares the files byte for byte).
 """
 
 from __future__ import annotations
@@ -21,6 +26,7 @@ from __future__ import annotations
 import io
 import struct
 import zlib
+from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
 
@@ -34,6 +40,12 @@ _CHUNK_CRC_AT = 1 + 8 + 8 + 8 + 8
 #: Length of the Footer record: opcode, length, summary_start, summary_offset_start, crc.
 _FOOTER_LEN = 1 + 8 + 8 + 8 + 4
 _MAGIC_LEN = 8
+#: Head of a Message record: opcode, record length, channel id, sequence, log and publish time.
+_MESSAGE_HEAD = struct.Struct("<BQHIQQ")
+#: Record length of a Message without its data: channel id, sequence, two times.
+_MESSAGE_FIXED = 2 + 4 + 8 + 8
+#: rosbags closes a chunk past this many bytes whatever ``chunk_size`` says.
+_ROSBAGS_CHUNK_LIMIT = 2**20
 
 
 class _CrcFile:
@@ -115,6 +127,39 @@ class McapStorageWriter(McapWriter):
             span = self.chunk.message_end_time - self.chunk.message_start_time
             if self.chunk.bio.tell() >= self.chunk_size or span >= self.chunk_span_ns:
                 self.close_chunk()
+
+    def message_writer(self, channel_id: int) -> Callable[[int, bytes], None]:
+        """``write(timestamp, data)`` of one channel: what :meth:`write` does, faster.
+
+        The caller guarantees what rosbags' writer would check: a registered channel, an
+        integer timestamp in [0, 2**63) ns and ``data`` as bytes.
+        """
+        pack = _MESSAGE_HEAD.pack
+        stats = self.channel_stats
+        limit = min(self.chunk_size, _ROSBAGS_CHUNK_LIMIT + 1)
+        span_ns = self.chunk_span_ns
+
+        def write(timestamp: int, data: bytes) -> None:
+            if timestamp < self.message_start_time:
+                self.message_start_time = timestamp
+            if timestamp > self.message_end_time:
+                self.message_end_time = timestamp
+            stats[channel_id] += 1
+            chunk = self.chunk
+            if timestamp < chunk.message_start_time:
+                chunk.message_start_time = timestamp
+            if timestamp > chunk.message_end_time:
+                chunk.message_end_time = timestamp
+            bio = chunk.bio
+            chunk.msgs[channel_id].append((timestamp, bio.tell()))
+            bio.write(pack(0x05, _MESSAGE_FIXED + len(data), channel_id, 0, timestamp, timestamp))
+            bio.write(data)
+            self._chunk_messages += 1
+            if (bio.tell() >= limit
+                    or chunk.message_end_time - chunk.message_start_time >= span_ns):
+                self.close_chunk()
+
+        return write
 
     def close_chunk(self) -> None:
         """Write the pending chunk (with its CRC) and its message index, then flush."""

@@ -24,7 +24,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import shutil
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 from types import TracebackType
 from typing import Any, Literal
@@ -169,6 +169,7 @@ class BagWriter:
         self._writer: Writer | None = None
         self._storage: McapStorageWriter | None = None
         self._handles: dict[str, TopicHandle] = {}
+        self._fast: dict[str, Callable[[int, bytes], None]] = {}
         self._closed = False
         if self.path.exists() and not self.force:
             raise BagError(self._exists_message())
@@ -214,6 +215,7 @@ class BagWriter:
         if self._writer is None:
             return
         writer, self._writer = self._writer, None
+        self._fast.clear()
         for key, value in self.custom_data.items():
             writer.set_custom_data(key, value)
         try:
@@ -360,8 +362,33 @@ class BagWriter:
             raise ParameterError(f"`stamp_ns` = {stamp_ns!r}; allowed: integer in [0, 2**63)")
         if not isinstance(raw, bytes | bytearray | memoryview):
             raise ParameterError(f"`raw` must be bytes, got {type(raw).__name__}")
-        assert self._writer is not None
-        try:
-            self._writer.write(handle.connection, stamp_ns, raw)
-        except WriterError as exc:
-            raise BagError(f"cannot write to {handle.topic}: {exc}") from None
+        if handle.connection not in self._writer.connections:  # type: ignore[union-attr]
+            raise BagError(f"cannot write to {handle.topic}: not a topic of bag {self.path}")
+        self.writer_for(handle)(stamp_ns, bytes(raw) if not isinstance(raw, bytes) else raw)
+
+    def writer_for(self, topic: TopicHandle) -> Callable[[int, bytes], None]:
+        """``write(stamp_ns, raw)`` of one topic, for a recorder's per-message path.
+
+        It does what :meth:`write` does (and what rosbags' ``Writer.write`` does: the message
+        counts and time range of ``metadata.yaml``) without its checks: the caller passes an
+        integer stamp in [0, 2**63) ns and ``bytes``, only while the bag is open.
+        """
+        fast = self._fast.get(topic.topic)
+        if fast is not None:
+            return fast
+        storage, writer = self._require_open(), self._writer
+        assert writer is not None
+        cid = topic.connection.id
+        message = storage.message_writer(cid)
+        counts = writer.counts
+
+        def fast(stamp_ns: int, raw: bytes) -> None:
+            message(stamp_ns, raw)
+            counts[cid] += 1
+            if stamp_ns < writer.min_timestamp:
+                writer.min_timestamp = stamp_ns
+            if stamp_ns > writer.max_timestamp:
+                writer.max_timestamp = stamp_ns
+
+        self._fast[topic.topic] = fast
+        return fast

@@ -67,6 +67,7 @@ from ros_fdsmc.bag.stamps import StampFunction, auto_stamp_function, parse_stamp
 from ros_fdsmc.bag.writer import BagWriter, TopicHandle, write_run_config
 from ros_fdsmc.errors import FdsmcError, ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
+from ros_fdsmc.nodes.dds_profile import dds_defaults
 from ros_fdsmc.nodes.lockstep import AckTracker
 from ros_fdsmc.nodes.messages import import_message
 from ros_fdsmc.nodes.qos import latest_qos, qos_to_dict, subscription_qos
@@ -206,21 +207,24 @@ class Recorder(Node):
         from the wall timers), never per message: a publish costs more than a write.
         """
         clock = self.get_clock()
-        write = self.writer.write
+        writer = self.writer
         counts, newest, tick, first = self.counts, self.newest, self._tick, self._first
         every = self.progress_every or 2**62
-        handle: TopicHandle | None = None
+        write: Callable[[int, bytes], None] | None = None  # the topic's writer_for
 
         step = self._strict.get(name)
         rejected = self.rejected
         ack = self._ack
 
         def on_message(raw: bytes) -> None:
-            nonlocal handle
+            nonlocal write
             try:
                 stamp = stamp_fn(raw) if stamp_fn is not None else None
             except (struct.error, IndexError):  # malformed CDR: no stamp in it
                 stamp = None
+            if stamp is not None and not 0 <= stamp < 2**63 or not writer.is_open:
+                rejected[name] = rejected.get(name, 0) + 1  # no bag time / bag closed
+                return
             if step is not None:  # strict: only the stream's next stamp is data
                 t = newest[name]
                 if stamp is None:
@@ -238,10 +242,10 @@ class Recorder(Node):
                     return
             if stamp is None:
                 stamp = max(clock.now().nanoseconds, 0)
-            if handle is None:  # the topic's first message
-                handle = self._handles.get(name) or self._add_topic(name)
+            if write is None:  # the topic's first message
+                write = writer.writer_for(self._handles.get(name) or self._add_topic(name))
                 first.setdefault(name, stamp)
-            write(handle, stamp, raw)
+            write(stamp, raw)
             counts[name] += 1
             if stamp > newest[name]:
                 newest[name] = stamp
@@ -361,6 +365,7 @@ def main(args: list[str] | None = None) -> int:
 
     Returns the exit status: 0, or 2 (one line on stderr) for a bad parameter or bag path.
     """
+    dds_defaults()
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = StopFlag().install()
     node = None

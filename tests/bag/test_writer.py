@@ -10,7 +10,7 @@ from pathlib import Path
 
 import pytest
 import yaml
-from bag_samples import CLOCK, FMA, JS, RUN_CONFIG, write_sample
+from bag_samples import CLOCK, FMA, JS, RUN_CONFIG, chunk_layout, write_sample
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.highlevel import AnyReader
@@ -158,6 +158,25 @@ def test_zstd_chunk_compression_round_trip(tmp_path, store):
     assert got == sorted((r[0], r[2], r[3]) for r in rows)
     assert info(packed).compression == "zstd (mcap chunks)"
     assert sorted((r[0], r[2], r[3]) for r in read_raw(packed)) == got
+
+
+@pytest.mark.parametrize("compression", [None, "zstd"])
+def test_fast_message_path_writes_what_rosbags_writes(tmp_path, store, monkeypatch, compression):
+    """The per-message path (``BagWriter.writer_for``, ``McapStorageWriter.message_writer``)
+    gives the same MCAP file and metadata.yaml, byte for byte, as rosbags' ``Writer.write``
+    with the same chunk bounds (300 steps: 2 KiB chunks, many of them)."""
+    fast, ref = tmp_path / "a" / "run", tmp_path / "b" / "run"
+    write_sample(store, fast, n=300, compression=compression)
+
+    def via_rosbags(self, topic):
+        return lambda stamp, raw: self._writer.write(topic.connection, stamp, raw)
+
+    monkeypatch.setattr(BagWriter, "writer_for", via_rosbags)
+    write_sample(store, ref, n=300, compression=compression)
+    if compression is None:
+        assert len(chunk_layout(ref / "run.mcap")) > 20
+    assert (fast / "run.mcap").read_bytes() == (ref / "run.mcap").read_bytes()
+    assert (fast / "metadata.yaml").read_text() == (ref / "metadata.yaml").read_text()
 
 
 def test_writer_errors_are_fdsmc_errors(tmp_path, store):

@@ -134,6 +134,42 @@ def test_acked_strict_clock_tolerates_skipped_samples(tmp_path, domain_id):
         rclpy.shutdown(context=ctx)
 
 
+def test_stamp_outside_a_bag_is_rejected_not_fatal(tmp_path, domain_id):
+    """A stamp function (here a caller's own, ``stamp_functions=``) that gives a stamp outside
+    [0, 2**63) ns (no MCAP log time): the message is rejected and counted, the callback does
+    not raise, and the next message is written; once the bag is closed a late message is
+    counted too, not written into a closed bag."""
+    from rclpy.qos import DurabilityPolicy, ReliabilityPolicy
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import Float64MultiArray
+
+    def sample(t_s):
+        return serialize_message(Float64MultiArray(data=[t_s, 0.5]))
+
+    topic = "/samples:std_msgs/msg/Float64MultiArray"
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain_id)
+    rec = Recorder(context=ctx, parameter_overrides=[
+        Parameter("bag", value=str(tmp_path / "bag")),
+        Parameter("topics", value=[topic]),
+    ], stamp_functions={"/samples": lambda raw: round(stamp_from_data0(raw) * 2 - 2e9)})
+    try:
+        if "/samples" not in rec._subs:
+            rec._subscribe("/samples", topic.split(":")[1], ReliabilityPolicy.RELIABLE,
+                           DurabilityPolicy.VOLATILE)
+        cb = rec._subs["/samples"].callback
+        cb(sample(0.5))  # stamp -1 s
+        cb(sample(2.5))  # stamp 3 s
+        assert rec.counts["/samples"] == 1 and rec.rejected == {"/samples": 1}
+        rec.close()
+        cb(sample(3.0))
+        assert rec.counts["/samples"] == 1 and rec.rejected == {"/samples": 2}
+    finally:
+        rec.destroy_node()
+        rclpy.shutdown(context=ctx)
+    assert [r[2] for r in read_raw(tmp_path / "bag")] == [3_000_000_000]
+
+
 def _stream_into_subprocess(bag, n_samples, end_signal, dom):
     proc = start_recorder(bag, dom, ["-p", "flush_period:=0.2"])
     ctx = Context()
