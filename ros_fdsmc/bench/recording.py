@@ -35,6 +35,8 @@ from pathlib import Path
 from statistics import median
 from typing import Any
 
+from ros_fdsmc.nodes.dds_profile import dds_defaults
+
 #: Control period of the sample streams, ns.
 H_NS = 1_000_000
 #: Topics of the sample stream and their types.
@@ -51,11 +53,12 @@ N_SAMPLES = 2000
 
 
 def bench_env(domain_id: int) -> dict[str, str]:
-    """Environment of a child process: loopback discovery, the given domain."""
+    """Environment of a child process: loopback discovery, the given domain, the project's
+    Fast DDS profile (:func:`~ros_fdsmc.nodes.dds_profile.dds_defaults`)."""
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(domain_id)
-    return env
+    return dict(dds_defaults(env))
 
 
 def sample_stream(n: int, h_ns: int = H_NS) -> list[tuple[str, int, bytes]]:
@@ -104,6 +107,10 @@ def start_recorder(bag: Path, domain_id: int, extra: Sequence[str] = ()) -> subp
 class StreamPublisher:
     """A node publishing raw sample streams with a window bounded by ``/recorder/progress``.
 
+    It spins an ``EventsExecutor`` and waits for the recorder on a future that the progress
+    callback completes: the harness costs the publishing process little more than its
+    publishes, so the figure is the recorder's.
+
     Parameters
     ----------
     context : rclpy Context
@@ -111,13 +118,13 @@ class StreamPublisher:
     """
 
     def __init__(self, context: Any) -> None:
-        from rclpy.executors import SingleThreadedExecutor
         from rclpy.node import Node
         from rclpy.qos import QoSProfile
         from std_msgs.msg import Float64MultiArray
 
         from ros_fdsmc.nodes.messages import import_message
         from ros_fdsmc.nodes.recorder_params import PROGRESS_TOPIC
+        from ros_fdsmc.nodes.spin import make_executor
 
         self.node = Node("stream_publisher", context=context)
         qos = QoSProfile(depth=1000)
@@ -125,13 +132,17 @@ class StreamPublisher:
                      for n, t in STREAM_TOPICS}
         self.recorded = 0
         self.progress_seen = False
+        self._wanted: tuple[int, Any] | None = None  # (count, future) being waited for
         self.node.create_subscription(Float64MultiArray, PROGRESS_TOPIC, self._on_progress, 10)
-        self.executor = SingleThreadedExecutor(context=context)
+        self.executor = make_executor("events", context)
         self.executor.add_node(self.node)
 
     def _on_progress(self, msg: Any) -> None:
         self.progress_seen = True
         self.recorded = max(self.recorded, int(sum(msg.data[1::2])))
+        if self._wanted is not None and self.recorded >= self._wanted[0]:
+            self._wanted[1].set_result(True)
+            self._wanted = None
 
     def wait_matched(self, timeout: float = 60.0) -> None:
         """Wait until every stream publisher has a subscriber; raises TimeoutError.
@@ -151,22 +162,31 @@ class StreamPublisher:
     def wait_recorded(self, n: int, timeout: float | None = None) -> None:
         """Spin until ``/recorder/progress`` reports ``n`` messages; raises TimeoutError after
         ``timeout`` s (default: 15 s plus 1 s per 2,000 messages still to come)."""
+        from rclpy.task import Future
+
+        if self.recorded >= n:
+            return
         if timeout is None:
             timeout = 15.0 + max(0, n - self.recorded) / 2000
+        done = Future()
+        self._wanted = (n, done)
         deadline = time.monotonic() + timeout
-        while self.recorded < n:
-            if time.monotonic() > deadline:
-                raise TimeoutError(f"recorder reports {self.recorded} of {n} messages")
-            self.executor.spin_once(timeout_sec=0.02)
+        while not done.done() and time.monotonic() < deadline:
+            self.executor.spin_until_future_complete(
+                done, timeout_sec=min(1.0, max(deadline - time.monotonic(), 0.0)))
+        if not done.done():
+            self._wanted = None
+            raise TimeoutError(f"recorder reports {self.recorded} of {n} messages")
 
     def publish(self, stream: Sequence[tuple[str, int, bytes]], window: int = WINDOW,
                 timeout: float | None = None) -> None:
         """Publish ``stream`` raw, never more than ``window`` ahead of the recorder."""
         sent0 = self.recorded
+        pubs = {name: p.publish for name, p in self.pubs.items()}
         for i, (topic, _t, raw) in enumerate(stream):
             if i - (self.recorded - sent0) >= window:
                 self.wait_recorded(sent0 + i - window // 2, timeout)
-            self.pubs[topic].publish(raw)
+            pubs[topic](raw)
 
     def destroy(self) -> None:
         self.executor.shutdown()
@@ -186,6 +206,7 @@ def _record_once(tmp: Path, k: int, stream: list[tuple[str, int, bytes]]) -> flo
 
     from ros_fdsmc.bag.reader import info
 
+    dds_defaults()  # this process's participant too: before its first rclpy.init
     lock = _domain()
     dom = lock.domain_id
     bag = tmp / f"rec{k}"
@@ -362,6 +383,7 @@ def play_into_client(bag: Path, rate: float, topics: dict[str, str], depth: int 
     summary = info(bag)
     bag_s = summary.duration_s or 0.0
     timeout = 30.0 + bag_s * 3.0 / max(rate, 1.0) + summary.message_count / 2000
+    dds_defaults()
     lock = _domain()
     ctx = Context()
     rclpy.init(context=ctx, domain_id=lock.domain_id)
