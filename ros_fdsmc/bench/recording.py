@@ -1,10 +1,11 @@
 """Speed of the recorder node and of ``ros-fdsmc play`` (ROS 2 graph on loopback).
 
 ``record_msgs_per_s``: a publisher in this process sends a stream of JointState,
-Float64MultiArray and Clock messages (one of each per sample) as fast as it can while keeping
-at most ``WINDOW`` messages ahead of what ``/recorder/progress`` says is written; the recorder
-runs as a subprocess (``python -m ros_fdsmc.nodes.recorder``). Figure: messages written / wall
-seconds from the first publish to the last progress, only if none was lost (else 0).
+Float64MultiArray and Clock messages (one of each per sample, :data:`N_SAMPLES` samples) as
+fast as it can while keeping at most ``WINDOW`` messages ahead of what ``/recorder/progress``
+says is written; the recorder runs as a subprocess (``python -m ros_fdsmc.nodes.recorder``).
+Figure: messages written / wall seconds from the first publish to the last progress, only if
+none was lost (else 0).
 
 ``play_msgs_per_s`` and ``play_rtf``: ``ros-fdsmc play`` of a 20 s graph bag (made once per
 bench run) into :class:`PlayClient`, a plain rclpy client subscribed to two topics only
@@ -15,7 +16,7 @@ client's ``/clock`` kept wall time to 1 %. Timeouts scale with the bag's length.
 ``graph_rtf_recording``: the run of ``graph_rtf`` (``ros_fdsmc.bench.graph``: 10 s
 sync-nominal, same controller, timed by the clock node) with the recorder taking part
 (``GraphOptions.bag``): the launcher fails the run unless the bag holds every published
-message. Target: at least 0.7 x ``graph_rtf``. ``graph_rtf_recording_in_container``: the same
+message. Target: >= 3 (issue 11). ``graph_rtf_recording_in_container``: the same
 with ``--recorder-in-container`` (the recorder on the ``all`` container's executor).
 
 The helpers :func:`sample_stream`, :class:`StreamPublisher` and :func:`start_recorder` are
@@ -49,7 +50,9 @@ STREAM_TOPICS = (
 STREAM_STAMP_POLICY = (f"/torque=index:{H_NS}",)
 #: Messages the benchmark publisher keeps in flight at most.
 WINDOW = 300
-N_SAMPLES = 2000
+#: Samples of the ``record_msgs_per_s`` stream: 30,000 messages, ~0.6 s of sustained writing
+#: (a 6,000-message stream took ~0.1 s and scattered by ±25 % with the machine's noise).
+N_SAMPLES = 10_000
 
 
 def bench_env(domain_id: int) -> dict[str, str]:

@@ -112,10 +112,11 @@ def _add_process_options(p: argparse.ArgumentParser) -> None:
                         "%(default)s (the fastest here, docs/graph.md)")
     p.add_argument("--recorder-in-container", action="store_true",
                    help="with --compose all and a bag: run the recorder inside the graph's "
-                        "container, on its executor (recording runs about a third faster, "
-                        "docs/graph.md) - but if that process is killed by a signal the bag "
-                        "is left unclosed (ros-fdsmc bag info recovers what was flushed), "
-                        "where a recorder process of its own would still close it")
+                        "container, on its executor: one process fewer, but slower than the "
+                        "recorder's own process on a second core (docs/graph.md), and if "
+                        "that process is killed by a signal the bag is left unclosed "
+                        "(ros-fdsmc bag info recovers what was flushed), where a recorder "
+                        "process of its own would still close it")
 
 
 def _sigterm(_signum, _frame) -> None:
