@@ -47,7 +47,10 @@ def _check(tmp_path, duration: float, domain_id: int) -> None:
     for node, rows in res.samples.items():
         late = [t for t, _kb in rows if t >= SETTLE_S]
         assert len(late) >= 10 and max(late) >= 0.9 * duration, (node, len(late))
-    assert worst < limit, (name, worst, limit)
+    # on failure, the worst node's RSS after the settle time (sim s, MiB): a steady leak
+    # climbs through it, a one-off step shows as one jump
+    series = [(round(t, 1), round(kb / 1024, 2)) for t, kb in res.samples[name] if t >= SETTLE_S]
+    assert worst < limit, (name, worst, limit, series)
     ref = simulate(res.scenario)
     for col, want in ref.columns().items():
         assert np.array_equal(res.run.result.columns()[col], want), col
