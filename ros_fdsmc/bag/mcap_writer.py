@@ -120,13 +120,19 @@ class McapStorageWriter(McapWriter):
         self.bio = self._file  # type: ignore[assignment]
 
     def write(self, connection: Connection, timestamp: int, data: bytes | memoryview) -> None:
-        """Write one message; close the chunk when it is large or long enough."""
+        """Write one message through rosbags' own record building (what its ``Writer.write``
+        calls; :class:`~ros_fdsmc.bag.writer.BagWriter` uses :meth:`message_writer`, and the
+        tests compare the two); close the chunk when it is large or long enough."""
         self._chunk_messages += 1
         super().write(connection, timestamp, data)  # closes the chunk itself past 1 MiB
-        if self.chunk.msgs:
-            span = self.chunk.message_end_time - self.chunk.message_start_time
-            if self.chunk.bio.tell() >= self.chunk_size or span >= self.chunk_span_ns:
-                self.close_chunk()
+        if self.chunk.msgs and self._chunk_full(self.chunk.bio.tell()):
+            self.close_chunk()
+
+    def _chunk_full(self, size: int) -> bool:
+        """The pending chunk, ``size`` bytes so far, is to be written out."""
+        chunk = self.chunk
+        return (size >= self.chunk_size
+                or chunk.message_end_time - chunk.message_start_time >= self.chunk_span_ns)
 
     def message_writer(self, channel_id: int) -> Callable[[int, bytes], None]:
         """``write(timestamp, data)`` of one channel: what :meth:`write` does, faster.
@@ -136,8 +142,6 @@ class McapStorageWriter(McapWriter):
         """
         pack = _MESSAGE_HEAD.pack
         stats = self.channel_stats
-        limit = min(self.chunk_size, _ROSBAGS_CHUNK_LIMIT + 1)
-        span_ns = self.chunk_span_ns
 
         def write(timestamp: int, data: bytes) -> None:
             if timestamp < self.message_start_time:
@@ -155,8 +159,8 @@ class McapStorageWriter(McapWriter):
             bio.write(pack(0x05, _MESSAGE_FIXED + len(data), channel_id, 0, timestamp, timestamp))
             bio.write(data)
             self._chunk_messages += 1
-            if (bio.tell() >= limit
-                    or chunk.message_end_time - chunk.message_start_time >= span_ns):
+            size = bio.tell()
+            if size > _ROSBAGS_CHUNK_LIMIT or self._chunk_full(size):  # rosbags' bound, ours
                 self.close_chunk()
 
         return write

@@ -89,9 +89,10 @@ class GraphOptions:
     compose : {'none', 'sides', 'all'}
         Which graph nodes share a container process (:mod:`ros_fdsmc.launch.compose`).
     recorder_in_container : bool
-        Run the recorder inside the ``all`` container, on the graph's executor (faster
-        recording; but a container killed by a signal leaves the bag unclosed, for the reader
-        to recover). Needs ``compose='all'``, a bag, no ``--only`` and no ``external``.
+        Run the recorder inside the ``all`` container, on the graph's executor (one process
+        fewer, but slower than its own process on a second core, docs/graph.md; and a
+        container killed by a signal leaves the bag unclosed, for the reader to recover).
+        Needs ``compose='all'``, a bag, no ``--only`` and no ``external``.
     controller_module : str
         ``PATH:CLASS`` of a user's controller class (replaces ``controller``; ``''``: none).
     external : tuple of str

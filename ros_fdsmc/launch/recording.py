@@ -23,6 +23,7 @@ from ros_fdsmc.nodes.topology import (
     RECORDER,
     event_topics,
     published_topics,
+    recorded_per_node,
     shortfall,
 )
 from ros_fdsmc.sim.scenario import Scenario
@@ -110,7 +111,6 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
 
 def _check_counts(expected: dict[str, tuple[int, list[str]]], counts: dict[str, int]) -> None:
     """Raise GraphError unless the bag holds exactly what each node published."""
-    for n, (want, ts) in expected.items():
-        got = sum(counts.get(t, 0) for t in ts)
+    for n, (got, want) in recorded_per_node(expected, counts).items():
         if want >= 0 and got != want:
             raise GraphError(f"node {n!r} published {want} messages, the bag has {got}")

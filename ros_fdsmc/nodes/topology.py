@@ -124,14 +124,16 @@ _RECORD_ORDER = ("clock", "master", "relay_master", "slave", "relay_slave", "mas
                  "controller")
 
 
+def recorded_per_node(expected: Mapping[str, tuple[int, Sequence[str]]],
+                      counts: Mapping[str, int]) -> dict[str, tuple[int, int]]:
+    """``{node: (recorded, published)}`` for each entry of ``expected`` (node -> the number of
+    messages it published and its topics), from ``counts`` (messages recorded per topic)."""
+    return {node: (sum(counts.get(t, 0) for t in topics), want)
+            for node, (want, topics) in expected.items()}
+
+
 def shortfall(expected: Mapping[str, tuple[int, Sequence[str]]], counts: Mapping[str, int]
               ) -> dict[str, tuple[int, int]]:
-    """``{node: (recorded, published)}`` for each entry of ``expected`` (node -> the number of
-    messages it published and its topics) that ``counts`` (messages recorded per topic) does
-    not cover yet; empty when all are there."""
-    out = {}
-    for node, (want, topics) in expected.items():
-        got = sum(counts.get(t, 0) for t in topics)
-        if got < want:
-            out[node] = (got, want)
-    return out
+    """The entries of :func:`recorded_per_node` not covered yet; empty when all are there."""
+    return {node: (got, want) for node, (got, want) in recorded_per_node(expected, counts).items()
+            if got < want}
