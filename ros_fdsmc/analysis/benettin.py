@@ -3,6 +3,12 @@
 G. Benettin, L. Galgani, A. Giorgilli, J.-M. Strelcyn (1980), Meccanica 15:9–20 (the
 renormalisation scheme); here with a finite perturbation d0 instead of the tangent map, so
 any step function works, including a delay system whose state holds its history buffer.
+
+The finite perturbation is the estimate's weakness: on a map whose rounding differences are
+amplified by transient bursts (the delayed robot, docs/analysis.md) the result depends on d0.
+The tangent estimate (:mod:`ros_fdsmc.analysis.tangent`) has no d0; this one is kept as a
+diagnostic and for maps without a Jacobian. :func:`summarise` turns per-cycle ln growths into
+the result type shared by both.
 """
 
 from __future__ import annotations
@@ -34,10 +40,13 @@ class BenettinResult:
         Running estimate (mean over seeds): accumulated ln growth / elapsed time.
     running_per_seed : ndarray, shape (r, s)
     d0 : float
-        Perturbation size (unit of the state).
+        Perturbation size (unit of the state); NaN for the tangent estimate.
     block_exponents : ndarray, shape (b, s), optional
         Estimate of each of b consecutive equal blocks of each seed (``None``: one block, the
         seeds' :attr:`exponents`).
+    method : str
+        ``'twin'`` (two trajectories d0 apart, :func:`benettin`) or ``'tangent'``
+        (:func:`ros_fdsmc.analysis.tangent.tangent_benettin`).
     """
 
     exponent: float
@@ -47,6 +56,7 @@ class BenettinResult:
     running_per_seed: np.ndarray
     d0: float
     block_exponents: np.ndarray | None = None
+    method: str = "twin"
 
     def __post_init__(self) -> None:
         if self.running.shape != self.time.shape:
@@ -144,16 +154,41 @@ def benettin(
     Z = np.concatenate([ref, ref + d0 * u])
     n_align = int(align) // renorm_every
     logs = _cycles(advance, Z, s, n_align + n_cycles, renorm_every, d0)[n_align:]
-    time = np.arange(1, n_cycles + 1) * (renorm_every * dt)
+    return summarise(logs, renorm_every * dt, blocks, d0=d0)
+
+
+def summarise(logs: np.ndarray, cycle: float, blocks: int, *, d0: float,
+              method: str = "twin") -> BenettinResult:
+    """Exponents of per-cycle ln growths.
+
+    Parameters
+    ----------
+    logs : ndarray, shape (c, s)
+        ln growth of each cycle (after the alignment) of each seed.
+    cycle : float
+        Duration of one cycle (unit of time of the exponent).
+    blocks : int
+        Consecutive equal blocks the cycles are split into (1 .. c).
+    d0 : float
+        Perturbation size (NaN for the tangent).
+    method : str
+        ``'twin'`` or ``'tangent'``.
+
+    Returns
+    -------
+    BenettinResult
+    """
+    n_cycles = logs.shape[0]
+    time = np.arange(1, n_cycles + 1) * cycle
     running_per_seed = np.cumsum(logs, axis=0) / time[:, None]
     edges = np.linspace(0, n_cycles, blocks + 1).round().astype(int)
-    per_block = np.stack([logs[a:b].sum(axis=0) / ((b - a) * renorm_every * dt)
+    per_block = np.stack([logs[a:b].sum(axis=0) / ((b - a) * cycle)
                           for a, b in zip(edges[:-1], edges[1:], strict=True)])
     exponents = running_per_seed[-1].copy()
     return BenettinResult(
         exponent=float(exponents.mean()), exponents=exponents, time=time,
         running=running_per_seed.mean(axis=1), running_per_seed=running_per_seed, d0=d0,
-        block_exponents=per_block,
+        block_exponents=per_block, method=method,
     )
 
 

@@ -2,15 +2,21 @@
 
 Both loops of docs/semantics.md: ``loop='digital'`` (the node graph's sampled, held PD, below)
 and ``loop='continuous'`` (the paper's DDE, :mod:`ros_fdsmc.sim.continuous`, whose state is the
-dense history over [t − L, t] on the RK4 grid, perturbed and renormalised as a whole).
+dense history over [t − L, t] on the RK4 grid).
 
-Model-based: :func:`max_lyapunov_delay` runs Benettin's two-trajectory method
-(:func:`ros_fdsmc.analysis.benettin.benettin`) on the delay system of docs/semantics.md. Its
-state is the robot state *and* the whole delay line: the d = L / h commanded torques still in
-flight, so a perturbation of the history is perturbed, grown and renormalised together with the
-robot's (the delay system is infinite-dimensional in continuous time; with a zero-order hold of
-period h its state is exactly these 4 + 2d numbers). The reference θ_d(t) makes the map
-non-autonomous, so the step function closes over the step counter.
+Model-based: :func:`max_lyapunov_delay` runs Benettin's method on the delay system of
+docs/semantics.md. Its state is the robot state *and* the whole delay line: for the digital loop
+the d = L / h commanded torques still in flight (with a zero-order hold of period h its state is
+exactly these 4 + 2d numbers), for the continuous loop the stored history. The reference θ_d(t)
+makes the map non-autonomous, so the maps take the step index.
+
+* ``method='tangent'`` (default): the tangent vector is carried by the exact Jacobian of the
+  one-step map (:mod:`ros_fdsmc.analysis.tangent`, complex step of the compiled maps of
+  :mod:`ros_fdsmc.analysis.tangent_kernels`); for the continuous loop this is the variational
+  DDE discretised by the same RK4 and Hermite history. No perturbation size.
+* ``method='twin'``: two trajectories ``d0`` apart (:func:`ros_fdsmc.analysis.benettin.benettin`)
+  on the numpy maps :func:`delay_step` / :func:`continuous_step`. Kept as a diagnostic only: on
+  this system its value depends on d0 (docs/analysis.md shows the scan).
 
 Data-based: :func:`lyapunov_from_series` runs Rosenstein's method on a θ2 series. The notes
 (docs/analysis.md, paper-reading) measured it fragile on this system; prefer the model-based
@@ -30,6 +36,8 @@ import numpy as np
 
 from ros_fdsmc.analysis.benettin import BenettinResult, benettin
 from ros_fdsmc.analysis.rosenstein import RosensteinResult, rosenstein
+from ros_fdsmc.analysis.tangent import tangent_benettin
+from ros_fdsmc.analysis.tangent_kernels import tangent_advance
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
@@ -54,10 +62,13 @@ ALIGN = 20.0
 BLOCKS = 5
 #: The two loops (docs/semantics.md).
 LOOPS = ("digital", "continuous")
-#: Default RK4 step of the continuous loop in the Lyapunov runs (s). 1 ms and 0.5 ms agree
-#: within their standard errors (200 s × 4 seeds × 5 blocks: 0.746 ± 0.031 vs 0.766 ± 0.052 1/s
-#: at L = 10 ms; 0.925 ± 0.074 vs 0.944 ± 0.044 at 15 ms); docs/semantics.md.
+#: Default RK4 step of the continuous loop in the Lyapunov runs (s); docs/analysis.md compares
+#: it with 0.5 ms.
 DDE_STEP = 1e-3
+#: The estimators: tangent dynamics (default) or two trajectories d0 apart (diagnostic).
+METHODS = ("tangent", "twin")
+#: Perturbation size of the twin estimate when none is given.
+TWIN_D0 = 1e-8
 #: Size (rad, rad/s) of the random offsets of seeds 1.. from the paper's zero initial state.
 INIT_SPREAD = 1e-3
 
@@ -81,7 +92,8 @@ class DelayLyapunovResult:
     benettin : BenettinResult
         The raw run: running estimate (1/s) against time after the transient (s).
     settings : dict
-        duration, transient, control_period, renorm_every, d0, seeds, state_dim.
+        method, loop, duration, transient, align, blocks, control_period, step,
+        renorm_every, d0 (None for the tangent), seeds, state_dim.
     """
 
     L: float
@@ -218,7 +230,7 @@ def max_lyapunov_delay(
     duration: float = 200.0,
     transient: float = 20.0,
     renorm_every: int = RENORM_EVERY,
-    d0: float = 1e-8,
+    d0: float | None = None,
     seeds: int = 4,
     control_period: float = 1e-3,
     params: RobotParams = NOMINAL,
@@ -229,6 +241,7 @@ def max_lyapunov_delay(
     dde_step: float = DDE_STEP,
     align: float = ALIGN,
     blocks: int = BLOCKS,
+    method: str = "tangent",
 ) -> DelayLyapunovResult:
     """Largest Lyapunov exponent (1/s) of the robot under delayed PD, by Benettin's method.
 
@@ -240,21 +253,22 @@ def max_lyapunov_delay(
     duration : float
         Time over which the exponent is averaged, after the transient and the alignment (s).
     transient : float
-        Time the reference trajectories run before the perturbation starts (s); covers the
-        start-up from the zero history.
+        Time the reference trajectories run before the tangent (or twin) starts (s); covers
+        the start-up from the zero history.
     renorm_every : int
         Control periods between renormalisations (default 100 = 0.1 s at 1 ms; the
-        continuous loop renormalises after the same time). With d0 = 1e-8 a separation stays
-        below ~1e-5 over a cycle even in a burst (local growth e^7), well inside the linear
-        regime.
-    d0 : float
-        Perturbation size: Euclidean norm over the whole state, history included (rad, rad/s,
-        N·m for the digital loop's pending torques, rad/s² for the continuous loop's stored
-        accelerations). The limit exponent does not depend on the norm.
+        continuous loop renormalises after the same time). For the tangent only a guard
+        against over- and underflow; for the twin it bounds the separation (d0 = 1e-8 stays
+        below ~1e-5 over a cycle even in a burst, local growth e^7).
+    d0 : float, optional
+        Twin only: perturbation size, Euclidean norm over the whole state, history included
+        (rad, rad/s, N·m for the digital loop's pending torques, rad/s² for the continuous
+        loop's stored accelerations); default :data:`TWIN_D0`. Giving it with
+        ``method='tangent'`` is an error.
     seeds : int
         Reference trajectories in one batch: seed 0 starts from the paper's zero state, seed
         i >= 1 from it plus random offsets of size :data:`INIT_SPREAD` (rad, rad/s) on θ, θ̇;
-        each has its own random perturbation direction.
+        each has its own random initial direction.
     control_period : float
         ``h`` (s) of the digital loop; the time unit of ``renorm_every``.
     params : RobotParams
@@ -264,23 +278,31 @@ def max_lyapunov_delay(
     seed : int
         Random seed of the offsets and directions.
     progress : callable, optional
-        ``progress(k, n)`` in steps, every 1000.
+        ``progress(k, n)`` in steps (tangent: once per renormalisation; twin: every 1000).
     loop : {'digital', 'continuous'}
         The sampled, held PD of the node graph (:func:`delay_step`) or the paper's DDE
         (:func:`continuous_step`); docs/semantics.md.
     dde_step : float
         RK4 step of the continuous loop (s), a divisor of ``L``.
     align : float
-        Time (s) after the transient over which the perturbation aligns with the most unstable
-        direction; its growth is discarded (:func:`~ros_fdsmc.analysis.benettin.benettin`).
+        Time (s) after the transient over which the direction aligns with the most unstable
+        one; its growth is discarded.
     blocks : int
         Blocks per seed for :attr:`DelayLyapunovResult.stderr` (standard error of the
         seeds × blocks estimates).
+    method : {'tangent', 'twin'}
+        Tangent dynamics (exact Jacobian, no d0; the estimate) or two trajectories ``d0``
+        apart (a diagnostic whose value depends on d0 on this system, docs/analysis.md).
 
     Returns
     -------
     DelayLyapunovResult
     """
+    method = choice("method", method, METHODS)
+    if method == "tangent" and d0 is not None:
+        raise ParameterError(
+            f"`d0` = {d0!r} applies only to method='twin'; the tangent estimate has no "
+            "perturbation size")
     loop = choice("loop", loop, LOOPS)
     h = positive("control_period", control_period)
     dt = h if loop == "digital" else positive("dde_step", dde_step)
@@ -297,23 +319,36 @@ def max_lyapunov_delay(
     sample_interval = positive("sample_interval", sample_interval)
     total = n_tr + n_al + n_steps
     if loop == "digital":
-        step, dim = delay_step(L, control_period=h, params=params, progress=progress,
-                               total=total)
         L_used = whole_periods("L", L, h) * h
     else:
-        step, dim = continuous_step(L, dt=dt, params=params, progress=progress, total=total)
         L_used = whole_periods("L", L, dt, minimum=1) * dt
     rng = np.random.default_rng(seed)
-    x0 = np.zeros((seeds, dim))
-    x0[1:, :4] = INIT_SPREAD * rng.standard_normal((seeds - 1, 4))
-    res = benettin(step, x0, n_steps=n_steps, renorm_every=renorm, d0=d0, transient=n_tr,
-                   dt=dt, batched=True, seed=seed, align=n_al, blocks=blocks)
+    if method == "tangent":
+        advance, dim = tangent_advance(L, loop=loop, dt=dt, params=params)
+        x0 = np.zeros((seeds, dim))
+        x0[1:, :4] = INIT_SPREAD * rng.standard_normal((seeds - 1, 4))
+        res = tangent_benettin(advance, x0, n_steps=n_steps, renorm_every=renorm,
+                               transient=n_tr, dt=dt, seed=seed, align=n_al, blocks=blocks,
+                               progress=progress)
+    else:
+        d0 = positive("d0", TWIN_D0 if d0 is None else d0)
+        if loop == "digital":
+            step, dim = delay_step(L, control_period=h, params=params, progress=progress,
+                                   total=total)
+        else:
+            step, dim = continuous_step(L, dt=dt, params=params, progress=progress,
+                                        total=total)
+        x0 = np.zeros((seeds, dim))
+        x0[1:, :4] = INIT_SPREAD * rng.standard_normal((seeds - 1, 4))
+        res = benettin(step, x0, n_steps=n_steps, renorm_every=renorm, d0=d0, transient=n_tr,
+                       dt=dt, batched=True, seed=seed, align=n_al, blocks=blocks)
     return DelayLyapunovResult(
         L=L_used, exponent=res.exponent, stderr=res.stderr,
         exponents=res.exponents, sample_interval=sample_interval, benettin=res,
-        settings={"loop": loop, "duration": n_steps * dt, "transient": n_tr * dt,
-                  "align": n_al * dt, "blocks": blocks, "control_period": h,
-                  "step": dt, "renorm_every": renorm_every, "d0": d0, "seeds": seeds,
+        settings={"method": method, "loop": loop, "duration": n_steps * dt,
+                  "transient": n_tr * dt, "align": n_al * dt, "blocks": blocks,
+                  "control_period": h, "step": dt, "renorm_every": renorm_every,
+                  "d0": d0 if method == "twin" else None, "seeds": seeds,
                   "state_dim": dim},
     )
 
