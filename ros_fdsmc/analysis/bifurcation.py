@@ -133,6 +133,38 @@ class BifurcationResult:
         }
 
 
+def diagram_figure(res: BifurcationResult, path: Any, *, title: str | None = None) -> Any:
+    """Write the diagram as a PNG legible at print size; return its Path.
+
+    Maxima are drawn as visible dots (2 px, black, slightly transparent so dense bands show
+    their density), L in ms, the coordinate with its unit, diverged robots as red crosses on the
+    bottom edge, and a title naming the loop, its step and the run length (the paper's Fig. 2).
+    """
+    from pathlib import Path
+
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    p = Path(path)
+    if p.suffix.lower() != ".png":
+        raise ParameterError(f"`path` = {str(path)!r} must end in .png")
+    if title is None:
+        what = "h" if res.loop == "digital" else "RK4 step"
+        title = (f"Bifurcation diagram (paper Fig. 2), {res.loop} loop ({what} "
+                 f"{1e3 * res.control_period:g} ms): {res.L.size} dead times, maxima after "
+                 f"{res.transient:g} s of {res.duration:g} s")
+    fig = Figure(figsize=(7.0, 4.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots()
+    self_kw = {"s": 2.0, "c": "k", "marker": "o", "alpha": 0.5, "rasterized": True}
+    res.plot(ax, **self_kw)
+    ax.set_title(title, fontsize=9)
+    ax.grid(True, alpha=0.3)
+    p.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(p, format="png", dpi=110)
+    return p
+
+
 def _label(coord: str) -> str:
     return {"theta1": "θ1", "theta2": "θ2", "dtheta1": "θ̇1", "dtheta2": "θ̇2"}[coord]
 

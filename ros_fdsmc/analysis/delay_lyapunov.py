@@ -242,6 +242,7 @@ def max_lyapunov_delay(
     align: float = ALIGN,
     blocks: int = BLOCKS,
     method: str = "tangent",
+    substeps: int = 1,
 ) -> DelayLyapunovResult:
     """Largest Lyapunov exponent (1/s) of the robot under delayed PD, by Benettin's method.
 
@@ -293,6 +294,11 @@ def max_lyapunov_delay(
     method : {'tangent', 'twin'}
         Tangent dynamics (exact Jacobian, no d0; the estimate) or two trajectories ``d0``
         apart (a diagnostic whose value depends on d0 on this system, docs/analysis.md).
+        Both advance the compiled maps of :mod:`ros_fdsmc.analysis.tangent_kernels`, which
+        are bit for bit :func:`delay_step` and :func:`continuous_step`.
+    substeps : int
+        RK4 steps per control period of the digital loop (its integrator step is h /
+        substeps; the continuous loop's is ``dde_step``).
 
     Returns
     -------
@@ -323,8 +329,9 @@ def max_lyapunov_delay(
     else:
         L_used = whole_periods("L", L, dt, minimum=1) * dt
     rng = np.random.default_rng(seed)
+    advance, dim = tangent_advance(L, loop=loop, dt=dt, params=params,
+                                   substeps=positive_int("substeps", substeps))
     if method == "tangent":
-        advance, dim = tangent_advance(L, loop=loop, dt=dt, params=params)
         x0 = np.zeros((seeds, dim))
         x0[1:, :4] = INIT_SPREAD * rng.standard_normal((seeds - 1, 4))
         res = tangent_benettin(advance, x0, n_steps=n_steps, renorm_every=renorm,
@@ -332,12 +339,7 @@ def max_lyapunov_delay(
                                progress=progress)
     else:
         d0 = positive("d0", TWIN_D0 if d0 is None else d0)
-        if loop == "digital":
-            step, dim = delay_step(L, control_period=h, params=params, progress=progress,
-                                   total=total)
-        else:
-            step, dim = continuous_step(L, dt=dt, params=params, progress=progress,
-                                        total=total)
+        step = _twin_step(advance, total, progress)
         x0 = np.zeros((seeds, dim))
         x0[1:, :4] = INIT_SPREAD * rng.standard_normal((seeds - 1, 4))
         res = benettin(step, x0, n_steps=n_steps, renorm_every=renorm, d0=d0, transient=n_tr,
@@ -349,8 +351,27 @@ def max_lyapunov_delay(
                   "transient": n_tr * dt, "align": n_al * dt, "blocks": blocks,
                   "control_period": h, "step": dt, "renorm_every": renorm_every,
                   "d0": d0 if method == "twin" else None, "seeds": seeds,
+                  "substeps": substeps if loop == "digital" else None,
                   "state_dim": dim},
     )
+
+
+def _twin_step(advance: Callable[[np.ndarray, int, int], None], total: int,
+               progress: Callable[[int, int], None] | None
+               ) -> Callable[[np.ndarray], np.ndarray]:
+    """A compiled map as :func:`benettin`'s batched ``step(Z) -> Z_next`` (call n = step n)."""
+    counter = [0]
+
+    def step(Z: np.ndarray) -> np.ndarray:
+        k = counter[0]
+        out = np.array(Z, dtype=float)
+        advance(out, k, 1)
+        counter[0] = k + 1
+        if progress is not None and k % 1000 == 0:
+            progress(k, total)
+        return out
+
+    return step
 
 
 @dataclass(frozen=True)

@@ -7,12 +7,16 @@ L = 0.25, 0.5, ..., 50 ms (control period 0.25 ms, the grid that gives 200 disti
 The dead times above ≈ 25 ms diverge (flagged, still simulated to the end). It is long, so it
 is measured at most once whatever ``repeats`` says.
 
-``lyapunov_continuous_200s_s``: wall seconds of
-:func:`~ros_fdsmc.analysis.delay_lyapunov.max_lyapunov_delay` on the continuous loop (the paper's
-DDE, the default RK4 step 1 ms) at L = 15 ms: 200 s averaged after a 20 s transient and a
-20 s alignment, 4 seeds vectorised with their perturbed companions (8 rows per numpy step);
-target <= 30 s.
-Measured once as well.
+``lyapunov_tangent_200s_s``: wall seconds of
+:func:`~ros_fdsmc.analysis.delay_lyapunov.max_lyapunov_delay` (the tangent estimate, its
+default) on the continuous loop (the paper's DDE, RK4 step 1 ms) at L = 15 ms: 200 s averaged
+after a 20 s transient and a 20 s alignment, 4 seeds, the compiled complex-step map
+(:mod:`ros_fdsmc.analysis.tangent_kernels`; compiled once before timing); median of
+``repeats``; target <= 30 s.
+
+``lyapunov_continuous_200s_s``: the same run with the twin diagnostic (``method='twin'``,
+d0 = 1e-8): 4 seeds vectorised with their perturbed companions (8 rows per numpy step) on the
+numpy map. Measured once.
 """
 
 from __future__ import annotations
@@ -41,11 +45,24 @@ def lyapunov_continuous_200s_s(repeats: int) -> float:
     """Wall time (s) of one 200 s continuous-loop Benettin run at L = 15 ms (once)."""
     del repeats
     t0 = time.perf_counter()
-    max_lyapunov_delay(15e-3, duration=200.0, loop="continuous")
+    max_lyapunov_delay(15e-3, duration=200.0, loop="continuous", method="twin")
     return float(time.perf_counter() - t0)
+
+
+def lyapunov_tangent_200s_s(repeats: int) -> float:
+    """Median wall time (s) of a 200 s tangent run on the continuous loop at L = 15 ms."""
+    max_lyapunov_delay(15e-3, duration=1.0, transient=0.0, align=0.0, seeds=1, blocks=1,
+                       loop="continuous")  # compile (or load the cache) outside the timing
+    times = []
+    for _ in range(max(1, repeats)):
+        t0 = time.perf_counter()
+        max_lyapunov_delay(15e-3, duration=200.0, loop="continuous")
+        times.append(time.perf_counter() - t0)
+    return float(np.median(times))
 
 
 FIGURES: dict[str, Callable[[int], float]] = {
     "bifurcation_200x100s_s": bifurcation_200x100s_s,
     "lyapunov_continuous_200s_s": lyapunov_continuous_200s_s,
+    "lyapunov_tangent_200s_s": lyapunov_tangent_200s_s,
 }

@@ -40,6 +40,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="digital: the graph's sampled PD held over h (default); continuous: the "
                         "paper's delay-differential equation, RK4 step = --control-period "
                         "(docs/semantics.md)")
+    p.add_argument("--L-step", type=float, default=None, metavar="S",
+                   help="spacing of the dead times in s instead of --n (a whole number of "
+                        "control periods)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="processes (default: all cores)")
     p.add_argument("--out", default=".", metavar="DIR",
@@ -88,7 +91,12 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.analysis.bifurcation import bifurcation_diagram
 
     h = positive("control_period", args.control_period)
-    L = l_grid(args.L_min, args.L_max, args.n, h)
+    n = args.n
+    if args.L_step is not None:
+        per = whole_periods("L_step", positive("L_step", args.L_step), h, minimum=1)
+        n = (whole_periods("L_max", args.L_max, h, minimum=0)
+             - whole_periods("L_min", args.L_min, h, minimum=0)) // per + 1
+    L = l_grid(args.L_min, args.L_max, n, h)
     duration = positive("duration", args.duration)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
@@ -109,9 +117,9 @@ def run(args: argparse.Namespace) -> int:
                               loop=args.loop)
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
-    from ros_fdsmc.analysis.figures import bifurcation
+    from ros_fdsmc.analysis.bifurcation import diagram_figure
 
-    png = bifurcation(res.L_of_maxima, res.maxima, out / "bifurcation.png")
+    png = diagram_figure(res, out / "bifurcation.png")
     npz = out / "bifurcation.npz"
     np.savez_compressed(npz, **res.to_dict())
     if not args.quiet:

@@ -14,12 +14,27 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``lyapunov``."""
     p = sub.add_parser(
         "lyapunov", help="largest Lyapunov exponent of the robot under delayed PD",
-        description="Benettin's method on the delay system (robot state and the torques in "
-                    "the delay line perturbed together). Prints the exponent in 1/s and the "
+        description="Benettin's method on the delay system (the robot state and the delay "
+                    "line: pending torques, or the continuous loop's stored history). By "
+                    "default on the tangent dynamics (the exact Jacobian of the one-step map, "
+                    "no perturbation size); --method twin is the two-trajectory diagnostic, "
+                    "whose value depends on --d0 on this system (docs/analysis.md). Prints "
+                    "the exponent in 1/s +- its standard error over seeds x blocks and the "
                     "per-sample value lambda*dt at dt = 0.05 s, the unit-less form the paper's "
-                    "0.041 appears to use.")
-    p.add_argument("--L", type=float, nargs="+", default=[0.015], metavar="S",
+                    "0.041 appears to use. --plot draws lambda(L) with 2-SE error bars.")
+    p.add_argument("--L", type=float, nargs="+", default=None, metavar="S",
                    help="dead time(s) in s, whole control periods (default 0.015)")
+    p.add_argument("--L-range", type=float, nargs=3, default=None,
+                   metavar=("MIN", "MAX", "STEP"),
+                   help="dead times MIN, MIN+STEP, ..., MAX in s (instead of --L)")
+    p.add_argument("--method", choices=("tangent", "twin"), default="tangent",
+                   help="tangent: the variational (tangent) dynamics, the estimate (default); "
+                        "twin: two trajectories --d0 apart, a diagnostic")
+    p.add_argument("--d0", type=float, default=None, metavar="D",
+                   help="twin only: perturbation size, Euclidean norm over the whole state "
+                        "(default 1e-8)")
+    p.add_argument("--renorm-every", type=int, default=100, metavar="N",
+                   help="control periods between renormalisations (default %(default)s)")
     p.add_argument("--duration", type=float, default=200.0, metavar="S",
                    help="averaging time in s after the transient (default %(default)s)")
     p.add_argument("--transient", type=float, default=20.0, metavar="S",
@@ -41,49 +56,94 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "is discarded (default %(default)s)")
     p.add_argument("--blocks", type=int, default=5, metavar="N",
                    help="blocks per seed for the standard error (default %(default)s)")
+    p.add_argument("--seed", type=int, default=0, metavar="N",
+                   help="random seed of the start offsets and directions (default %(default)s)")
+    p.add_argument("--plot", default=None, metavar="PNG",
+                   help="write lambda(L) with 2-SE error bars to this PNG")
     p.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
 
 
+def _dead_times(args: argparse.Namespace) -> list[float]:
+    """The L values of ``--L`` or ``--L-range`` (default 15 ms)."""
+    import numpy as np
+
+    from ros_fdsmc.errors import ParameterError
+
+    if args.L is not None and args.L_range is not None:
+        raise ParameterError("`--L` and `--L-range` exclude each other; give one")
+    if args.L_range is None:
+        return list(args.L) if args.L is not None else [0.015]
+    lo, hi, step = args.L_range
+    step = positive("L_range step", step)
+    if hi < lo:
+        raise ParameterError(f"`--L-range` MAX = {hi!r} s is below MIN = {lo!r} s")
+    n = int(np.floor((hi - lo) / step + 1e-9)) + 1
+    return [round(lo + i * step, 12) for i in range(n)]
+
+
 def run(args: argparse.Namespace) -> int:
     """Estimate and print the exponent for each L."""
     from ros_fdsmc.analysis.delay_lyapunov import max_lyapunov_delay
+    from ros_fdsmc.errors import ParameterError
 
+    if args.d0 is not None and args.method != "twin":
+        raise ParameterError(
+            f"`--d0` = {args.d0!r} applies only to --method twin (the tangent estimate has no "
+            "perturbation size)")
+    d0 = positive("d0", args.d0) if args.d0 is not None else None
     h = positive("control_period", args.control_period)
     dt = h if args.loop == "digital" else positive("dde_step", args.dde_step)
-    for L in args.L:  # validate everything before the first long run
+    Ls = _dead_times(args)
+    for L in Ls:  # validate everything before the first long run
         whole_periods("L", L, dt, minimum=0 if args.loop == "digital" else 1)
     positive("duration", args.duration)
     positive_int("blocks", args.blocks)
+    positive_int("renorm_every", args.renorm_every)
     non_negative("align", args.align)
+    if args.plot is not None and not str(args.plot).lower().endswith(".png"):
+        raise ParameterError(f"`--plot` = {args.plot!r} must end in .png")
     out = []
-    for L in args.L:
+    t_all = time.perf_counter()
+    for i, L in enumerate(Ls):
         t0 = time.perf_counter()
         last = [t0]
 
-        def progress(k: int, n: int, L: float = L, t0: float = t0, last: list = last) -> None:
+        def progress(k: int, n: int, L: float = L, t0: float = t0, last: list = last,
+                     i: int = i) -> None:
             now = time.perf_counter()
             if args.quiet or now - last[0] < 1.0:
                 return
             last[0] = now
-            print(f"lyapunov L = {1e3 * L:g} ms: {100 * k / max(n, 1):5.1f} % "
-                  f"({now - t0:.0f} s)", file=sys.stderr, flush=True)
+            frac = (i + k / max(n, 1)) / len(Ls)
+            eta = (now - t_all) * (1.0 - frac) / max(frac, 1e-9)
+            print(f"lyapunov L = {1e3 * L:g} ms ({i + 1}/{len(Ls)}): "
+                  f"{100 * k / max(n, 1):5.1f} % ({now - t0:.0f} s; all: ETA {eta:.0f} s)",
+                  file=sys.stderr, flush=True)
 
         r = max_lyapunov_delay(L, duration=args.duration, transient=args.transient,
                                seeds=args.seeds, control_period=h,
                                sample_interval=args.sample_interval, progress=progress,
                                loop=args.loop, dde_step=dt, align=args.align,
-                               blocks=args.blocks)
+                               blocks=args.blocks, method=args.method, d0=d0,
+                               renorm_every=args.renorm_every, seed=args.seed)
         row = r.to_dict()
         row["wall_s"] = time.perf_counter() - t0
         out.append(row)
         if not args.json:
+            extra = f", d0 = {r.settings['d0']:g}" if args.method == "twin" else ""
             print(f"{args.loop} L = {1e3 * r.L:g} ms: lambda = {r.exponent:+.4f} "
-                  f"+- {r.stderr:.4f} 1/s "
-                  f"({r.settings['seeds']} seeds x {r.settings['blocks']} blocks, "
+                  f"+- {r.stderr:.4f} 1/s ({args.method}{extra}; "
+                  f"{r.settings['seeds']} seeds x {r.settings['blocks']} blocks, "
                   f"{r.settings['duration']:g} s); "
-                  f"per {r.sample_interval:g} s sample: {r.per_sample:+.4f}")
+                  f"per {r.sample_interval:g} s sample: {r.per_sample:+.4f}", flush=True)
+    if args.plot is not None:
+        from ros_fdsmc.analysis.lyapunov_figure import exponent_curve
+
+        png = exponent_curve(out, args.plot)
+        if not args.quiet:
+            print(f"lyapunov: wrote {png}", file=sys.stderr)
     if args.json:
         print(json.dumps(out if len(out) > 1 else out[0], indent=2))
     return 0

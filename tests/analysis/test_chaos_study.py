@@ -179,6 +179,11 @@ def test_lyapunov_rejects_bad_input():
     ["lyapunov", "--L", "0.0", "--loop", "continuous"],
     ["lyapunov", "--L", "0.015", "--loop", "continuous", "--dde-step", "0.0004"],
     ["lyapunov", "--L", "0.015", "--blocks", "0"],
+    ["lyapunov", "--L", "0.015", "--d0", "1e-8"],
+    ["lyapunov", "--L", "0.015", "--method", "twin", "--d0", "-1"],
+    ["lyapunov", "--L", "0.015", "--L-range", "0.005", "0.01", "0.001"],
+    ["lyapunov", "--L-range", "0.01", "0.005", "0.001"],
+    ["lyapunov", "--L", "0.015", "--plot", "x.pdf"],
     ["bifurcation", "--L-min", "0", "--L-max", "0.002", "--n", "3", "--loop", "continuous"],
 ])
 def test_cli_errors_exit_2(argv, capsys):

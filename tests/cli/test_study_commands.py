@@ -46,7 +46,8 @@ def test_lyapunov_cli_equals_the_library(tmp_path):
     assert len(lines) == 2, text.stdout
     for line, row, ms in zip(lines, rows, (5, 15), strict=True):
         assert line.startswith(f"digital L = {ms} ms: lambda = {row['exponent_per_s']:+.4f} "
-                               f"+- {row['stderr_per_s']:.4f} 1/s (2 seeds x 1 blocks, 2 s)"
+                               f"+- {row['stderr_per_s']:.4f} 1/s "
+                               "(tangent; 2 seeds x 1 blocks, 2 s)"
                                ), line
         assert line.endswith(f"per 0.05 s sample: {row['per_sample']:+.4f}"), line
     assert not any(tmp_path.iterdir())  # it writes nothing
