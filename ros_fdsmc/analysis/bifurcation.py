@@ -216,11 +216,11 @@ def _chunk_maxima(L: np.ndarray, args: tuple, progress: Progress | None = None
     duration, transient, coord, h, every, params, loop = args
     with np.errstate(all="ignore"):  # diverging robots overflow; they are flagged below
         if loop == "continuous":
-            from ros_fdsmc.sim.continuous import simulate_continuous_batch
+            from ros_fdsmc.analysis.tangent_kernels import simulate_continuous_compiled
 
-            res = simulate_continuous_batch(L, duration, params=params, dt=h,
-                                            record_every=every, record_from=transient,
-                                            progress=progress)
+            res = simulate_continuous_compiled(L, duration, params=params, dt=h,
+                                               record_every=every, record_from=transient,
+                                               progress=progress)
         else:
             from ros_fdsmc.sim.batch import simulate_pd_batch
 

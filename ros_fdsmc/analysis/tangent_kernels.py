@@ -181,6 +181,73 @@ def continuous_advance(Z: np.ndarray, n0: int, n: int, N: int, dt: float,
             y[6], y[7] = _acc(y[1], y[2], y[3], u11, u12, J1, J2, beta, D1, D2)
 
 
+@_jit
+def continuous_samples(Z: np.ndarray, N: int, n_steps: int, keep: np.ndarray, dt: float,
+                       coeffs: np.ndarray, A: float, w: float, Kp: float, Kd: float,
+                       out: np.ndarray) -> None:
+    """Run one row of the continuous loop ``n_steps`` steps from step 0, recording states.
+
+    Parameters
+    ----------
+    Z : ndarray, shape (1, N + 1, 8)
+        The row's history ring (normally the zero history), advanced in place.
+    N : int
+        Dead time in steps.
+    n_steps : int
+        Steps to run.
+    keep : ndarray of int, shape (p,)
+        Increasing grid points 0 .. n_steps whose ``θ1, θ2, θ̇1, θ̇2`` are recorded.
+    dt, coeffs, A, w, Kp, Kd
+        As :func:`continuous_advance`.
+    out : ndarray, shape (p, 4)
+        Receives the recorded states.
+    """
+    depth = N + 1
+    j = 0
+    for m in range(n_steps + 1):
+        if j < keep.size and keep[j] == m:
+            for c in range(4):
+                out[j, c] = Z[0, m % depth, c]
+            j += 1
+        if m == n_steps:
+            break
+        continuous_advance(Z, m, 1, N, dt, coeffs, A, w, Kp, Kd)
+
+
+def simulate_continuous_compiled(L: object, duration: float, *, dt: float,
+                                 params: RobotParams = NOMINAL, record_every: int = 1,
+                                 record_from: float = 0.0,
+                                 progress: Callable[[int, int], None] | None = None):
+    """:func:`ros_fdsmc.sim.continuous.simulate_continuous_batch`, compiled, robot by robot.
+
+    Same arguments (the paper's reference and gains) and the same
+    :class:`~ros_fdsmc.sim.batch.BatchResult`, bit for bit (tests/analysis/test_tangent.py);
+    one robot at a time, so the cost is per robot-step (≈ 0.5 µs) instead of numpy's
+    per-batch-step overhead. ``progress(k, n)`` after each robot, in steps of ``n_steps``.
+    """
+    from ros_fdsmc.sim.batch import BatchResult
+    from ros_fdsmc.sim.continuous import delay_counts
+
+    dt = positive("dt", dt)
+    Ns = delay_counts(L, dt)
+    n = whole_periods("duration", positive("duration", duration), dt, minimum=1)
+    every = positive_int("record_every", record_every)
+    k0 = int(np.ceil(record_from / dt - 1e-9))
+    keep = np.arange(k0, n + 1, every).astype(np.int64)
+    ref, g = ReferenceTrajectory(), PDGains()
+    coeffs = np.array(params.coeffs, dtype=float)
+    out = np.empty((keep.size, Ns.size, 4))
+    buf = np.empty((keep.size, 4))
+    for b, N in enumerate(Ns):
+        Z = np.zeros((1, int(N) + 1, WIDTH))
+        continuous_samples(Z, int(N), n, keep, dt, coeffs, float(ref.amplitude),
+                           float(ref.omega), float(g.K_p), float(g.K_d), buf)
+        out[:, b] = buf
+        if progress is not None:
+            progress(int(n * (b + 1) / Ns.size), n)
+    return BatchResult(t=keep * dt, L=Ns * dt, theta=out[:, :, 0:2], dtheta=out[:, :, 2:4])
+
+
 def tangent_advance(L: float, *, loop: str = "digital", dt: float = 1e-3,
                     params: RobotParams = NOMINAL, reference: ReferenceTrajectory | None = None,
                     gains: PDGains | None = None, substeps: int = 1
