@@ -222,11 +222,11 @@ def _chunk_maxima(L: np.ndarray, args: tuple, progress: Progress | None = None
                                                record_every=every, record_from=transient,
                                                progress=progress)
         else:
-            from ros_fdsmc.sim.batch import simulate_pd_batch
+            from ros_fdsmc.analysis.tangent_kernels import simulate_pd_compiled
 
-            res = simulate_pd_batch(L, duration, params=params, control_period=h,
-                                    record_every=every, record_from=transient,
-                                    progress=progress)
+            res = simulate_pd_compiled(L, duration, params=params, control_period=h,
+                                       record_every=every, record_from=transient,
+                                       progress=progress)
     which, j = COORDS[coord]
     y = (res.theta if which == 0 else res.dtheta)[:, :, j]
     diverged = ~(np.all(np.isfinite(res.theta), axis=(0, 2))

@@ -248,6 +248,58 @@ def simulate_continuous_compiled(L: object, duration: float, *, dt: float,
     return BatchResult(t=keep * dt, L=Ns * dt, theta=out[:, :, 0:2], dtheta=out[:, :, 2:4])
 
 
+@_jit
+def digital_samples(Z: np.ndarray, d: int, n_steps: int, keep: np.ndarray, h: float,
+                    substeps: int, coeffs: np.ndarray, A: float, w: float, Kp: float,
+                    Kd: float, out: np.ndarray) -> None:
+    """Run one row of the digital loop ``n_steps`` periods from step 0, recording states.
+
+    ``Z`` (1, 4 + 2 d) is advanced in place; ``keep``, ``out`` as
+    :func:`continuous_samples`; the other arguments as :func:`digital_advance`.
+    """
+    j = 0
+    for m in range(n_steps + 1):
+        if j < keep.size and keep[j] == m:
+            for c in range(4):
+                out[j, c] = Z[0, c]
+            j += 1
+        if m == n_steps:
+            break
+        digital_advance(Z, m, 1, d, h, substeps, coeffs, A, w, Kp, Kd)
+
+
+def simulate_pd_compiled(L: object, duration: float, *, params: RobotParams = NOMINAL,
+                         control_period: float = 1e-3, record_every: int = 1,
+                         record_from: float = 0.0,
+                         progress: Callable[[int, int], None] | None = None):
+    """:func:`ros_fdsmc.sim.batch.simulate_pd_batch`, compiled, robot by robot.
+
+    Same arguments (the paper's reference and gains, one RK4 step per period) and the same
+    :class:`~ros_fdsmc.sim.batch.BatchResult`, bit for bit (tests/analysis/test_tangent.py).
+    """
+    from ros_fdsmc.sim.batch import BatchResult
+
+    h = positive("control_period", control_period)
+    Lv = np.atleast_1d(np.asarray(L, dtype=float))
+    ds = np.array([whole_periods("L", v, h, minimum=0) for v in Lv], dtype=np.int64)
+    n = whole_periods("duration", positive("duration", duration), h, minimum=1)
+    every = positive_int("record_every", record_every)
+    k0 = int(np.ceil(record_from / h - 1e-9))
+    keep = np.arange(k0, n + 1, every).astype(np.int64)
+    ref, g = ReferenceTrajectory(), PDGains()
+    coeffs = np.array(params.coeffs, dtype=float)
+    out = np.empty((keep.size, ds.size, 4))
+    buf = np.empty((keep.size, 4))
+    for b, d in enumerate(ds):
+        Z = np.zeros((1, 4 + 2 * int(d)))
+        digital_samples(Z, int(d), n, keep, h, 1, coeffs, float(ref.amplitude),
+                        float(ref.omega), float(g.K_p), float(g.K_d), buf)
+        out[:, b] = buf
+        if progress is not None:
+            progress(int(n * (b + 1) / ds.size), n)
+    return BatchResult(t=keep * h, L=ds * h, theta=out[:, :, 0:2], dtheta=out[:, :, 2:4])
+
+
 def tangent_advance(L: float, *, loop: str = "digital", dt: float = 1e-3,
                     params: RobotParams = NOMINAL, reference: ReferenceTrajectory | None = None,
                     gains: PDGains | None = None, substeps: int = 1

@@ -194,15 +194,27 @@ def test_cli_range_and_plot(tmp_path, capsys):
                         {"L": 0.009, "exponent_per_s": 0.1, "stderr_per_s": 0.1}]) == 0.01
 
 
-def test_compiled_continuous_simulation_is_the_batch_simulation():
-    """Reference: ``simulate_continuous_batch`` (numpy, the bifurcation diagram's former
-    path): the compiled robot-by-robot run gives the same samples bit for bit (L = 3, 15 ms,
-    2 s at 0.5 ms, every 4th grid point from 0.5 s)."""
-    from ros_fdsmc.analysis.tangent_kernels import simulate_continuous_compiled
+@pytest.mark.parametrize("loop", LOOPS)
+def test_compiled_simulation_is_the_batch_simulation(loop):
+    """Reference: ``simulate_pd_batch`` / ``simulate_continuous_batch`` (numpy, the
+    bifurcation diagram's former paths): the compiled robot-by-robot run gives the same
+    samples bit for bit (L = 0 or 3 ms and 15 ms, 2 s at 0.5 ms, every 4th sample from
+    0.5 s)."""
+    from ros_fdsmc.analysis.tangent_kernels import (
+        simulate_continuous_compiled,
+        simulate_pd_compiled,
+    )
+    from ros_fdsmc.sim.batch import simulate_pd_batch
     from ros_fdsmc.sim.continuous import simulate_continuous_batch
 
-    kw = {"dt": 0.5e-3, "record_every": 4, "record_from": 0.5}
-    a = simulate_continuous_batch([3e-3, 15e-3], 2.0, **kw)
-    b = simulate_continuous_compiled([3e-3, 15e-3], 2.0, **kw)
+    kw = {"record_every": 4, "record_from": 0.5}
+    if loop == "digital":
+        L = [0.0, 15e-3]
+        a = simulate_pd_batch(L, 2.0, control_period=0.5e-3, **kw)
+        b = simulate_pd_compiled(L, 2.0, control_period=0.5e-3, **kw)
+    else:
+        L = [3e-3, 15e-3]
+        a = simulate_continuous_batch(L, 2.0, dt=0.5e-3, **kw)
+        b = simulate_continuous_compiled(L, 2.0, dt=0.5e-3, **kw)
     for f in ("t", "L", "theta", "dtheta"):
         np.testing.assert_array_equal(getattr(b, f), getattr(a, f))
