@@ -60,6 +60,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="random seed of the start offsets and directions (default %(default)s)")
     p.add_argument("--plot", default=None, metavar="PNG",
                    help="write lambda(L) with 2-SE error bars to this PNG")
+    p.add_argument("--plot-from", nargs="+", default=None, metavar="JSON",
+                   help="no run: overlay the scans saved by earlier --json runs (one file "
+                        "per loop/step) in the --plot PNG")
     p.add_argument("--json", action="store_true", help="print the results as JSON on stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
@@ -83,11 +86,40 @@ def _dead_times(args: argparse.Namespace) -> list[float]:
     return [round(lo + i * step, 12) for i in range(n)]
 
 
+def _replot(args: argparse.Namespace) -> int:
+    """``--plot-from``: draw saved scans in one figure."""
+    from pathlib import Path
+
+    from ros_fdsmc.analysis.lyapunov_figure import chaos_onset, exponent_curves
+    from ros_fdsmc.errors import ParameterError
+
+    if args.plot is None or not str(args.plot).lower().endswith(".png"):
+        raise ParameterError(f"`--plot-from` needs `--plot` = a .png path (got {args.plot!r})")
+    sets = []
+    for f in args.plot_from:
+        try:
+            rows = json.loads(Path(f).read_text())
+        except (OSError, ValueError) as exc:
+            raise ParameterError(f"`--plot-from` = {f!r}: not a readable JSON scan ({exc})"
+                                 ) from None
+        rows = rows if isinstance(rows, list) else [rows]
+        sets.append(rows)
+        onset = chaos_onset(rows)
+        print(f"{f}: {len(rows)} dead times, onset (lambda > 2 SE) "
+              f"{'none' if onset is None else f'{1e3 * onset:g} ms'}")
+    png = exponent_curves(sets, args.plot)
+    if not args.quiet:
+        print(f"lyapunov: wrote {png}", file=sys.stderr)
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     """Estimate and print the exponent for each L."""
     from ros_fdsmc.analysis.delay_lyapunov import max_lyapunov_delay
     from ros_fdsmc.errors import ParameterError
 
+    if args.plot_from is not None:
+        return _replot(args)
     if args.d0 is not None and args.method != "twin":
         raise ParameterError(
             f"`--d0` = {args.d0!r} applies only to --method twin (the tangent estimate has no "
