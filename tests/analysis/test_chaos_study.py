@@ -1,9 +1,9 @@
 """The chaos study of the delayed robot (paper Figs. 2-4): bifurcation maxima and Lyapunov.
 
 References: the paper (L = 5 ms periodic, L = 15 ms chaotic), jitcdde's −0.928 /s at 5 ms for
-the continuous DDE (issue #18), and long runs of this code (`ros-fdsmc lyapunov --L 0.005 0.010
-0.015 0.020 --loop digital|continuous --json`: 200 s after a 20 s transient and 20 s of
-alignment, 4 seeds × 5 blocks), which pin the chaotic L = 15 ms values.
+the continuous DDE, and long runs of this code's tangent estimate (docs/chaos/*.json, written by
+the `ros-fdsmc lyapunov --L-range ... --json` commands of docs/analysis.md: 1000 s after a 20 s
+transient and 20 s of alignment, 4 seeds × 10 blocks), which pin the chaotic L = 15 ms values.
 """
 
 import json
@@ -23,12 +23,12 @@ from ros_fdsmc.cli import main
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch import simulate_pd_batch
 
-JITCDDE_5MS = -0.928  # issue #18: jitcdde_lyap on the continuous DDE, 1000 s
-#: Long-run Benettin values (1/s) and their standard errors (see test_exponent_at_15ms_pinned).
-DIGITAL_15MS, DIGITAL_15MS_SE = 0.7068, 0.0314
-CONTINUOUS_15MS, CONTINUOUS_15MS_SE = 0.944, 0.044
-#: Spread of 40 s block estimates in those runs: SE · √(number of blocks).
-SIGMA40 = {"digital": 0.199, "continuous": 0.278}
+JITCDDE_5MS = -0.928  # jitcdde_lyap on the continuous DDE, 1000 s
+#: Long-run tangent values (1/s) and their standard errors (see test_exponent_at_15ms_pinned).
+DIGITAL_15MS, DIGITAL_15MS_SE = 0.5763, 0.0159
+CONTINUOUS_15MS, CONTINUOUS_15MS_SE = 0.5337, 0.0178
+#: Spread of 40 s estimates in those runs: the 100 s block spread × √(100 / 40).
+SIGMA40 = {"digital": 0.159, "continuous": 0.178}
 
 
 @pytest.fixture(scope="module")
@@ -103,47 +103,19 @@ def test_delay_step_is_the_batch_simulation():
 
 
 @pytest.mark.slow
-def test_continuous_exponent_at_5ms():
-    """Continuous loop (the paper's DDE), L = 5 ms: −0.928 ± 0.01 1/s (jitcdde's value, issue
-    #18). The orbit is period-1, so after the transient and the alignment every whole reference
-    period contracts alike: 24 s = 6 periods, 2 seeds × 3 blocks of 2 periods. Measured
-    −0.92830 ± 0.00005 (200 s × 4 seeds: −0.9284 ± 0.0001); RK4 step 1 ms, whose trajectory
-    error here is 2e-8 rad over 2 s (tests/sim/test_continuous.py)."""
-    r = max_lyapunov_delay(5e-3, duration=24.0, transient=10.0, align=10.0, seeds=2, blocks=3,
-                           loop="continuous", dde_step=1e-3)
-    assert r.exponent == pytest.approx(JITCDDE_5MS, abs=0.01)
-    assert r.stderr < 0.002
-    assert r.per_sample == pytest.approx(r.exponent * 0.05, rel=1e-12)
-
-
-@pytest.mark.slow
-def test_digital_exponent_at_5ms():
-    """Digital loop, L = 5 ms: the same −0.928 within its own error. Its perturbation aligns
-    more slowly (the first 8 s blocks after a 10 s alignment read −0.94, −1.02), hence 20 s of
-    alignment. Bound 3 SE + 0.0005 (half a unit of the quoted −0.928's last digit). Measured
-    −0.92852 ± 0.00052 (200 s × 4 seeds × 5 blocks: −0.9284, SE < 5e-5)."""
-    r = max_lyapunov_delay(5e-3, duration=24.0, transient=10.0, align=20.0, seeds=2, blocks=3)
-    assert abs(r.exponent - JITCDDE_5MS) < 3 * r.stderr + 0.0005
-    assert r.stderr < 0.002
-
-
-@pytest.mark.slow
 @pytest.mark.parametrize(("loop", "duration", "settle", "pinned", "long_se"), [
-    ("digital", 100.0, 20.0, DIGITAL_15MS, DIGITAL_15MS_SE),
-    ("continuous", 40.0, 10.0, CONTINUOUS_15MS, CONTINUOUS_15MS_SE),
+    ("digital", 200.0, 20.0, DIGITAL_15MS, DIGITAL_15MS_SE),
+    ("continuous", 200.0, 20.0, CONTINUOUS_15MS, CONTINUOUS_15MS_SE),
 ])
 def test_exponent_at_15ms_pinned(loop, duration, settle, pinned, long_se):
-    """L = 15 ms, chaotic: ``duration`` × 8 seeds (after ``settle`` s of transient and as much
-    alignment) lies within a fixed band of the project's long-run value; the continuous run is
-    shorter because it takes 2 RK4 steps per ms. Long runs after a 20 s transient and 20 s of
-    alignment (1/s): digital (h = 1 ms) 400 s × 4 seeds × 10 blocks of 40 s: 0.7068 ± 0.0314,
-    spread of the 40 block estimates σ40 = 0.199 (200 s × 4 × 5: 0.724 ± 0.049); continuous
-    (RK4 step 0.5 ms) 200 s × 8 seeds × 5 blocks: 0.944 ± 0.044, σ40 = 0.278 (RK4 1 ms,
-    200 s × 4 × 5: 0.925 ± 0.074). A T s seed estimate scatters by σ40·√(40/T) (σ of a mean
-    over independent stretches), 8 seeds divide that by √8 (SE_test: digital 0.045,
-    continuous 0.098); band = 3·√(SE_test² + SE_long²) (digital ±0.16, continuous ±0.32).
-    The band is fixed in advance; the old bound, 3 SE + 0.025 from the run's own SE ≈ 0.14,
-    was ±0.45 and widened with noise."""
+    """L = 15 ms, chaotic: the tangent estimate over ``duration`` × 8 seeds (after ``settle``
+    s of transient and as much alignment) lies within a fixed band of the long-run value.
+    Long runs (docs/chaos/lyapunov_digital_h1ms.json, lyapunov_continuous.json): 1000 s ×
+    4 seeds × 10 blocks after 20 s + 20 s; digital (h = 1 ms) +0.5763 ± 0.0159, continuous
+    (RK4 step 0.5 ms) +0.5337 ± 0.0178 1/s (jitcdde's continuous value +0.54 ± 0.03). A T s
+    seed estimate scatters by σ40·√(40/T) (σ of a mean over independent stretches), 8 seeds
+    divide that by √8 (SE_test ≈ 0.025); band = 3·√(SE_test² + SE_long²) ≈ ±0.09, fixed in
+    advance."""
     r = max_lyapunov_delay(15e-3, duration=duration, transient=settle, align=settle, seeds=8,
                            blocks=1, loop=loop, dde_step=0.5e-3)
     se_test = SIGMA40[loop] * np.sqrt(40.0 / duration) / np.sqrt(8)

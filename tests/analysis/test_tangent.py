@@ -99,6 +99,7 @@ def test_tangent_exponent_at_5ms_is_the_floquet_exponent(loop):
     assert r.stderr < 0.001
     assert r.settings["method"] == "tangent" and r.settings["d0"] is None
     assert r.benettin.method == "tangent" and np.isnan(r.benettin.d0)
+    assert r.per_sample == pytest.approx(r.exponent * 0.05, rel=1e-12)
 
 
 @pytest.mark.slow
