@@ -151,14 +151,14 @@ def diagram_figure(res: BifurcationResult, path: Any, *, title: str | None = Non
     if title is None:
         what = "h" if res.loop == "digital" else "RK4 step"
         title = (f"Bifurcation diagram (paper Fig. 2), {res.loop} loop ({what} "
-                 f"{1e3 * res.control_period:g} ms): {res.L.size} dead times, maxima after "
+                 f"{1e3 * res.control_period:g} ms)\n{res.L.size} dead times, maxima after "
                  f"{res.transient:g} s of {res.duration:g} s")
     fig = Figure(figsize=(7.0, 4.2), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()
     self_kw = {"s": 2.0, "c": "k", "marker": "o", "alpha": 0.5, "rasterized": True}
     res.plot(ax, **self_kw)
-    ax.set_title(title, fontsize=9)
+    ax.set_title(title, fontsize=9.5)
     ax.grid(True, alpha=0.3)
     p.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(p, format="png", dpi=110)
