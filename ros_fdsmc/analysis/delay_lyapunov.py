@@ -15,7 +15,8 @@ makes the map non-autonomous, so the maps take the step index.
   :mod:`ros_fdsmc.analysis.tangent_kernels`); for the continuous loop this is the variational
   DDE discretised by the same RK4 and Hermite history. No perturbation size.
 * ``method='twin'``: two trajectories ``d0`` apart (:func:`ros_fdsmc.analysis.benettin.benettin`)
-  on the numpy maps :func:`delay_step` / :func:`continuous_step`. Kept as a diagnostic only: on
+  on the same compiled maps (bit for bit the numpy maps :func:`delay_step` /
+  :func:`continuous_step`, which remain the readable reference). Kept as a diagnostic only: on
   this system its value depends on d0 (docs/analysis.md shows the scan).
 
 Data-based: :func:`lyapunov_from_series` runs Rosenstein's method on a θ2 series. The notes
@@ -51,8 +52,8 @@ from ros_fdsmc.core.validate import (
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.continuous import WIDTH, make_dde_step
 
-#: Sampling interval (s) at which the per-sample value λ·Δt is reported (matches the paper's
-#: 0.041 for λ ≈ 0.8 /s).
+#: Sampling interval (s) at which the per-sample value λ·Δt is reported (the paper's 0.041
+#: would be λ ≈ 0.82 /s at this Δt; docs/analysis.md has the measured λ).
 SAMPLE_INTERVAL = 0.05
 #: Default control periods between renormalisations (0.1 s at h = 1 ms).
 RENORM_EVERY = 100
