@@ -148,7 +148,7 @@ def exponent_curves(sets: Sequence[Sequence[dict[str, Any]]], path: str | Path, 
     ax.set_ylabel("largest Lyapunov exponent λ (1/s)")
     if title is None:
         r0 = sets[0][0]
-        title = (f"λ(L) of the robot under delayed PD ({r0.get('method', 'tangent')} "
+        title = (f"λ(L) of the robot under delayed PD\n({r0.get('method', 'tangent')} "
                  f"Benettin; {r0.get('duration', 0):g} s × {r0.get('seeds', 0)} seeds × "
                  f"{r0.get('blocks', 0)} blocks, ±2 SE)")
     ax.set_title(title, fontsize=9.5)
