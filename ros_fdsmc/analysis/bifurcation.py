@@ -1,19 +1,21 @@
 """Bifurcation diagram of the delayed robot: local maxima of one coordinate against L (Fig. 2).
 
-Each value of the dead time ``L`` is one robot of :func:`ros_fdsmc.sim.batch.simulate_pd_batch`
-(the digital loop: sampled, held PD, zero history) or, with ``loop='continuous'``, of
-:func:`ros_fdsmc.sim.continuous.simulate_continuous_batch` (the paper's DDE); robots are
-simulated in chunks of up to :data:`MAX_CHUNK` dead times, the chunks spread over processes.
-After the transient the local maxima of the chosen coordinate (θ2 by default) are located on
-the recorded samples and refined by the parabola through each maximum and its two neighbours.
-A period-1 orbit gives one value per L; a chaotic one a spread of values.
+Each value of the dead time ``L`` is one robot of the digital loop (sampled, held PD, zero
+history) or, with ``loop='continuous'``, of the paper's DDE, simulated by the compiled maps of
+:mod:`ros_fdsmc.analysis.tangent_kernels` robot by robot (``simulate_pd_compiled``,
+``simulate_continuous_compiled``: bit for bit :func:`ros_fdsmc.sim.batch.simulate_pd_batch` and
+:func:`ros_fdsmc.sim.continuous.simulate_continuous_batch`); robots are simulated in chunks of
+up to :data:`MAX_CHUNK` dead times, the chunks spread over processes. After the transient the
+local maxima of the chosen coordinate (θ2 by default) are located on the recorded samples and
+refined by the parabola through each maximum and its two neighbours. A period-1 orbit gives one
+value per L; a chaotic one a spread of values (so does a long chaotic transient: the Lyapunov
+exponent, :mod:`ros_fdsmc.analysis.delay_lyapunov`, tells them apart).
 
 *Grid of L.* A dead time is a whole number of control periods ``h`` (docs/semantics.md). With the
-default ``h`` = 1 ms the sweep steps by 1 ms; a finer ``control_period`` (e.g. 0.25 ms) gives a
-finer L grid, but (1) it costs ``1 / h`` steps per simulated second, and the batched step costs the
-same ≈ 0.2–0.3 ms of numpy overhead for 1 or 256 robots, so a 0.25 ms grid is 4× slower than a 1 ms
-grid; (2) it changes the model slightly: the zero-order hold adds ≈ h/2 of lag on top of L, so
-the whole diagram shifts by ≈ (1 ms − h)/2 between grids.
+default ``h`` = 1 ms the sweep steps by 1 ms; a finer ``control_period`` (e.g. 0.1 ms) gives a
+finer L grid, but (1) it costs ``1 / h`` steps per simulated second (≈ 0.4 µs per robot-step);
+(2) for the digital loop it changes the model slightly: the zero-order hold adds ≈ h/2 of lag
+on top of L, so the whole diagram shifts by ≈ (1 ms − h)/2 between grids.
 
 *Divergence.* For L ≳ 24 ms (h = 1 ms) the bursts reach |θ̇| ~ 10³ rad/s and RK4 at one step per
 millisecond goes unstable (non-finite states). Such robots are flagged in
