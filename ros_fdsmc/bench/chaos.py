@@ -15,8 +15,8 @@ after a 20 s transient and a 20 s alignment, 4 seeds, the compiled complex-step 
 ``repeats``; target <= 30 s.
 
 ``lyapunov_continuous_200s_s``: the same run with the twin diagnostic (``method='twin'``,
-d0 = 1e-8): 4 seeds vectorised with their perturbed companions (8 rows per numpy step) on the
-numpy map. Measured once.
+d0 = 1e-8): 4 seeds with their perturbed companions (8 rows), the compiled map called once per
+step from Python. Measured once.
 """
 
 from __future__ import annotations

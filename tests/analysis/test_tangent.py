@@ -174,7 +174,8 @@ def test_tangent_benettin_on_a_linear_map():
 
 def test_cli_range_and_plot(tmp_path, capsys):
     """``lyapunov --L-range 5 7 1 ms --plot``: one JSON row per L in order (method tangent,
-    d0 null), and a PNG; the onset helper finds no chaos among these period-1 values."""
+    d0 null), and a PNG; the onset helper finds no chaos among these period-1 values;
+    ``--plot-from`` redraws saved scans (and a missing file is a one-line error, exit 2)."""
     import json
 
     from ros_fdsmc.analysis.lyapunov_figure import chaos_onset
@@ -191,6 +192,15 @@ def test_cli_range_and_plot(tmp_path, capsys):
     assert all(r["exponent_per_s"] < 0 for r in rows)
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert chaos_onset(rows) is None
+    saved = tmp_path / "scan.json"
+    saved.write_text(json.dumps(rows))
+    png2 = tmp_path / "overlay.png"
+    assert main(["lyapunov", "--plot-from", str(saved), str(saved), "--plot", str(png2),
+                 "--quiet"]) == 0
+    assert "onset (lambda > 2 SE) none" in capsys.readouterr().out
+    assert png2.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert main(["lyapunov", "--plot-from", str(tmp_path / "missing.json"), "--plot",
+                 str(png2)]) == 2
     assert chaos_onset([{"L": 0.01, "exponent_per_s": 0.3, "stderr_per_s": 0.1},
                         {"L": 0.009, "exponent_per_s": 0.1, "stderr_per_s": 0.1}]) == 0.01
 
