@@ -15,15 +15,16 @@ from typing import Any
 
 import yaml
 
+from ros_fdsmc import data_dirs
 from ros_fdsmc.errors import ParameterFileError
 
 WILDCARDS = ("/**", "**")
 
 
 def config_dir() -> Path:
-    """The ``msgs_config/`` directory (``$ROS_FDSMC_CONFIG_DIR`` overrides)."""
-    env = os.environ.get("ROS_FDSMC_CONFIG_DIR")
-    return Path(env) if env else Path(__file__).resolve().parents[2] / "msgs_config"
+    """The ``msgs_config/`` directory (``$ROS_FDSMC_CONFIG_DIR`` overrides): the checkout's, or
+    the copy inside an installed package (:func:`ros_fdsmc.data_dirs.config_dir`)."""
+    return data_dirs.config_dir()
 
 
 def default_param_files() -> list[Path]:
