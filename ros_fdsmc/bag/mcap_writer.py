@@ -34,6 +34,8 @@ from rosbags.interfaces import Connection
 from rosbags.rosbag2.enums import CompressionMode
 from rosbags.rosbag2.storage_mcap import McapWriter
 
+from ros_fdsmc.bag.metadata import with_ros_distro
+
 #: Offset of ``uncompressed_crc`` in a Chunk record: opcode u8, length u64, start and end
 #: time u64, uncompressed size u64 (MCAP specification).
 _CHUNK_CRC_AT = 1 + 8 + 8 + 8 + 8
@@ -193,7 +195,8 @@ class McapStorageWriter(McapWriter):
         base = self._file.tell()
         spool = _Spool(base)
         self.bio = spool  # type: ignore[assignment]
-        super().close(version, metadata)  # spools the rest (its close() keeps the buffer)
+        # spools the rest (its close() keeps the buffer); the record says ros_distro: jazzy
+        super().close(version, with_ros_distro(metadata))
         buf = bytearray(spool.getbuffer())
         # the spool starts with rosbags' rosbag2 Metadata record, then DataEnd (op, len, crc)
         (meta_len,) = struct.unpack_from("<Q", buf, 1)

@@ -7,6 +7,7 @@ or raises one :class:`~ros_fdsmc.errors.BagError` with a one-line message.
 from __future__ import annotations
 
 import dataclasses
+import re
 from pathlib import Path
 from typing import Any
 
@@ -16,6 +17,26 @@ from ros_fdsmc.errors import BagError
 
 MAGIC = b"\x89MCAP0\r\n"
 METADATA_KEY = "rosbag2_bagfile_information"
+#: ``ros_distro`` of the bags this project writes (rosbag2 of Jazzy reads them as its own).
+ROS_DISTRO = "jazzy"
+#: The line rosbags' writer puts in both metadata copies (``metadata.yaml``, the MCAP record).
+_ROSBAGS_DISTRO = re.compile(r"^(\s*)ros_distro: rosbags$", re.MULTILINE)
+
+
+def with_ros_distro(text: str) -> str:
+    """rosbag2 metadata YAML ``text`` with ``ros_distro: jazzy`` for rosbags' placeholder."""
+    return _ROSBAGS_DISTRO.sub(rf"\g<1>ros_distro: {ROS_DISTRO}", text)
+
+
+def stamp_ros_distro(bag_dir: str | Path) -> None:
+    """Rewrite ``bag_dir/metadata.yaml`` with :func:`with_ros_distro` (atomically)."""
+    path = Path(bag_dir) / "metadata.yaml"
+    text = path.read_text(encoding="utf-8")
+    fixed = with_ros_distro(text)
+    if fixed != text:
+        tmp = path.with_suffix(".yaml.tmp")
+        tmp.write_text(fixed, encoding="utf-8")
+        tmp.replace(path)
 
 
 @dataclasses.dataclass(frozen=True)

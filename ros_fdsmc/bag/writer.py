@@ -35,6 +35,7 @@ from rosbags.rosbag2.enums import CompressionFormat, CompressionMode, StoragePlu
 from rosbags.typesys.store import Typestore
 
 from ros_fdsmc.bag.mcap_writer import McapStorageWriter
+from ros_fdsmc.bag.metadata import stamp_ros_distro
 from ros_fdsmc.bag.qos import QOS_PRESETS, normalize_qos
 from ros_fdsmc.bag.run_config import (
     RUN_CONFIG_KEY,
@@ -220,6 +221,7 @@ class BagWriter:
             writer.set_custom_data(key, value)
         try:
             writer.close()
+            stamp_ros_distro(self.path)
         except (WriterError, OSError) as exc:
             raise BagError(f"cannot close bag {self.path}: {exc}") from None
         finally:

@@ -12,11 +12,11 @@ from __future__ import annotations
 
 import argparse
 import json
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ros_fdsmc.bag.info import BagInfo, info
-from ros_fdsmc.bag.run_config import RUN_CONFIG_KEY
-from ros_fdsmc.bag.verify import VerifyReport, verify
+if TYPE_CHECKING:
+    from ros_fdsmc.bag.info import BagInfo
+    from ros_fdsmc.bag.verify import VerifyReport
 
 
 def add_parser(subparsers: Any) -> None:
@@ -77,6 +77,9 @@ def run(args: argparse.Namespace) -> int:
     if getattr(args, "bag_command", None) != "info":
         args._bag_parser.print_help()
         return 2
+    from ros_fdsmc.bag.info import info
+    from ros_fdsmc.bag.verify import verify
+
     summary = info(args.bag)
     report = verify(args.bag) if args.verify else None
     if args.json:
@@ -99,28 +102,68 @@ def format_verify(report: VerifyReport) -> str:
         if report.crcs != "absent"
         else "no CRCs to check (bag written without CRCs)"
     )
-    lines = [f"Verify:       {state}: {checked}, {report.message_count} messages counted"]
+    lines = [_line("Verify", f"{state}: {checked}, {report.message_count} messages counted")]
     if report.first_corrupt_chunk:
         lines.append(f"  first corrupt chunk: {report.first_corrupt_chunk}")
     lines += [f"  ! {p}" for p in report.problems]
     return "\n".join(lines)
 
 
+#: A duration at or above this many seconds is rosbag2's "infinite" (RMW_DURATION_INFINITE is
+#: 9223372036.854775807 s; Fast DDS reports 2147483647.999999999 s, the older infinite).
+INFINITE_S = 2147483647
+
+
+def _duration_word(t: dict[str, int]) -> str:
+    if t["sec"] >= INFINITE_S:
+        return "infinite"
+    return f"{t['sec'] + t['nsec'] * 1e-9:g}s"
+
+
+def qos_words(q: dict[str, Any]) -> str:
+    """One offered QoS profile in rosbag2's words: ``keep_last 1, reliable, transient_local,
+    deadline infinite, ...`` (history ``unknown`` is what discovery reports of a publisher;
+    zero durations, the RMW defaults, are left out)."""
+    if "unparsed" in q:
+        return "unparsed"
+    history = (f"keep_last {q['depth']}" if q["history"] == "keep_last" else
+               f"history {q['history']}")
+    words = [history, q["reliability"], q["durability"]]
+    for key, word in (("deadline", "deadline"), ("lifespan", "lifespan")):
+        if q[key]["sec"] or q[key]["nsec"]:
+            words.append(f"{word} {_duration_word(q[key])}")
+    liveliness = q.get("liveliness", "automatic")
+    lease = q["liveliness_lease_duration"]
+    words.append(f"liveliness {liveliness}" + (
+        f" (lease {_duration_word(lease)})" if lease["sec"] or lease["nsec"] else ""))
+    return ", ".join(words)
+
+
 def _qos_short(qos: list[dict[str, Any]]) -> str:
-    if not qos:
+    return "; ".join(qos_words(q) for q in qos) if qos else "-"
+
+
+def _size(n: int) -> str:
+    """``16.6 KiB``: bytes as ``ros2 bag info`` prints them."""
+    size, unit = float(n), "B"
+    for unit in ("B", "KiB", "MiB", "GiB", "TiB"):
+        if size < 1024 or unit == "TiB":
+            break
+        size /= 1024
+    return f"{int(size)} B" if unit == "B" else f"{size:.1f} {unit}"
+
+
+def _stamp(seconds: float | None) -> str:
+    """``Jan  1 1970 00:00:00.500000000 (0.500000000)``: a stamp as ``ros2 bag info`` prints
+    it (UTC here; the graph's stamps are sim time, k h from 0)."""
+    if seconds is None:
         return "-"
-    parts = []
-    for q in qos:
-        if "unparsed" in q:
-            parts.append("unparsed")
-            continue
-        text = f"{q['history']}({q['depth']}) {q['reliability']} {q['durability']}"
-        for key in ("deadline", "lifespan", "liveliness_lease_duration"):
-            t = q[key]
-            if t["sec"] or t["nsec"]:
-                text += f" {key}={t['sec'] + t['nsec'] * 1e-9:g}s"
-        parts.append(text)
-    return "; ".join(parts)
+    import datetime
+
+    ns = round(seconds * 1e9)
+    when = datetime.datetime.fromtimestamp(ns // 10**9, tz=datetime.UTC)
+    return (f"{when:%b} {when.day:2d} {when:%Y %H:%M:%S}.{ns % 10**9:09d} "
+            f"({ns // 10**9}.{ns % 10**9:09d})")
 
 
 def _flatten(prefix: str, value: Any, out: list[tuple[str, str]]) -> None:
@@ -131,44 +174,60 @@ def _flatten(prefix: str, value: Any, out: list[tuple[str, str]]) -> None:
         out.append((prefix, json.dumps(value)))
 
 
-def _seconds(value: float | None) -> str:
-    return "-" if value is None else f"{value:.6f} s"
+def _line(key: str, value: str) -> str:
+    return f"{key + ':':<19}{value}"
 
 
 def format_info(summary: BagInfo) -> str:
-    """Return the human-readable table ``ros-fdsmc bag info`` prints."""
-    lines = [f"Bag:          {summary.path}"]
-    version = f"rosbag2 v{summary.version}" if summary.version is not None else "no metadata"
-    distro = f", ros_distro {summary.ros_distro}" if summary.ros_distro else ""
-    lines.append(f"Storage:      mcap ({version}{distro})")
-    lines.append(f"Files:        {', '.join(summary.files)}")
-    lines.append(f"Compression:  {summary.compression}")
-    lines.append(f"CRCs:         {summary.crcs}")
-    lines.append(f"Messages:     {summary.message_count}")
-    lines.append(f"Start:        {_seconds(summary.start_s)}")
-    lines.append(f"End:          {_seconds(summary.end_s)}")
-    lines.append(f"Duration:     {_seconds(summary.duration_s)}")
-    lines.append(f"Recovered:    {'yes' if summary.recovered else 'no'}")
-    rows = [("topic", "type", "count", "offered QoS")]
-    rows += [(t.name, t.msgtype, str(t.count), _qos_short(t.qos)) for t in summary.topics]
-    widths = [max(len(r[i]) for r in rows) for i in range(3)]
-    lines.append("Topics:")
-    for r in rows:
-        lines.append(
-            f"  {r[0]:<{widths[0]}}  {r[1]:<{widths[1]}}  {r[2]:>{widths[2]}}  {r[3]}".rstrip()
-        )
-    lines.append("Run config:" + ("   -" if summary.run_config is None else ""))
+    """Return what ``ros-fdsmc bag info`` prints: ``ros2 bag info``'s lines and words (Files,
+    Bag size, Storage id, ROS Distro, Duration, Start, End, Messages, Topic information), each
+    topic's offered QoS in rosbag2's words, then what only this project's bags hold."""
+    import os
+
+    size = sum(os.path.getsize(f) for f in summary.files if os.path.isfile(f))
+    names = [os.path.basename(f) for f in summary.files]
+    duration = "-" if summary.duration_s is None else f"{summary.duration_s:.9f}s"
+    lines = [
+        _line("Files", names[0] if names else "-"),
+        *[" " * 19 + f for f in names[1:]],
+        _line("Bag size", _size(size)),
+        _line("Storage id", "mcap"),
+        _line("ROS Distro", summary.ros_distro or "-"),
+        _line("Duration", duration),
+        _line("Start", _stamp(summary.start_s)),
+        _line("End", _stamp(summary.end_s)),
+        _line("Messages", str(summary.message_count)),
+    ]
+    width = max((len(t.name) for t in summary.topics), default=0)
+    twidth = max((len(t.msgtype) for t in summary.topics), default=0)
+    cwidth = max((len(str(t.count)) for t in summary.topics), default=0)
+    for i, t in enumerate(summary.topics):
+        row = (f"Topic: {t.name:<{width}} | Type: {t.msgtype:<{twidth}} | "
+               f"Count: {t.count:<{cwidth}} | Serialization Format: {t.serialization_format}")
+        lines.append(_line("Topic information", row) if i == 0 else " " * 19 + row)
+    if not summary.topics:
+        lines.append(_line("Topic information", ""))
+    lines.append(_line("QoS (offered)", ""))
+    lines += [f"  {t.name:<{width}}  {_qos_short(t.qos)}" for t in summary.topics]
+    version = f"rosbag2 metadata v{summary.version}" if summary.version is not None else (
+        "no metadata.yaml")
+    lines += [_line("Bag", summary.path), _line("Metadata", version),
+              _line("Compression", summary.compression), _line("CRCs", summary.crcs),
+              _line("Recovered", "yes" if summary.recovered else "no")]
+    lines.append(_line("Run config", "" if summary.run_config is not None else "-"))
     if summary.run_config is not None:
         flat: list[tuple[str, str]] = []
         _flatten("", summary.run_config, flat)
-        width = max((len(k) for k, _ in flat), default=0)
-        lines += [f"  {k:<{width}} = {v}" for k, v in flat]
+        kw = max((len(k) for k, _ in flat), default=0)
+        lines += [f"  {k:<{kw}} = {v}" for k, v in flat]
+    from ros_fdsmc.bag.run_config import RUN_CONFIG_KEY
+
     other = {k: v for k, v in summary.custom_data.items() if k != RUN_CONFIG_KEY}
     if other:
-        lines.append("Custom data:")
-        width = max(len(k) for k in other)
-        lines += [f"  {k:<{width}} = {v}" for k, v in sorted(other.items())]
+        lines.append(_line("Custom data", ""))
+        kw = max(len(k) for k in other)
+        lines += [f"  {k:<{kw}} = {v}" for k, v in sorted(other.items())]
     if summary.warnings:
-        lines.append("Warnings:")
+        lines.append(_line("Warnings", ""))
         lines += [f"  ! {w}" for w in summary.warnings]
-    return "\n".join(lines)
+    return "\n".join(line.rstrip() for line in lines)

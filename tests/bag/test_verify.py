@@ -105,7 +105,7 @@ def test_bag_without_crcs_verifies_as_absent(tmp_path, store, capsys):
     assert info(path).crcs == "absent"
     assert main(["bag", "info", "--verify", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "CRCs:         absent" in out and "no CRCs to check" in out
+    assert "CRCs:              absent" in out and "no CRCs to check" in out
 
 
 def test_count_mismatch_with_metadata_is_reported(sample, tmp_path):
@@ -128,5 +128,5 @@ def test_cli_intact_bag(sample, capsys):
     path, _rows = sample
     assert main(["bag", "info", "--verify", str(path)]) == 0
     out = capsys.readouterr().out
-    assert "CRCs:         present" in out
-    assert "Verify:       OK" in out and "601 messages counted" in out
+    assert "CRCs:              present" in out
+    assert "Verify:            OK" in out and "601 messages counted" in out

@@ -119,7 +119,7 @@ def test_sigint_mid_run_closes_a_consistent_bag(tmp_path, domain_id):
     cli = subprocess.run([sys.executable, "-m", "ros_fdsmc", "bag", "info", str(bag)],
                          capture_output=True, text=True, timeout=60)
     assert cli.returncode == 0, cli.stderr
-    assert "Recovered:    no" in cli.stdout
+    assert "Recovered:         no" in cli.stdout
 
     h_ns = 1_000_000
     rows: dict[str, list] = {}
