@@ -22,6 +22,7 @@ import sys
 import time
 from typing import Any
 
+from ros_fdsmc.cli.bag_options import add_compression_option, compression_of
 from ros_fdsmc.errors import ParameterError
 
 #: Exit status when a message was lost.
@@ -41,8 +42,7 @@ def add_parser(subparsers: Any) -> None:
                    help="record every discovered topic, new ones as they appear")
     p.add_argument("--bag", required=True, metavar="DIR", help="bag directory to create")
     p.add_argument("--force", action="store_true", help="overwrite an existing bag")
-    p.add_argument("--compression", default="", choices=("", "zstd"),
-                   help="MCAP chunk compression (default none)")
+    add_compression_option(p)
     p.add_argument("--domain-id", type=int, default=None, metavar="N",
                    help="ROS_DOMAIN_ID to record from, 0..101 (default: the environment's)")
     p.add_argument("--duration", type=float, default=None, metavar="S",
@@ -87,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     node = executor = None
     try:
         node = GraphRecorder(args.bag, args.topics or None, force=args.force,
-                             compression=args.compression)
+                             compression=compression_of(args))
         stop.install()
         print(f"record: recording {'every topic' if args.all else ' '.join(args.topics)} "
               f"into {node.writer.path}", file=sys.stderr, flush=True)

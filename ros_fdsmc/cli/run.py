@@ -8,6 +8,7 @@ import sys
 import time
 from pathlib import Path
 
+from ros_fdsmc.cli.bag_options import add_compression_option, compression_of
 from ros_fdsmc.cli.common import (
     DELAY_FLAGS,
     ProgressLine,
@@ -52,8 +53,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                      help="do not record (no recorder process; the fastest run)")
     p.add_argument("--force", action="store_true",
                    help="overwrite the bag directory if it exists (default: refuse, exit 2)")
-    p.add_argument("--compression", choices=("zstd",), default=None,
-                   help="compress the bag's MCAP chunks with zstd (default: uncompressed)")
+    add_compression_option(p)
     p.add_argument("--out", metavar="FILE.csv|FILE.npz",
                    help="write the graph's trajectories in the format of `simulate --out`")
     _add_process_options(p)
@@ -94,6 +94,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "as usual; the bag labels it (node name, its `controller_name` "
                         "parameter)")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--json", action="store_true",
+                   help="print the end-of-run summary as one JSON object (link-2 RMSE, torque "
+                        "TV, diverged, messages recorded, real-time factor, bag)")
     p.set_defaults(func=run)
 
 
@@ -154,17 +157,19 @@ def run(args: argparse.Namespace) -> int:
         signal.signal(signal.SIGTERM, previous)
     if args.out:
         print(f"wrote {graph.result.save(args.out)}", file=sys.stderr)
-    rejected = sum(graph.rejected.values())
+    from ros_fdsmc.cli.run_summary import format_summary, run_summary
+
     what = (f"graph {sc.name}" + (f" (external: {', '.join(opts.external)})"
                                    if opts.external else "")
             if not part.split or opts.external else
             f"part {','.join(n.replace('_', '-') for n in part.local) or '-'} of {sc.name}")
-    print(f"{what}: {sc.duration:g} s simulated in {graph.step_wall_s:.2f} s of "
-          f"stepping (real-time factor {graph.rtf:.2f}), {graph.messages} messages, "
-          f"{rejected} rejected, ROS domain {graph.domain_id}")
-    if graph.bag is not None:
-        print(f"recorded {sum(graph.bag_counts.values())} messages on "
-              f"{len(graph.bag_counts)} topics (all published) into {graph.bag}")
+    summary = run_summary(graph, sc, what)
+    if args.json:
+        import json
+
+        print(json.dumps(summary, indent=2))
+    else:
+        print(format_summary(summary))
     return 0
 
 
@@ -193,7 +198,7 @@ def options_from_args(args: argparse.Namespace):
                         executor=args.executor, window=args.window,
                         clock_stride=args.clock_stride, stall_timeout=args.stall_timeout,
                         log_dir=args.log_dir, bag=bag, force=args.force,
-                        compression=args.compression or "", only=only,
+                        compression=compression_of(args), only=only,
                         discovery=args.discovery, peers=peers, peer_timeout=args.peer_timeout,
                         remote_recorder=remote_recorder, external=external,
                         controller_module=args.controller_module or "", compose=args.compose,

@@ -1,0 +1,87 @@
+"""What ``ros-fdsmc run`` prints at its end: one screen, or one JSON object with ``--json``.
+
+Computed from what the run already holds (the nodes' records, the recorder's counts), not
+from the bag: :func:`ros_fdsmc.analysis.sync_metrics.sync_metrics` on the trajectories the
+launcher read back, the same metrics ``simulate --json`` prints, in milliseconds. A run whose
+trajectories are not here (an external controller, a split part) has no metrics in it:
+``ros-fdsmc analyze BAG`` computes them from the bag.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+def run_summary(graph: Any, sc: Any, what: str) -> dict[str, Any]:
+    """The summary of a finished run.
+
+    Parameters
+    ----------
+    graph : ros_fdsmc.launch.GraphRun
+        The run.
+    sc : ros_fdsmc.sim.scenario.Scenario
+        Its scenario.
+    what : str
+        ``graph <scenario>`` or the part that ran here.
+
+    Returns
+    -------
+    dict
+        ``what``, ``scenario``, ``controller``, ``duration_s``, ``step_wall_s``, ``rtf``,
+        ``messages``, ``rejected``, ``domain_id``, ``bag`` (str or None), ``recorded_messages``,
+        ``recorded_topics``; for a sync scenario whose trajectories are here also ``rmse``
+        (per window, link1/link2 in rad), ``link2_rmse_5_end`` (rad), ``torque_tv_per_s``
+        (N*m/s, the slave's applied torque) and ``diverged`` / ``diverged_at_s``.
+    """
+    import math
+
+    out: dict[str, Any] = {
+        "what": what, "scenario": sc.name,
+        "controller": sc.controller.get("type") if sc.slave is not None else None,
+        "duration_s": float(sc.duration), "step_wall_s": float(graph.step_wall_s),
+        "rtf": None if math.isnan(graph.rtf) else float(graph.rtf),
+        "messages": int(graph.messages), "rejected": int(sum(graph.rejected.values())),
+        "domain_id": int(graph.domain_id),
+        "bag": None if graph.bag is None else str(graph.bag),
+        "recorded_messages": int(sum(graph.bag_counts.values())),
+        "recorded_topics": len(graph.bag_counts),
+    }
+    if graph.result is not None and sc.slave is not None:
+        from ros_fdsmc.analysis.sync_metrics import sync_metrics
+
+        m = sync_metrics(graph.result)
+        late = [v for k, v in m["rmse"].items() if k.startswith("5")]
+        out.update({"rmse": m["rmse"],
+                    "link2_rmse_5_end": late[0]["link2"] if late else None,
+                    "torque_tv_per_s": m["chattering"]["tv_per_s"],
+                    "diverged": m["diverged"], "diverged_at_s": m["diverged_at_s"]})
+    return out
+
+
+def _num(v: float | None, fmt: str) -> str:
+    return "-" if v is None else format(v, fmt)
+
+
+def format_summary(s: dict[str, Any]) -> str:
+    """The summary as the lines ``ros-fdsmc run`` prints (one screen)."""
+    rtf = _num(s["rtf"], ".2f")
+    lines = [f"{s['what']}: {s['duration_s']:g} s simulated in {s['step_wall_s']:.2f} s of "
+             f"stepping (real-time factor {rtf}), {s['messages']} messages, "
+             f"{s['rejected']} rejected, ROS domain {s['domain_id']}"]
+    if s["bag"] is not None:
+        lines.append(f"recorded {s['recorded_messages']} messages on {s['recorded_topics']} "
+                     f"topics (all published) into {s['bag']}")
+    if "rmse" in s:
+        late = next(((k, v) for k, v in s["rmse"].items() if k.startswith("5")), None)
+        if late is not None:
+            lines.append(f"  link-2 RMSE [{late[0]}] s: {_num(late[1]['link2'], '.4g')} rad "
+                         f"(link 1: {_num(late[1]['link1'], '.4g')} rad)")
+        else:
+            lines.append("  link-2 RMSE [5, end] s: - (the run is shorter than 5 s)")
+        lines.append(f"  torque TV: {_num(s['torque_tv_per_s'], '.4g')} N*m/s "
+                     "(slave's applied torque, total variation per second)")
+        lines.append("  diverged: " + (f"yes, at {s['diverged_at_s']:g} s" if s["diverged"]
+                                       else "no"))
+    if s["bag"] is not None:
+        lines.append(f"  more: ros-fdsmc analyze {s['bag']}   (figures, report.md)")
+    return "\n".join(lines)
