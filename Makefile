@@ -6,6 +6,11 @@ PYTHON ?= $(shell command -v python3.11 || command -v python3)
 VENV   ?= .venv
 BIN    := $(VENV)/bin
 PIP    := $(BIN)/python -m pip
+# `make demo DOMAIN=N`: the graph runs on ROS_DOMAIN_ID N (default: the first id no other
+# ros-fdsmc run on this machine holds).
+ifdef DOMAIN
+export ROS_FDSMC_DOMAIN_ID := $(DOMAIN)
+endif
 # Keep DDS on this machine for everything make starts.
 export ROS_AUTOMATIC_DISCOVERY_RANGE ?= LOCALHOST
 export PYTHONDONTWRITEBYTECODE = 1

@@ -15,6 +15,7 @@ from ros_fdsmc.launch.domain import allocate_domain
 from ros_fdsmc.nodes.dds_profile import dds_defaults
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
+os.environ.pop("ROS_FDSMC_DOMAIN_ID", None)  # a user's demo id: every test gets its own
 dds_defaults()  # the project's Fast DDS profile, in-process rclpy and child processes alike
 #: The session's id (held until the session ends), for tests that start DDS without a fixture.
 SESSION_DOMAIN = allocate_domain()

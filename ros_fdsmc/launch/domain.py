@@ -14,7 +14,7 @@ import tempfile
 from pathlib import Path
 from typing import IO
 
-from ros_fdsmc.errors import GraphError
+from ros_fdsmc.errors import GraphError, ParameterError
 from ros_fdsmc.launch.options import MAX_DOMAIN_ID
 
 
@@ -75,9 +75,25 @@ class DomainLock:
         self.release()
 
 
+#: An exported id for every run that is not given one (``make demo DOMAIN=N`` sets it).
+DOMAIN_ENV = "ROS_FDSMC_DOMAIN_ID"
+
+
 def allocate_domain(requested: int | None = None) -> DomainLock:
     """A held :class:`DomainLock` (the one allocator of launcher, bench and tests).
 
     ``ROS_DOMAIN_ID`` in the environment is *not* a request: every caller gets its own id.
+    ``$ROS_FDSMC_DOMAIN_ID`` is: the id of every run not given one (``--domain-id`` wins).
+
+    Raises
+    ------
+    ParameterError
+        ``$ROS_FDSMC_DOMAIN_ID`` is not an integer in 0..101.
     """
+    if requested is None and os.environ.get(DOMAIN_ENV, "").strip():
+        text = os.environ[DOMAIN_ENV].strip()
+        if not (text.isdigit() and 0 <= int(text) <= MAX_DOMAIN_ID):
+            raise ParameterError(f"${DOMAIN_ENV} = {text!r}; allowed: an integer in "
+                                 f"0..{MAX_DOMAIN_ID}")
+        requested = int(text)
     return DomainLock(requested)
