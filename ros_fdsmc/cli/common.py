@@ -9,13 +9,17 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from typing import TYPE_CHECKING
 
-from ros_fdsmc.sim.scenario import SCENARIOS, Scenario, build_scenario
+from ros_fdsmc.cli.choices import SCENARIOS
+
+if TYPE_CHECKING:
+    from ros_fdsmc.sim.scenario import Scenario
 
 
 def add_scenario_options(p: argparse.ArgumentParser) -> None:
     """Add ``--scenario --controller --delay-placement --L --duration --params``."""
-    from ros_fdsmc.sim.controllers import CONTROLLERS, DELAY_PLACEMENTS
+    from ros_fdsmc.cli.choices import CONTROLLERS, DELAY_PLACEMENTS
 
     p.add_argument("--scenario", choices=SCENARIOS, default="sync-nominal",
                    help="chaos: one robot under PD through dead time L (default 15 ms); "
@@ -50,7 +54,7 @@ DELAY_FLAGS = ("delay_model", "delay_min", "delay_max", "delay_loss", "delay_tra
 def add_delay_options(p: argparse.ArgumentParser) -> None:
     """Add ``--delay-model --delay-min --delay-max --delay-loss --delay-trace --delay-seed``
     (the slave relay's delay model; defaults from the parameter files: fixed 15 ms)."""
-    from ros_fdsmc.core.delay_model import DELAY_MODELS
+    from ros_fdsmc.cli.choices import DELAY_MODELS
 
     g = p.add_argument_group("uncertain delay of the slave's relay (docs/semantics.md)")
     g.add_argument("--delay-model", choices=DELAY_MODELS, default=None,
@@ -73,6 +77,7 @@ def add_delay_options(p: argparse.ArgumentParser) -> None:
 def scenario_from_args(args: argparse.Namespace) -> Scenario:
     """Build the scenario the options describe."""
     from ros_fdsmc.sim.controllers import controller_config
+    from ros_fdsmc.sim.scenario import build_scenario
 
     ctrl = controller_config(args.controller, args.delay_placement,
                              getattr(args, "controller_module", None) or "")

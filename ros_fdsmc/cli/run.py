@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from ros_fdsmc.cli.bag_options import add_compression_option, compression_of
+from ros_fdsmc.cli.choices import DEFAULT_CLOCK_STRIDE, DEFAULT_COMPOSE, DEFAULT_WINDOW, RECORDER
 from ros_fdsmc.cli.common import (
     DELAY_FLAGS,
     ProgressLine,
@@ -17,8 +18,6 @@ from ros_fdsmc.cli.common import (
     scenario_from_args,
 )
 from ros_fdsmc.errors import GraphError, ParameterError
-from ros_fdsmc.launch.options import DEFAULT_COMPOSE
-from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE, DEFAULT_WINDOW, RECORDER
 
 #: The choices of ``--compose`` (:data:`ros_fdsmc.launch.compose.COMPOSE_MODES`).
 COMPOSE_MODES = ("none", "sides", "all")

@@ -52,7 +52,7 @@ def test_play_and_record_load_nothing_heavy(command):
         + ("import ros_fdsmc.bag.reader, ros_fdsmc.nodes.player" if command == "play" else
            "import ros_fdsmc.nodes.graph_recorder"))
     got = _loaded(code)
-    assert got["cli"] == [f"ros_fdsmc.cli.{command}"]
+    assert set(got["cli"]) <= {f"ros_fdsmc.cli.{command}", "ros_fdsmc.cli.bag_options"}
     assert got["heavy"] == []
 
 
@@ -83,3 +83,29 @@ def test_closed_stdout_is_no_traceback(argv):
         os.close(w)
     assert "Traceback" not in out.stderr and "BrokenPipe" not in out.stderr, out.stderr
     assert out.returncode in ((0, 141) if "--help" in argv else (141,))
+
+
+@pytest.mark.parametrize("command", ["simulate", "run", "bag", "param", "play", "record"])
+def test_help_loads_no_numpy(command):
+    """``ros-fdsmc COMMAND --help`` for these commands loads neither numpy nor the simulation
+    (their choices are literals, checked against the cores below)."""
+    code = (f"from ros_fdsmc.cli import build_parser; build_parser([{command!r}, '--help'])\n"
+            "import sys; assert 'numpy' not in sys.modules and 'ros_fdsmc.sim' not in "
+            "sys.modules, sorted(m for m in sys.modules if m.startswith('ros_fdsmc'))")
+    assert _loaded(code)["heavy"] == []
+
+
+def test_literal_choices_are_the_cores():
+    """:mod:`ros_fdsmc.cli.choices` equals the tuples and defaults of the cores it mirrors."""
+    from ros_fdsmc.cli import choices
+    from ros_fdsmc.core.delay_model import DELAY_MODELS
+    from ros_fdsmc.launch.options import DEFAULT_COMPOSE
+    from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE, DEFAULT_WINDOW, RECORDER
+    from ros_fdsmc.sim.controllers import CONTROLLERS
+    from ros_fdsmc.sim.scenario import DELAY_PLACEMENTS, SCENARIOS
+
+    assert (choices.SCENARIOS, choices.CONTROLLERS, choices.DELAY_PLACEMENTS,
+            choices.DELAY_MODELS) == (SCENARIOS, CONTROLLERS, DELAY_PLACEMENTS, DELAY_MODELS)
+    assert (choices.DEFAULT_COMPOSE, choices.DEFAULT_WINDOW, choices.DEFAULT_CLOCK_STRIDE,
+            choices.RECORDER) == (DEFAULT_COMPOSE, DEFAULT_WINDOW, DEFAULT_CLOCK_STRIDE,
+                                  RECORDER)
