@@ -76,8 +76,13 @@ def format_summary(s: dict[str, Any]) -> str:
         if late is not None:
             lines.append(f"  link-2 RMSE [{late[0]}] s: {_num(late[1]['link2'], '.4g')} rad "
                          f"(link 1: {_num(late[1]['link1'], '.4g')} rad)")
-        else:
-            lines.append("  link-2 RMSE [5, end] s: - (the run is shorter than 5 s)")
+        else:  # shorter than 5 s: the whole-run window
+            first = next(iter(s["rmse"].items()), None)
+            if first is None:
+                lines.append("  link-2 RMSE: - (the run is too short for a window)")
+            else:
+                lines.append(f"  link-2 RMSE [{first[0]}] s: {_num(first[1]['link2'], '.4g')} "
+                             "rad (no [5, end] window: the run is shorter than 5 s)")
         lines.append(f"  torque TV: {_num(s['torque_tv_per_s'], '.4g')} N*m/s "
                      "(slave's applied torque, total variation per second)")
         lines.append("  diverged: " + (f"yes, at {s['diverged_at_s']:g} s" if s["diverged"]
