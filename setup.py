@@ -2,7 +2,7 @@
 
 1. The top-level ``msgs_config/`` and ``launch_scripts/`` are copied into the built package as
    ``ros_fdsmc/_installed/<dir>/``: any install (wheel, ``pip install .``, a Dask worker image)
-   carries them, and :func:`ros_fdsmc.data_dirs.data_dir` finds them with
+   carries them, and :func:`ros_fdsmc.core.data_dirs.data_dir` finds them with
    ``importlib.resources``. An editable install or a checkout reads the checkout's own
    directories instead (nothing is copied).
 2. The ROS 2 (ament) layout through ``data_files``, relative to the install prefix: the

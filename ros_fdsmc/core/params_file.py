@@ -15,7 +15,7 @@ from typing import Any
 
 import yaml
 
-from ros_fdsmc import data_dirs
+from ros_fdsmc.core import data_dirs
 from ros_fdsmc.errors import ParameterFileError
 
 WILDCARDS = ("/**", "**")
@@ -23,7 +23,7 @@ WILDCARDS = ("/**", "**")
 
 def config_dir() -> Path:
     """The ``msgs_config/`` directory (``$ROS_FDSMC_CONFIG_DIR`` overrides): the checkout's, or
-    the copy inside an installed package (:func:`ros_fdsmc.data_dirs.config_dir`)."""
+    the copy inside an installed package (:func:`ros_fdsmc.core.data_dirs.config_dir`)."""
     return data_dirs.config_dir()
 
 

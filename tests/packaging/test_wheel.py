@@ -84,7 +84,7 @@ def _env(**extra: str) -> dict[str, str]:
 def test_the_wheel_is_what_runs(venv, empty):
     """``ros_fdsmc`` and its ``msgs_config``/``launch_scripts`` come from the wheel's install
     (inside the venv), not from the checkout."""
-    code = ("import ros_fdsmc; from ros_fdsmc.data_dirs import config_dir, launch_dir; "
+    code = ("import ros_fdsmc; from ros_fdsmc.core.data_dirs import config_dir, launch_dir; "
             "print(ros_fdsmc.__file__); print(config_dir()); print(launch_dir())")
     lines = _sh([str(venv / "bin" / "python"), "-c", code], cwd=empty,
                 env=_env()).stdout.split()

@@ -33,10 +33,10 @@ def data_dir(name: str) -> Path:
         the package (checkout, editable install). It may not exist (a broken install); the
         caller's "does not exist" error then names the path.
     """
-    installed = resources.files(__package__).joinpath(INSTALLED, name)
+    installed = resources.files("ros_fdsmc").joinpath(INSTALLED, name)
     if installed.is_dir():
         return Path(os.fspath(installed))
-    return Path(__file__).resolve().parent.parent / name
+    return Path(__file__).resolve().parents[2] / name
 
 
 def config_dir() -> Path:
