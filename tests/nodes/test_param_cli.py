@@ -90,3 +90,33 @@ def test_a_missing_node_is_one_line(domain_id):
     assert out.stderr.strip().splitlines() == [
         "ros-fdsmc param: error: node '/nobody_here': no parameter services within 1 s "
         "(is it running, on this ROS_DOMAIN_ID?)"]
+
+
+@pytest.mark.slow
+def test_param_set_changes_a_running_graph(domain_id, tmp_path):
+    """``ros-fdsmc param set /controller lam 0.3`` on a running recorded graph: the controller
+    reports the new value, and the bag's schedule (``bag schedule``) holds the change at a
+    sample inside the run. That the reference with this schedule equals the run bit for bit
+    is ``tests/nodes/test_live_tuning.py``'s reference check."""
+    bag, csv = tmp_path / "bag", tmp_path / "changes.csv"
+    duration = 8.0  # the client joins a free-running graph: long enough on a loaded machine
+    run = subprocess.Popen([sys.executable, "-m", "ros_fdsmc", "run", "--duration",
+                            str(duration), "--quiet", "--domain-id", str(domain_id), "--bag",
+                            str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                           text=True)
+    try:
+        out = _param(domain_id, "set", "/controller", "lam", "0.3", timeout="60")
+        assert (out.returncode, out.stdout.strip()) == (0, "Set parameter successful"), \
+            out.stderr
+        assert _param(domain_id, "get", "/controller", "lam").stdout.strip() == \
+            "Double value is: 0.3"
+    finally:
+        _, err = run.communicate(timeout=600)
+    assert run.returncode == 0, err
+    sched = subprocess.run([sys.executable, "-m", "ros_fdsmc", "bag", "schedule", str(bag),
+                            "--out", str(csv)], capture_output=True, text=True, timeout=120)
+    assert sched.returncode == 0, sched.stderr
+    header, *rows = csv.read_text().split()
+    assert header == "k,param,value" and len(rows) == 1
+    k, name, value = rows[0].split(",")
+    assert (name, float(value)) == ("lam", 0.3) and 0 < int(k) < duration * 1000
