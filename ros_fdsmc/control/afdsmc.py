@@ -39,6 +39,19 @@ the prediction is exact, and the remaining error is the law's own tracking error
 predicted error, set by the gains (the ``AFDSMC`` preset is retuned for it; see
 docs/controller.md, "Adaptive FDSMC").
 
+Dead time identified, not assumed (``identify_delay``, default on)
+----------------------------------------------------------------
+The controller is never told the realised delays. With ``identify_delay`` the torque the
+estimator pairs with each period is not "the command sent ``d`` samples before" for an assumed
+``d``: the least-squares fit runs over a bank of candidate dead times ``0 .. delay_search``
+(:mod:`ros_fdsmc.control.dead_time_id`), and the age distribution ``w`` of the applied
+command (one dead time, ``arrival='fixed'``, or a distribution under jitter, ``'pattern'``)
+is the one whose best-fit model explains the measured motion with the least residual. The
+model used is then the fit for that ``w``; the predictor's horizon is its mean dead time
+(rounded down) and its torques over the horizon their expectation under ``w``
+(:func:`~ros_fdsmc.control.dead_time_id.torque_weights`). The configured dead time (or
+``assumed_dead_time``) is only the start guess.
+
 Measurement noise (``noise_theta``, ``noise_dtheta``, rad and rad/s, seeded by
 ``noise_seed``) can be added to the slave's sample as the controller sees it, to study
 sensor noise; the draw order is one 4-vector per sample, so graph and reference agree.
@@ -51,11 +64,19 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ros_fdsmc.control.dead_time_id import ARRIVALS, DeadTimeIdentifier, torque_weights
 from ros_fdsmc.control.fdsmc import FDSMCConfig, FDSMCController, config_from
 from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.regressor import BASE_NAMES, period_regressor
 from ros_fdsmc.core.robot import NOMINAL, RobotParams, acceleration
-from ros_fdsmc.core.validate import choice, in_open_interval, non_negative, positive, positive_int
+from ros_fdsmc.core.validate import (
+    choice,
+    in_open_interval,
+    non_negative,
+    positive,
+    positive_int,
+    whole_periods,
+)
 from ros_fdsmc.errors import ParameterError
 
 
@@ -93,6 +114,18 @@ class AFDSMCConfig(FDSMCConfig):
         (rad/s) as the controller sees them (0 = none).
     noise_seed : int
         Seed of that noise.
+    identify_delay : bool
+        Identify the dead time (and the arrival pattern) online; ``False`` trusts the
+        configured (or ``assumed_dead_time``) one, the estimator then a plain RLS.
+    delay_search : float
+        Largest candidate dead time (s), a whole number of periods; at least the start guess.
+    arrival : {'fixed', 'pattern'}
+        Identify one dead time, or the age distribution of the applied command (jitter).
+    delay_every : int
+        Re-identify the delay every this many estimator updates.
+    delay_warmup : float
+        Moving time (s, counted in excited estimator updates) before the identified delay
+        replaces the start guess.
     """
 
     K_p: float = 100.0
@@ -112,6 +145,11 @@ class AFDSMCConfig(FDSMCConfig):
     noise_theta: float = 0.0
     noise_dtheta: float = 0.0
     noise_seed: int = 0
+    identify_delay: bool = True
+    delay_search: float = 0.05
+    arrival: str = "fixed"
+    delay_every: int = 10
+    delay_warmup: float = 0.1
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -126,6 +164,10 @@ class AFDSMCConfig(FDSMCConfig):
         object.__setattr__(self, "update_every", positive_int("update_every",
                                                                self.update_every))
         choice("predictor", self.predictor, ("rk2", "rk4"))
+        choice("arrival", self.arrival, ARRIVALS)
+        object.__setattr__(self, "delay_every", positive_int("delay_every", self.delay_every))
+        for name in ("delay_search", "delay_warmup"):
+            object.__setattr__(self, name, non_negative(name, getattr(self, name)))
         if self.bound_low >= 1.0 or self.bound_high <= 1.0:
             raise ParameterError(f"`bound_low` = {self.bound_low} must be < 1 and "
                                  f"`bound_high` = {self.bound_high} > 1 (the nominal model "
@@ -147,12 +189,17 @@ class AFDSMCController(FDSMCController):
     """
 
     diagnostic_labels = (*FDSMCController.diagnostic_labels,
-                         *(f"{n}_hat" for n in BASE_NAMES), "dist1", "dist2")
+                         *(f"{n}_hat" for n in BASE_NAMES), "dist1", "dist2", "dead_time_hat")
 
     def __init__(self, config: AFDSMCConfig, h: float, reference: ReferenceTrajectory,
                  pd: PDGains, model: RobotParams = NOMINAL, master_model: RobotParams = NOMINAL,
                  delay_steps: int = 0, keep_history: bool = False) -> None:
         self._nominal = np.asarray(model.coeffs, dtype=float)
+        self._guess = delay_steps
+        self._id_depth = 0
+        if config.identify_delay and delay_steps > 0:
+            self._id_depth = max(whole_periods("delay_search", config.delay_search, h),
+                                 delay_steps)
         super().__init__(config, h, reference, pd, model=model, master_model=master_model,
                          delay_steps=delay_steps, keep_history=keep_history)
 
@@ -178,6 +225,14 @@ class AFDSMCController(FDSMCController):
         self._u_applied = (0.0, 0.0)  # torque over [t_k, t_{k+1}) (the oldest in flight)
         self._rng = np.random.default_rng(c.noise_seed)
         self.c_hat = tuple(self._nominal.tolist())
+        self._dt_id = None
+        if self._id_depth:
+            self.delay_steps = self._guess
+            warm = math.ceil(c.delay_warmup / (self.h * c.update_every))
+            self._dt_id = DeadTimeIdentifier(self._id_depth, self._guess, c.p0, c.arrival, warm)
+            self._sent = np.zeros((self._id_depth + 1, 2))  # ring: slot k mod n = u[k]
+            self._n_sent = 0
+            self._tw = torque_weights(self._dt_id.w, self.delay_steps)
 
     @property
     def estimate(self) -> tuple[float, float, float, float, float]:
@@ -186,10 +241,28 @@ class AFDSMCController(FDSMCController):
 
     @property
     def diagnostics(self) -> tuple[float, ...]:
-        """``(S1, S2, dT1, dT2, J1^, J2^, beta^, D1^, D2^, dist1, dist2)`` of the last step."""
-        return (*self._diag, *self.c_hat, *self._dist)
+        """``(S1, S2, dT1, dT2, J1^, J2^, beta^, D1^, D2^, dist1, dist2, L^)`` of the last
+        step (``L^`` the dead time, s, the predictor uses: the identified mean)."""
+        L = self._dt_id.mean_age if self._dt_id is not None else self.delay_steps
+        return (*self._diag, *self.c_hat, *self._dist, L * self.h)
+
+    @property
+    def arrival_estimate(self) -> np.ndarray | None:
+        """Identified age distribution of the applied command (periods ``0 .. D``), or
+        ``None`` without identification."""
+        return None if self._dt_id is None else self._dt_id.w.copy()
+
+    def step(self, k, t, master, slave):
+        """:meth:`FDSMCController.step`; with identification the sent command is kept."""
+        out = super().step(k, t, master, slave)
+        if self._dt_id is not None:
+            self._n_sent += 1
+            self._sent[self._n_sent % len(self._sent)] = out
+        return out
 
     def _step(self, k, t, m, s):
+        if self._dt_id is not None:
+            return self._step_identifying(k, t, m, s)
         c = self.cfg
         if c.noise_theta > 0.0 or c.noise_dtheta > 0.0:
             n = self._rng.standard_normal(4)
@@ -204,6 +277,51 @@ class AFDSMCController(FDSMCController):
         if self._u_applied is None:  # no dead time: the command acts at once
             self._u_applied = out
         return out
+
+    def _step_identifying(self, k, t, m, s):
+        c = self.cfg
+        if c.noise_theta > 0.0 or c.noise_dtheta > 0.0:
+            n = self._rng.standard_normal(4)
+            s = (s[0] + c.noise_theta * n[0], s[1] + c.noise_theta * n[1],
+                 s[2] + c.noise_dtheta * n[2], s[3] + c.noise_dtheta * n[3], s[4], s[5])
+        x = (s[0], s[1], s[2], s[3])
+        if self._x_prev is not None:
+            self._identify_bank(self._x_prev, x)
+        self._x_prev = x
+        return FDSMCController._step(self, k, t, m, s)
+
+    def _identify_bank(self, x0, x1) -> None:
+        """One filtered step of the candidate bank on ``[t_{k-1}, t_k)``; every
+        ``update_every`` samples the statistics, every ``delay_every`` updates the delay."""
+        c, h, a, nom = self.cfg, self.h, self._alpha, self._nominal_t
+        ident = self._dt_id
+        r1, r2 = period_regressor(x0, x1, h)
+        f = self._phi_f
+        self._phi_f = [a * f[j] + r1[j] * nom[j] for j in range(5)] + [
+            a * f[5 + j] + r2[j] * nom[j] for j in range(5)]
+        last = self._sent[self._n_sent % len(self._sent)]
+        ident.filter_step(a, h, (float(last[0]), float(last[1])))
+        self._n_id += 1
+        if self._n_id % c.update_every:
+            return
+        g = (1.0 - a) / h
+        F = np.array(self._phi_f).reshape(2, 5) * g
+        Y = ident.bank() * g
+        if math.sqrt(float(np.sum(F * F))) > c.excitation:
+            ident.update(F, Y, c.forgetting, c.p_max)
+            if ident.excited % c.delay_every == 0:
+                w_old = ident.w
+                ident.rescore()
+                if not np.array_equal(w_old, ident.w):
+                    self.delay_steps = int(math.floor(ident.mean_age + 1e-9))
+                    self._tw = torque_weights(ident.w, self.delay_steps)
+            self._pn = ident.parameters()
+            if c.adapt:
+                used = _project(self._pn.copy(), c, self._nominal)
+                self.c_hat = tuple((used * self._nominal).tolist())
+        if c.disturbance:
+            r = Y @ ident.w - F @ (self._pn if c.adapt else np.ones(5))
+            self._dist = (float(r[0]), float(r[1]))
 
     def _identify(self, x0, x1, u) -> None:
         """One filtered RLS step on the period ``[t_{k-1}, t_k)`` (``u`` applied over it)."""
@@ -239,7 +357,12 @@ class AFDSMCController(FDSMCController):
         """RK4 of the estimated model over the commands in flight, with the torque offset."""
         o1, o2 = self._dist
         cf = self.c_hat
-        flight = self._flight.pending()
+        if self._dt_id is not None:
+            n = len(self._sent)
+            hist = self._sent[(self._n_sent - np.arange(n)) % n]  # u[k-1], u[k-2], ...
+            flight = (self._tw @ hist).tolist()
+        else:
+            flight = self._flight.pending()
         integrate = _rk4_flight if self.cfg.predictor == "rk4" else _rk2_flight
         x = integrate(xs, flight, o1, o2, cf, self.h)
         last = flight[-1] if flight else self._out

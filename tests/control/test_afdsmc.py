@@ -58,8 +58,9 @@ def test_parameter_file_overrides_and_bad_values():
 
 def test_frozen_at_rest():
     """Robot at rest (zero samples, zero reference motion at t = 0): the regressor carries no
-    information, the estimate stays exactly nominal (no drift, no covariance wind-up)."""
-    sc = scenario_for("eq26", duration=0.01)
+    information, the estimate stays exactly nominal (no drift, no covariance wind-up); with
+    the dead time identified, its statistics stay the prior and the dead time the guess."""
+    sc = scenario_for("eq26", duration=0.01, params={"identify_delay": False})
     c = make_controller(sc)
     z = (0.0,) * 6
     for _ in range(300):
@@ -67,6 +68,13 @@ def test_frozen_at_rest():
     assert c.estimate == NOMINAL.coeffs and np.array_equal(c._P, np.eye(5) * c.cfg.p0)
     c.step(0, 0.0, z, z)
     assert c.estimate == NOMINAL.coeffs
+    c = make_controller(scenario_for("eq26", duration=0.01))
+    for k in range(300):  # the law commands torques, the slave's sample stays at rest
+        c.step(k, k * 1e-3, z, z)
+    ident = c._dt_id
+    assert c.estimate == NOMINAL.coeffs and ident.excited == 0
+    assert np.array_equal(ident.R, np.eye(5) / c.cfg.p0) and c.delay_steps == 15
+    assert np.flatnonzero(c.arrival_estimate).tolist() == [15]
 
 
 def test_projection_keeps_the_model_physical():

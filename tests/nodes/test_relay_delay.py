@@ -170,3 +170,15 @@ def test_small_window_with_jitter_still_exact(context, tmp_path):
     assert _max_diff(graph, simulate(sc)) == 0.0
     assert all(nd.depth == history_depth(10, 20) for nd in nodes.values())
     assert all(sum(nd.rejected.values()) == 0 for nd in nodes.values())
+
+
+def test_identifying_afdsmc_under_jitter_graph_equals_reference(context, tmp_path):
+    """afdsmc identifying the dead time (its default) under uniform 10-20 ms with 5 % loss:
+    graph == reference bit for bit, diagnostics (pi^ and the identified dead time) included.
+    Not vacuous: the identified dead time leaves the 15 ms start guess within the run."""
+    graph, nodes, sc, ref = _run(context, tmp_path, "sync-uncertain", 0.6, JITTER, "afdsmc")
+    assert _max_diff(graph, ref) == 0.0
+    assert np.array_equal(graph.diagnostics, ref.diagnostics)
+    L = ref.diagnostics[:, list(ref.diagnostic_labels).index("dead_time_hat")]
+    assert L[0] == 0.015 and np.any(L != 0.015)
+    assert all(sum(nd.rejected.values()) == 0 for nd in nodes.values())
