@@ -49,8 +49,8 @@ command (one dead time, ``arrival='fixed'``, or a distribution under jitter, ``'
 is the one whose best-fit model explains the measured motion with the least residual. The
 model used is then the fit for that ``w``; the predictor's horizon is its mean dead time
 (rounded down) and its torques over the horizon their expectation under ``w``
-(:func:`~ros_fdsmc.control.dead_time_id.torque_weights`). The configured dead time (or
-``assumed_dead_time``) is only the start guess.
+(:func:`~ros_fdsmc.control.dead_time_id.torque_weights`). The configured (or assumed) dead
+time is only the start guess.
 
 Measurement noise (``noise_theta``, ``noise_dtheta``, rad and rad/s, seeded by
 ``noise_seed``) can be added to the slave's sample as the controller sees it, to study
@@ -60,6 +60,7 @@ sensor noise; the draw order is one 4-vector per sample, so graph and reference 
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass
 
 import numpy as np
@@ -230,9 +231,9 @@ class AFDSMCController(FDSMCController):
             self.delay_steps = self._guess
             warm = math.ceil(c.delay_warmup / (self.h * c.update_every))
             self._dt_id = DeadTimeIdentifier(self._id_depth, self._guess, c.p0, c.arrival, warm)
-            self._sent = np.zeros((self._id_depth + 1, 2))  # ring: slot k mod n = u[k]
-            self._n_sent = 0
-            self._tw = torque_weights(self._dt_id.w, self.delay_steps)
+            n = self._id_depth + 1
+            self._sent = deque([(0.0, 0.0)] * n, maxlen=n)  # commands sent, newest first
+            self._set_weights()
 
     @property
     def estimate(self) -> tuple[float, float, float, float, float]:
@@ -248,16 +249,13 @@ class AFDSMCController(FDSMCController):
 
     @property
     def arrival_estimate(self) -> np.ndarray | None:
-        """Identified age distribution of the applied command (periods ``0 .. D``), or
-        ``None`` without identification."""
+        """Identified age distribution (periods ``0 .. D``); ``None`` without identification."""
         return None if self._dt_id is None else self._dt_id.w.copy()
 
     def step(self, k, t, master, slave):
-        """:meth:`FDSMCController.step`; with identification the sent command is kept."""
-        out = super().step(k, t, master, slave)
+        out = super().step(k, t, master, slave)  # with identification: keep what was sent
         if self._dt_id is not None:
-            self._n_sent += 1
-            self._sent[self._n_sent % len(self._sent)] = out
+            self._sent.appendleft((float(out[0]), float(out[1])))
         return out
 
     def _step(self, k, t, m, s):
@@ -299,8 +297,7 @@ class AFDSMCController(FDSMCController):
         f = self._phi_f
         self._phi_f = [a * f[j] + r1[j] * nom[j] for j in range(5)] + [
             a * f[5 + j] + r2[j] * nom[j] for j in range(5)]
-        last = self._sent[self._n_sent % len(self._sent)]
-        ident.filter_step(a, h, (float(last[0]), float(last[1])))
+        ident.filter_step(a, h, self._sent[0])
         self._n_id += 1
         if self._n_id % c.update_every:
             return
@@ -313,8 +310,7 @@ class AFDSMCController(FDSMCController):
                 w_old = ident.w
                 ident.rescore()
                 if not np.array_equal(w_old, ident.w):
-                    self.delay_steps = int(math.floor(ident.mean_age + 1e-9))
-                    self._tw = torque_weights(ident.w, self.delay_steps)
+                    self._set_weights()
             self._pn = ident.parameters()
             if c.adapt:
                 used = _project(self._pn.copy(), c, self._nominal)
@@ -322,6 +318,13 @@ class AFDSMCController(FDSMCController):
         if c.disturbance:
             r = Y @ ident.w - F @ (self._pn if c.adapt else np.ones(5))
             self._dist = (float(r[0]), float(r[1]))
+
+    def _set_weights(self) -> None:
+        w = self._dt_id.w  # the predictor's horizon and torque weights for the identified w
+        self.delay_steps = int(math.floor(self._dt_id.mean_age + 1e-9))
+        nz = np.flatnonzero(w)
+        self._delta = int(nz[0]) if nz.size == 1 else None  # one dead time: the flight itself
+        self._tw = torque_weights(w, self.delay_steps)
 
     def _identify(self, x0, x1, u) -> None:
         """One filtered RLS step on the period ``[t_{k-1}, t_k)`` (``u`` applied over it)."""
@@ -358,9 +361,11 @@ class AFDSMCController(FDSMCController):
         o1, o2 = self._dist
         cf = self.c_hat
         if self._dt_id is not None:
-            n = len(self._sent)
-            hist = self._sent[(self._n_sent - np.arange(n)) % n]  # u[k-1], u[k-2], ...
-            flight = (self._tw @ hist).tolist()
+            sent = self._sent  # u[k-1], u[k-2], ...
+            if self._delta is not None:
+                flight = [sent[j] for j in range(self._delta - 1, -1, -1)]
+            else:
+                flight = (self._tw @ np.array(sent)).tolist()
         else:
             flight = self._flight.pending()
         integrate = _rk4_flight if self.cfg.predictor == "rk4" else _rk2_flight

@@ -35,6 +35,7 @@ separate event.
 from __future__ import annotations
 
 import math
+from collections import deque
 
 import numpy as np
 from scipy.optimize import nnls
@@ -69,20 +70,16 @@ class DeadTimeIdentifier:
         self.w = np.zeros(n)
         self.w[guess] = 1.0
         self.excited = 0
-        self._ring = np.zeros((n, 2))  # filtered command channel, slot k mod n holds y0(k)
-        self._k = 0
+        self._ring = deque([(0.0, 0.0)] * n, maxlen=n)  # filtered command channel, newest first
 
     def filter_step(self, a: float, h: float, u_last: tuple[float, float]) -> None:
         """One sample of the filtered command channel ``y0(k) = a y0(k - 1) + h u[k - 1]``."""
-        n = self.depth + 1
-        prev = self._ring[self._k % n]
-        self._k += 1
-        self._ring[self._k % n] = (a * prev[0] + h * u_last[0], a * prev[1] + h * u_last[1])
+        prev = self._ring[0]
+        self._ring.appendleft((a * prev[0] + h * u_last[0], a * prev[1] + h * u_last[1]))
 
     def bank(self) -> np.ndarray:
         """``Y`` (2, D + 1): column ``d`` = the filtered command ``d`` samples older."""
-        n = self.depth + 1
-        return self._ring[(self._k - np.arange(n)) % n].T
+        return np.array(self._ring).T
 
     def update(self, F: np.ndarray, Y: np.ndarray, forgetting: float, p_max: float) -> None:
         """Add one filtered equation pair (``F`` (2, 5), ``Y`` (2, D + 1), N*m)."""
