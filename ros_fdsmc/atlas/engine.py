@@ -43,6 +43,7 @@ class SchedulerError(FdsmcError):
 
 def run_chunk(spec_json: str, index: int) -> list[dict]:
     """Compute chunk ``index`` of the spec; return its rows (dicts with the table's columns)."""
+    from ros_fdsmc.atlas.classes import classify, window_columns
     from ros_fdsmc.sim.batch_loop import simulate_batch
 
     spec = AtlasSpec.from_json(spec_json)
@@ -50,12 +51,16 @@ def run_chunk(spec_json: str, index: int) -> list[dict]:
     rows = [spec.row(r) for r in range(lo, hi)]
     out = simulate_batch(spec.base, [row_member(spec, r) for r in rows])
     result = []
+    names = window_columns(spec.duration)
     for b, row in enumerate(rows):
         rm = out.rmse[b]  # (window, link) in RMSE_WINDOWS order
-        vals = [rm[1, 0], rm[1, 1], rm[0, 0], rm[0, 1]]
-        result.append({**row, "rmse_link1_5_20": float(vals[0]), "rmse_link2_5_20": float(vals[1]),
-                       "rmse_link1_0.1_20": float(vals[2]), "rmse_link2_0.1_20": float(vals[3]),
-                       "tv_per_s": float(out.tv_per_s[b]), "diverged": bool(out.diverged[b]),
+        vals = dict(zip(names, map(float, (rm[1, 0], rm[1, 1], rm[0, 0], rm[0, 1])),
+                        strict=True))
+        late = vals[names[1]] if spec.duration >= 6.0 else vals[names[3]]
+        result.append({**row, **vals, "tv_per_s": float(out.tv_per_s[b]),
+                       "max_error": float(out.max_error[b]),
+                       "class": classify(late, float(out.max_error[b]), bool(out.diverged[b])),
+                       "diverged": bool(out.diverged[b]),
                        "diverged_at_s": float(out.diverged_at_s[b])})
     return result
 

@@ -20,8 +20,11 @@ METRIC = "rmse_link2_5_20"
 
 
 def metric_for(spec: AtlasSpec) -> str:
-    """The link-2 RMSE column the maps show: 5-20 s, or 0.1-20 s for runs shorter than 6 s."""
-    return METRIC if spec.duration >= 6.0 else "rmse_link2_0.1_20"
+    """The link-2 RMSE column the maps show: from 5 s to the run's end, or from 0.1 s for
+    runs shorter than 6 s, named by the run (``rmse_link2_5_20`` for 20 s runs)."""
+    from ros_fdsmc.atlas.classes import late_metric
+
+    return late_metric(spec.duration)
 #: Value of each axis at the paper's two operating points (None: the controller's preset).
 OPERATING_POINTS = {
     "nominal (Eq. 22)": {"uncertainty": 0.0, "dead_time": 0.015, "assumed_dead_time": 0.015,
@@ -123,3 +126,71 @@ def _mark_points(ax, names, xs, ys) -> None:
             ax.plot([x], [y], marker, mfc="none", mec="red", ms=11, mew=2, label=label)
     if ax.get_legend_handles_labels()[0]:
         ax.legend(fontsize=7, loc="upper left")
+
+
+def class_fractions(spec: AtlasSpec, rows: list[dict], controller: str):
+    """Per-cell share of each class (:mod:`ros_fdsmc.atlas.classes`) over the first two axes.
+
+    Returns
+    -------
+    xs, ys : tuple of float
+    fractions : ndarray, shape (3, len(ys), len(xs))
+        Share of the cell's runs that track, stay bounded, diverge (NaN: empty cell).
+    counts : ndarray of int, shape (len(ys), len(xs))
+        Runs per cell.
+    """
+    from ros_fdsmc.atlas.classes import CLASSES, class_of
+
+    names = list(spec.axes)
+    xs = spec.axes[names[0]] if names else (0.0,)
+    ys = spec.axes[names[1]] if len(names) > 1 else (0.0,)
+    tally = np.zeros((3, len(ys), len(xs)))
+    for r in rows:
+        if r["controller"] != controller:
+            continue
+        i = xs.index(r[names[0]]) if names else 0
+        j = ys.index(r[names[1]]) if len(names) > 1 else 0
+        tally[CLASSES.index(r.get("class") or class_of(r, spec.duration)), j, i] += 1
+    counts = tally.sum(axis=0)
+    with np.errstate(invalid="ignore"):
+        return xs, ys, tally / np.where(counts > 0, counts, np.nan), counts.astype(int)
+
+
+def class_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[tuple[str, str]]:
+    """Write ``classes-<controller>.png`` per controller (share of the runs that track, stay
+    bounded, diverge, per cell; the cell's number of draws written in it when below 20);
+    return ``(caption, file name)`` pairs."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from ros_fdsmc.atlas.classes import BOUNDED, CLASSES, MIN_DRAWS_FOR_PERCENTILES, TRACKS
+
+    names = list(spec.axes)
+    figs = []
+    for ctrl in spec.controllers:
+        xs, ys, frac, counts = class_fractions(spec, rows, ctrl)
+        fig, axs = plt.subplots(1, 3, figsize=(15, 4.2), constrained_layout=True)
+        for ax, data, cls, cmap in zip(axs, frac, CLASSES, ("Greens", "Oranges", "Reds"),
+                                       strict=True):
+            m = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(data),
+                              cmap=cmap, vmin=0, vmax=1)
+            fig.colorbar(m, ax=ax)
+            ax.set_title(f"share that {cls if cls != 'tracks' else 'track'}", fontsize=10)
+            ax.set_xlabel(names[0] if names else "")
+            ax.set_ylabel(names[1] if len(names) > 1 else "")
+            for j, y in enumerate(ys):
+                for i, x in enumerate(xs):
+                    if 0 < counts[j, i] < MIN_DRAWS_FOR_PERCENTILES:
+                        ax.text(x, y, f"{round(data[j, i] * counts[j, i])}/{counts[j, i]}",
+                                ha="center", va="center", fontsize=7)
+            _mark_points(ax, names, xs, ys)
+        fig.suptitle(f"{ctrl}: {spec.scenario}, {spec.duration:g} s; tracks: "
+                     f"{metric_for(spec)} <= {TRACKS:g} rad; bounded: not tracking, max error "
+                     f"<= {BOUNDED:.4g} rad; else diverged")
+        name = f"classes-{ctrl}.png"
+        fig.savefig(Path(out) / name, dpi=90)
+        plt.close(fig)
+        figs.append((f"{ctrl}: share of runs that track / stay bounded / diverge", name))
+    return figs

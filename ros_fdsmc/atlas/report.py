@@ -11,13 +11,11 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from ros_fdsmc.atlas.classes import CLASSES, MIN_DRAWS_FOR_PERCENTILES, TRACKS, class_of
 from ros_fdsmc.atlas.delay_axes import DELAY_AXES, delay_flags
-from ros_fdsmc.atlas.maps import heat_maps, metric_for
+from ros_fdsmc.atlas.maps import class_maps, heat_maps, metric_for
 from ros_fdsmc.atlas.spec import AtlasSpec, row_param_file, row_scenario
 from ros_fdsmc.atlas.table import load_table
-
-#: A run "tracks" when its link-2 RMSE over 5-20 s is below this (rad).
-TRACKS = 1e-2
 
 
 def reproduce_command(spec: AtlasSpec, out: Path, r: int) -> str:
@@ -47,37 +45,51 @@ def _fmt(v: float) -> str:
     return "diverged" if not np.isfinite(v) else f"{v:.3g}"
 
 
+def _classes(spec: AtlasSpec, rows: list[dict]) -> np.ndarray:
+    """Share of ``rows`` in each class of :data:`CLASSES`."""
+    cls = [r.get("class") or class_of(r, spec.duration) for r in rows]
+    return np.array([cls.count(c) for c in CLASSES], dtype=float) / max(len(cls), 1)
+
+
+def _stats_cell(spec: AtlasSpec, pool: list[dict]) -> str:
+    """Median / p95 (>= 20 draws), else the draws themselves; then the class shares."""
+    a = np.array([np.inf if r["diverged"] else r[metric_for(spec)] for r in pool])
+    if a.size >= MIN_DRAWS_FOR_PERCENTILES:
+        head = (f"{_fmt(np.percentile(a, 50, method='inverted_cdf'))} / "
+                f"{_fmt(np.percentile(a, 95, method='inverted_cdf'))}")
+    else:
+        head = "draws " + ", ".join(_fmt(v) for v in np.sort(a))
+    f = _classes(spec, pool)
+    return f"{head}; {100 * f[0]:.0f} % tr, {100 * f[1]:.0f} % bd, {100 * f[2]:.0f} % div"
+
+
 def marginals(spec: AtlasSpec, rows: list[dict]) -> str:
-    """Markdown: per controller and axis value, median/p95 link-2 RMSE, tracking and
-    divergence fractions (pooled over the other axes and the samples)."""
+    """Markdown: per controller and axis value, median/p95 link-2 RMSE (the draws when
+    fewer than 20) and the share of each class (pooled over the other axes and the draws)."""
     lines = []
     for name, values in spec.axes.items():
         lines += [f"\n**{name}** (pooled over the other axes and the draws; tracks = "
-                  f"{metric_for(spec)} < {TRACKS:g} rad)\n",
+                  f"{metric_for(spec)} <= {TRACKS:g} rad)\n",
                   "| controller | " + " | ".join(f"{v:g}" for v in values) + " |",
                   "|---|" + "---|" * len(values)]
         for c in spec.controllers:
-            cells = []
-            for v in values:
-                a = np.array([np.inf if r["diverged"] else r[metric_for(spec)] for r in rows
-                              if r["controller"] == c and r[name] == v])
-                cells.append(f"{_fmt(np.percentile(a, 50, method='inverted_cdf'))} / "
-                             f"{_fmt(np.percentile(a, 95, method='inverted_cdf'))}; "
-                             f"{100 * np.mean(a < TRACKS):.0f} % tr, "
-                             f"{100 * np.mean(np.isinf(a)):.0f} % div")
+            cells = [_stats_cell(spec, [r for r in rows if r["controller"] == c
+                                        and r[name] == v]) for v in values]
             lines.append(f"| {c} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n\nCells: median / 95th percentile link-2 RMSE (rad); " \
-        "share of runs that track; share that diverged.\n"
+    return "\n".join(lines) + "\n\nCells: median / 95th percentile link-2 RMSE (rad), or " \
+        f"the draws when fewer than {MIN_DRAWS_FOR_PERCENTILES}; share of runs that track " \
+        "(tr), stay bounded without tracking (bd), diverge (div).\n"
 
 
 def summary(spec: AtlasSpec, rows: list[dict]) -> dict:
-    """Per-controller counts: runs, diverged fraction, tracking fraction, median RMSE."""
+    """Per-controller counts: runs, share of each class, median RMSE."""
     out = {}
     for c in spec.controllers:
-        a = np.array([np.inf if r["diverged"] else r[metric_for(spec)] for r in rows
-                      if r["controller"] == c])
-        out[c] = {"runs": int(a.size), "diverged_fraction": float(np.mean(np.isinf(a))),
-                  "tracking_fraction": float(np.mean(a < TRACKS)),
+        pool = [r for r in rows if r["controller"] == c]
+        a = np.array([np.inf if r["diverged"] else r[metric_for(spec)] for r in pool])
+        f = _classes(spec, pool)
+        out[c] = {"runs": int(a.size), "tracking_fraction": float(f[0]),
+                  "bounded_fraction": float(f[1]), "diverged_fraction": float(f[2]),
                   "median_rmse_link2": float(np.percentile(a, 50, method="inverted_cdf"))}
     return out
 
@@ -85,7 +97,7 @@ def summary(spec: AtlasSpec, rows: list[dict]) -> dict:
 def write_outputs(spec: AtlasSpec, out: Path, runs_per_s: float | None = None) -> dict:
     """Heat maps and ``report.md`` from the assembled table; return the summary."""
     rows = load_table(out)
-    figs = heat_maps(spec, rows, out) if spec.axes else []
+    figs = (heat_maps(spec, rows, out) + class_maps(spec, rows, out)) if spec.axes else []
     summ = summary(spec, rows)
     axes = ", ".join(f"{k} ({len(v)} values, {min(v):g}..{max(v):g})"
                      for k, v in spec.axes.items()) or "none"
@@ -95,10 +107,11 @@ def write_outputs(spec: AtlasSpec, out: Path, runs_per_s: float | None = None) -
             f"{spec.seed + spec.samples - 1}); base scenario {spec.scenario}, {spec.duration:g} s."
             f"{speed} Model and engines: docs/atlas.md. Table: `atlas.csv`; re-run a row "
             "alone with `ros-fdsmc atlas show DIR ROW`.\n",
-            f"| controller | runs | tracking | diverged | median {metric_for(spec)} (rad) |",
-            "|---|---|---|---|---|"]
+            f"| controller | runs | tracks | bounded | diverged | median {metric_for(spec)} "
+            "(rad) |", "|---|---|---|---|---|---|"]
     for c, s in summ.items():
         text.append(f"| {c} | {s['runs']} | {100 * s['tracking_fraction']:.0f} % | "
+                    f"{100 * s['bounded_fraction']:.0f} % | "
                     f"{100 * s['diverged_fraction']:.0f} % | "
                     f"{_fmt(s['median_rmse_link2'])} |")
     text.append(marginals(spec, rows))
@@ -143,7 +156,7 @@ def atlas_section(out: Path, demo: bool, log) -> dict:
     log(f"atlas: done in {wall:.0f} s")
     f = res["summary"].get("fdsmc", {})
     ours = {"atlas_fdsmc": (f"{100 * f.get('tracking_fraction', 0):.0f} % of {f.get('runs', 0)} "
-                            f"runs track (link-2 RMSE < {TRACKS:g} rad), "
+                            f"runs track (link-2 RMSE <= {TRACKS:g} rad), "
                             f"{100 * f.get('diverged_fraction', 0):.0f} % diverge")}
     return {"summary": {**res["summary"], "wall_s": wall}, "ours": ours,
             "figures": [(cap, f"atlas/{p}") for cap, p in res["figures"]],

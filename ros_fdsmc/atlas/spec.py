@@ -31,9 +31,18 @@ from ros_fdsmc.sim.uncertainty import draw_xi, scaled
 
 #: Controllers the batched simulator runs.
 ATLAS_CONTROLLERS = ("fdsmc", "dsmc", "smc-bl", "pd")
-#: Metric columns of the table, in order.
+#: Metric columns of a 20 s atlas, in order (:func:`metric_columns` names them by the run).
 METRICS = tuple(f"rmse_link{j}_{t0:g}_{t1:g}" for t0, t1 in reversed(RMSE_WINDOWS)
-                for j in (1, 2)) + ("tv_per_s", "diverged", "diverged_at_s")
+                for j in (1, 2)) + ("tv_per_s", "max_error", "class", "diverged",
+                                    "diverged_at_s")
+
+
+def metric_columns(duration: float) -> tuple[str, ...]:
+    """Metric columns of an atlas of ``duration`` s runs: the RMSE windows named by the run
+    (:func:`~ros_fdsmc.atlas.classes.window_columns`), then :data:`METRICS`' others."""
+    from ros_fdsmc.atlas.classes import window_columns
+
+    return window_columns(duration) + METRICS[4:]
 
 
 #: Bounds of the automatic chunk size (batched runs per work unit). The batched loop's cost

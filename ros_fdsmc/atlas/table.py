@@ -10,7 +10,7 @@ import csv
 import os
 from pathlib import Path
 
-from ros_fdsmc.atlas.spec import METRICS, AtlasSpec
+from ros_fdsmc.atlas.spec import AtlasSpec, metric_columns
 from ros_fdsmc.errors import DataError
 
 SPEC_FILE = "atlas.json"
@@ -19,7 +19,7 @@ TABLE_FILE = "atlas.csv"
 
 def columns(spec: AtlasSpec) -> list[str]:
     """Header of the table: row, controller, sample, seed, one column per axis, metrics."""
-    return ["row", "controller", "sample", "seed", *spec.axes, *METRICS]
+    return ["row", "controller", "sample", "seed", *spec.axes, *metric_columns(spec.duration)]
 
 
 def chunk_path(out: Path, index: int) -> Path:
@@ -60,7 +60,7 @@ def typed(row: dict) -> dict:
     for k, v in row.items():
         if k in ("row", "sample", "seed"):
             out[k] = int(v)
-        elif k == "controller":
+        elif k in ("controller", "class"):
             out[k] = v
         elif k == "diverged":
             out[k] = v == "1"

@@ -86,6 +86,8 @@ class BatchOutcome:
     tv_per_s : ndarray, shape (B,)
         Total variation of the applied torque per second (N*m/s), both joints; NaN if diverged.
     diverged : ndarray of bool, shape (B,)
+    max_error : ndarray, shape (B,)
+        Largest tracking error (rad) of either link over the run, up to divergence.
     diverged_at_s : ndarray, shape (B,)
         Time of the first diverged sample (s), NaN if none.
     theta : ndarray, shape (n + 1, B, 2) or None
@@ -97,6 +99,7 @@ class BatchOutcome:
     tv_per_s: np.ndarray
     diverged: np.ndarray
     diverged_at_s: np.ndarray
+    max_error: np.ndarray | None = None
     theta: np.ndarray | None = None
     master_theta: np.ndarray | None = None
 
@@ -176,6 +179,7 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
     sq = np.zeros((len(wins), 2, B))
     tv = np.zeros(B)
     alive, div_at = np.ones(B, dtype=bool), np.full(B, np.nan)
+    emax, mcol = np.zeros(B), np.zeros((2, 1))
     th = np.empty((n + 1, B, 2)) if record else None
     thm = np.empty((n + 1, 2)) if record else None
     line_m = DelayLine(sc.master.delay_steps)
@@ -188,6 +192,8 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
         t = k * h
         um = pd_torque(t, xm, sc.reference, sc.master_pd)
         am = line_m.push(um)
+        mcol[0, 0], mcol[1, 0] = xm[0], xm[1]
+        np.fmax(emax, np.abs(X[:2] - mcol).max(axis=0), out=emax)  # before any freeze
         freeze_and_score(X, app, xm[0], xm[1], alive, div_at, t, DIVERGED, sq, in_window[k])
         if record:
             th[k] = X[:2].T
@@ -209,4 +215,4 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
     rmse[~alive] = np.nan
     tvs = np.where(alive, tv / (end - float(t_arr[0])), np.nan)
     return BatchOutcome(rmse=rmse, tv_per_s=tvs, diverged=~alive, diverged_at_s=div_at,
-                        theta=th, master_theta=thm)
+                        max_error=emax, theta=th, master_theta=thm)

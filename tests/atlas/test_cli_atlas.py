@@ -80,7 +80,7 @@ def test_show_prints_the_command_that_reproduces_a_row(local_table, capsys):
         assert main(argv[1:]) == 0
         m = json.loads(capsys.readouterr().out)
         ref = m["rmse"]["0.1-1.5"]["link2"]
-        assert abs(r["rmse_link2_0.1_20"] - ref) <= 1e-9 * ref
+        assert abs(r["rmse_link2_0.1_1.5"] - ref) <= 1e-9 * ref  # named by the run
 
 
 @pytest.mark.parametrize("spec, words", [
@@ -121,7 +121,8 @@ def test_reproduce_section_runs_the_demo_grid(tmp_path):
     assert all((tmp_path / p).is_file() for _, p in res["figures"])
     nominal = [r for r in load_table(tmp_path / "atlas")
                if r["uncertainty"] == 0.0 and r["dead_time"] == 0.015]
-    assert nominal and all(r["rmse_link2_5_20"] < 1e-3 for r in nominal)
+    assert nominal and all(r["rmse_link2_5_6"] < 1e-3 for r in nominal)  # a 6 s demo
+    assert all(r["class"] == "tracks" for r in nominal)
 
 
 def test_out_dir_of_another_atlas_is_refused(local_table, capsys):

@@ -38,7 +38,7 @@ def test_show_reproduces_a_jitter_row(kind, tmp_path, capsys):
         assert main(argv[1:]) == 0
         m = json.loads(capsys.readouterr().out)
         assert not r["diverged"] and m["diverged"] is False
-        for col, key in (("5_20", "5-6"), ("0.1_20", "0.1-6")):
+        for col, key in (("5_6", "5-6"), ("0.1_6", "0.1-6")):  # named by the run
             for j in (1, 2):
                 ref = m["rmse"][key][f"link{j}"]
                 assert abs(r[f"rmse_link{j}_{col}"] - ref) <= 1e-9 * ref, (r, col, j)
