@@ -149,8 +149,8 @@ class AFDSMCConfig(FDSMCConfig):
     identify_delay: bool = True
     delay_search: float = 0.05
     arrival: str = "fixed"
-    delay_every: int = 10
-    delay_warmup: float = 0.1
+    delay_every: int = 1
+    delay_warmup: float = 0.0
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -41,6 +41,10 @@ import numpy as np
 from scipy.optimize import nnls
 
 ARRIVALS = ("fixed", "pattern")
+#: A new fixed dead time replaces the current one only when its residual is this much lower
+#: (relative): under jitter neighbouring candidates score alike, and a horizon flipping
+#: between them at every update was measured worse (8.6e-4 against 3.9e-4 rad).
+HYSTERESIS = 0.1
 
 
 class DeadTimeIdentifier:
@@ -101,8 +105,12 @@ class DeadTimeIdentifier:
         Q = self.G - self.B.T @ (self.P @ self.B)
         Q = 0.5 * (Q + Q.T)
         if self.arrival == "fixed":
+            q = np.diag(Q)
+            best, now = int(np.argmin(q)), int(np.argmax(self.w))
+            if q[best] >= (1.0 - HYSTERESIS) * q[now]:
+                return
             w = np.zeros(self.depth + 1)
-            w[int(np.argmin(np.diag(Q)))] = 1.0
+            w[best] = 1.0
         else:
             w = _simplex_min(Q)
         self.w = w

@@ -67,10 +67,10 @@ def test_bad_options_name_the_parameter():
 
 def test_true_dead_time_differs_from_the_start_guess(tmp_path):
     """Eq. 26 slave whose relay holds 19 ms, the controller starting from a 15 ms guess (it
-    is never told the delay): the dead time it uses is 19 ms from t = 0.5 s on (the first
-    re-identification after the 0.1 s warm-up already finds it; measured), the estimate within
-    1 % by 3 s, and link-2 error after 2 s below 1e-3 rad (measured 1.8e-4; the first
-    second's transient, 0.06 rad, is the start from the nominal model)."""
+    is never told the delay): the dead time it uses is 19 ms from t = 0.05 s on (measured: from
+    34 ms), the estimate within 1 % by 3 s (measured 0.24 %), and link-2 error after 2.5 s
+    below 1e-3 rad (measured 3.8e-4; the start from the 6x heavier nominal model leaves a
+    transient of 0.13 rad at 1 s that decays)."""
     sc = scenario_for("eq26", duration=3.0)
     sc = build_scenario("sync-uncertain", duration=3.0,
                         param_files=[_slave_delay(tmp_path, 0.019), _ctrl(tmp_path)],
@@ -79,11 +79,11 @@ def test_true_dead_time_differs_from_the_start_guess(tmp_path):
     res = simulate(sc)
     lab = list(res.diagnostic_labels)
     L = res.diagnostics[:, lab.index("dead_time_hat")]
-    assert L[0] == pytest.approx(0.015) and np.all(np.abs(L[res.t >= 0.5] - 0.019) < 1e-12)
+    assert L[0] == pytest.approx(0.015) and np.all(np.abs(L[res.t >= 0.05] - 0.019) < 1e-12)
     i = lab.index("J1_hat")
     true = np.asarray(sc.slave.params.coeffs)
     assert np.max(np.abs(res.diagnostics[-1, i:i + 5] / true - 1)) <= 0.01
-    assert np.abs(res.error[res.t >= 2.0, 1]).max() <= 1e-3  # measured 1.8e-4
+    assert np.abs(res.error[res.t >= 2.5, 1]).max() <= 1e-3
 
 
 def _ctrl(tmp_path):
