@@ -74,10 +74,14 @@ AXES: dict[str, Axis] = {a.name: a for a in (
          "largest delay of the slave's relay (uniform model; default: dead_time)"),
     Axis("delay_loss", "uncertain-delay", 0.0, 1.0, False, True, "",
          "probability that a command is lost (seeded)"),
+    Axis("delay_jitter", "uncertain-delay", 0.0, 1.0, False, True, "s",
+         "half-width of a uniform delay around the row's dead time, not told to the "
+         "controllers"),
 )}
 #: Uncertain-delay axes the batched simulator runs (the uniform model with losses and the
 #: fixed one with losses: :mod:`ros_fdsmc.atlas.delay_axes`).
-AVAILABLE_DELAY_MODELS: frozenset[str] = frozenset({"delay_min", "delay_max", "delay_loss"})
+AVAILABLE_DELAY_MODELS: frozenset[str] = frozenset({"delay_min", "delay_max", "delay_loss",
+                                                    "delay_jitter"})
 #: Most values one axis may take (a typo like 0:1:100000 is refused).
 MAX_VALUES = 10_000
 

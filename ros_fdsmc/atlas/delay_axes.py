@@ -12,6 +12,10 @@ A row's slave relay (:mod:`ros_fdsmc.core.delay_model`, newest-arrival rule):
   applied command's mean age as horizon; ``assumed_dead_time`` then matters only where
   ``delay_min == delay_max`` (as in the loop controller). A ``dead_time`` axis together with
   both bounds would change nothing and is refused.
+* with ``delay_jitter`` ``j``: the ``uniform`` model on ``[dead_time - j, dead_time + j]``
+  (the lower bound at least 0), the row's dead time staying the relay's (a fixed-delay
+  predictor assumes it, or ``assumed_dead_time``); the controllers are told nothing: the delay
+  is unknown to all of them. Not with ``delay_min``/``delay_max``.
 * with ``delay_loss`` only: the ``fixed`` model at the row's dead time, with losses; the
   controllers are not told bounds (the delay is known).
 * without these axes: the fixed dead time, as before.
@@ -31,7 +35,7 @@ from ros_fdsmc.core.delay_model import DelayModel
 from ros_fdsmc.core.validate import whole_periods
 from ros_fdsmc.errors import ParameterError
 
-DELAY_AXES = ("delay_min", "delay_max", "delay_loss")
+DELAY_AXES = ("delay_min", "delay_max", "delay_loss", "delay_jitter")
 #: Added to a row's seed to give its delay seed (``--delay-seed`` of ``atlas show``).
 DELAY_SEED_OFFSET = 1_000_000
 
@@ -61,6 +65,9 @@ def check_delay_axes(axes: dict, dead_time: float, h: float) -> None:
             if name != "delay_loss":
                 whole_periods(f"--axis {name}", v, h, minimum=0)
     uniform = "delay_min" in axes or "delay_max" in axes
+    if uniform and "delay_jitter" in axes:
+        raise ParameterError("--axis delay_jitter with delay_min/delay_max: the jitter sets "
+                             "both bounds around the dead time (drop one)")
     if "dead_time" in axes and "delay_min" in axes and "delay_max" in axes:
         raise ParameterError("--axis dead_time with both delay_min and delay_max: a uniform "
                              "delay's dead time is delay_max, the dead_time axis would change "
@@ -105,6 +112,12 @@ def row_delay(row: dict, dead_steps: int, h: float
         return None, dead_steps, {}
     seed = int(row["seed"]) + DELAY_SEED_OFFSET
     loss = float(row.get("delay_loss", 0.0))
+    if "delay_jitter" in row:
+        j = whole_periods("--axis delay_jitter", row["delay_jitter"], h, minimum=0)
+        if j == 0:
+            return DelayModel("fixed", dead_steps, dead_steps, loss, seed), dead_steps, {}
+        return (DelayModel("uniform", max(dead_steps - j, 0), dead_steps + j, loss, seed),
+                dead_steps, {})
     if "delay_min" not in row and "delay_max" not in row:
         return DelayModel("fixed", dead_steps, dead_steps, loss, seed), dead_steps, {}
     told = {k: float(row.get(k, dead_steps * h)) for k in ("delay_min", "delay_max")}

@@ -204,7 +204,7 @@ def row_param_file(spec: AtlasSpec, row: dict) -> dict:
     h = sc.control_period
     out = {"slave": {"ros__parameters": dict(sc.slave.params.as_dict())},
            "relay_slave": {"ros__parameters": {"dead_time": sc.slave.dead_time}}}
-    if any(k in row for k in ("delay_min", "delay_max", "delay_loss")):
+    if any(k in row for k in ("delay_min", "delay_max", "delay_loss", "delay_jitter")):
         out["relay_slave"]["ros__parameters"].update(relay_params(sc.slave.delay, h))
     if sc.controller["params"]:
         out["controller"] = {"ros__parameters": dict(sc.controller["params"])}
