@@ -177,7 +177,8 @@ def class_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[tuple[str, 
             m = ax.pcolormesh(_edges(xs), _edges(ys), np.ma.masked_invalid(data),
                               cmap=cmap, vmin=0, vmax=1)
             fig.colorbar(m, ax=ax)
-            ax.set_title(f"share that {cls if cls != 'tracks' else 'track'}", fontsize=10)
+            verb = {"tracks": "track", "bounded": "stay bounded", "diverged": "diverge"}[cls]
+            ax.set_title(f"share of the runs that {verb}", fontsize=10)
             ax.set_xlabel(names[0] if names else "")
             ax.set_ylabel(names[1] if len(names) > 1 else "")
             for j, y in enumerate(ys):
