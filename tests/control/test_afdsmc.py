@@ -135,7 +135,7 @@ def test_nominal_is_not_disturbed():
 @pytest.mark.slow
 def test_eq26_rmse_meets_the_goal(eq26_runs):
     """Link-2 RMSE [5, 20] s on the Eq. 26 slave through 15 ms: required 1e-4, goal 3e-5,
-    measured 1.64e-5 (fdsmc: 6.56e-3, 400x more)."""
+    measured 1.35e-5 with the dead time identified (fdsmc: 6.56e-3, 480x more)."""
     a, f = eq26_runs["afdsmc"], eq26_runs["fdsmc"]
     assert not a["diverged"] and a["rmse_link2"] <= 3e-5
     assert f["rmse_link2"] > 100 * a["rmse_link2"]
@@ -144,7 +144,7 @@ def test_eq26_rmse_meets_the_goal(eq26_runs):
 @pytest.mark.slow
 def test_eq26_torque_total_variation_at_most_twice_fdsmc(eq26_runs):
     """Smoothness kept: TV of the applied torque <= 2x fdsmc's on the same case (measured
-    4.4 vs 5.3 N*m/s)."""
+    4.0 vs 5.3 N*m/s)."""
     assert eq26_runs["afdsmc"]["tv_per_s"] <= 2.0 * eq26_runs["fdsmc"]["tv_per_s"]
 
 
@@ -158,11 +158,11 @@ def test_nominal_20s_meets_the_goal():
 @pytest.mark.slow
 @pytest.mark.parametrize("assumed", [0.013, 0.017])
 def test_wrong_assumed_dead_time(assumed):
-    """Eq. 26 slave, the controller assuming 13 or 17 ms (true 15): no divergence, link-2
-    RMSE <= 1e-3 (measured 4.3e-4 and 3.1e-4; the goal 1e-4 is not met: the estimator is
-    fed torques 2 ms off and settles 12-17 % off the true parameters)."""
+    """Eq. 26 slave, the controller starting from a 13 or 17 ms guess (true 15), which it
+    identifies: no divergence, link-2 RMSE <= 1e-4, the required bound (measured 1.37e-5 and
+    1.38e-5; assuming the guess instead gave 4.3e-4 and 3.1e-4)."""
     r = run_case({"case": "eq26", "params": {"assumed_dead_time": assumed}})
-    assert not r["diverged"] and r["rmse_link2"] <= 1e-3
+    assert not r["diverged"] and r["rmse_link2"] <= 1e-4
 
 
 @pytest.mark.slow
@@ -231,7 +231,8 @@ def test_graph_equals_reference_with_afdsmc(context, tmp_path):
 def test_worst_box_draw():
     """The worst of the 64 seeded u = 0.6 box draws (seed 31, found by
     analysis.adaptive.box_study: 95th percentile 7.7e-5, none diverged): not diverged and
-    link-2 RMSE below the required 95th percentile 3e-4 (measured 1.12e-4)."""
+    link-2 RMSE below the required 95th percentile 3e-4 (measured 9.35e-5 with the dead time
+    identified, 1.12e-4 assumed)."""
     r = run_case({"case": "nominal", "seed": 31})
     assert not r["diverged"] and r["rmse_link2"] <= 3e-4
     assert r["param_error_5s"] <= 0.01
