@@ -159,7 +159,7 @@ def test_nominal_20s_meets_the_goal():
 @pytest.mark.parametrize("assumed", [0.013, 0.017])
 def test_wrong_assumed_dead_time(assumed):
     """Eq. 26 slave, the controller starting from a 13 or 17 ms guess (true 15), which it
-    identifies: no divergence, link-2 RMSE <= 1e-4, the required bound (measured 1.37e-5 and
+    identifies: no divergence, link-2 RMSE <= 1e-4, the required bound (measured 1.36e-5 and
     1.38e-5; assuming the guess instead gave 4.3e-4 and 3.1e-4)."""
     r = run_case({"case": "eq26", "params": {"assumed_dead_time": assumed}})
     assert not r["diverged"] and r["rmse_link2"] <= 1e-4
@@ -231,7 +231,7 @@ def test_graph_equals_reference_with_afdsmc(context, tmp_path):
 def test_worst_box_draw():
     """The worst of the 64 seeded u = 0.6 box draws (seed 31, found by
     analysis.adaptive.box_study: 95th percentile 7.7e-5, none diverged): not diverged and
-    link-2 RMSE below the required 95th percentile 3e-4 (measured 9.35e-5 with the dead time
+    link-2 RMSE below the required 95th percentile 3e-4 (measured 9.33e-5 with the dead time
     identified, 1.12e-4 assumed)."""
     r = run_case({"case": "nominal", "seed": 31})
     assert not r["diverged"] and r["rmse_link2"] <= 3e-4
