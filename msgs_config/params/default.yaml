@@ -31,8 +31,8 @@ relay_slave:                    # the slave's dead time (nominal) and delay mode
   ros__parameters:
     dead_time: 0.015
     delay_model: fixed          # fixed | uniform | trace (docs/semantics.md, uncertain delay)
-    delay_min: -1.0             # s, whole periods; negative = dead_time
-    delay_max: -1.0             # s, whole periods; negative = dead_time
+    delay_min: -1.0             # s, whole periods; -1 = dead_time
+    delay_max: -1.0             # s, whole periods; -1 = dead_time
     delay_loss: 0.0             # probability in [0, 1) that a command is lost
     delay_trace: ""             # trace CSV (header delay_s; rows: delay in s or lost)
     delay_seed: 0               # numpy.random.default_rng seed of delays, then losses

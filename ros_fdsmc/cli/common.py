@@ -76,9 +76,30 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
     ctrl = controller_config(args.controller, args.delay_placement,
                              getattr(args, "controller_module", None) or "")
+    from ros_fdsmc.core.validate import non_negative, output_file
+
     delay = {k: getattr(args, k, None) for k in DELAY_FLAGS}
+    for key in ("delay_min", "delay_max"):  # -1 = "the dead time" only inside the files
+        if delay[key] is not None:
+            non_negative(f"--{key.replace('_', '-')}", delay[key])
+    if getattr(args, "out", None):  # before the run: not a whole run lost to a typo
+        output_file("--out", args.out, (".csv", ".npz"))
     return build_scenario(args.scenario, param_files=args.params, duration=args.duration,
                           L=args.L, controller=ctrl, delay=delay)
+
+
+def check_budget(sc: Scenario, window: int | None = None) -> None:
+    """Refuse, before anything starts, a run the machine cannot hold (memory) or finish
+    within a day (:mod:`ros_fdsmc.core.budget`): the reference (``window`` None) or the graph
+    with back-pressure ``window``."""
+    from ros_fdsmc.core import budget
+
+    if window is None:
+        budget.check_simulate(sc)
+        return
+    from ros_fdsmc.nodes.lockstep import history_depth
+
+    budget.check_graph(sc, history_depth(window, budget.max_delay_steps(sc)))
 
 
 class ProgressLine:

@@ -40,6 +40,9 @@ DELAY_MODELS = ("fixed", "uniform", "trace")
 #: Column header of a trace file (delay in s per command; ``lost``, ``nan`` or empty = lost).
 TRACE_HEADER = "delay_s"
 _LOST_WORDS = {"", "lost", "nan"}
+#: ``delay_min`` / ``delay_max`` value meaning "the relay's ``dead_time``" (a ROS parameter
+#: needs a typed default); any other negative bound is refused.
+UNSET = -1.0
 
 
 @dataclass(frozen=True)
@@ -80,7 +83,7 @@ class DelayModel:
         rng = np.random.default_rng(self.seed)
         if self.kind == "trace":
             assert self.trace is not None
-            tr = np.resize(np.asarray(self.trace, dtype=np.int64), n + 1)
+            tr = np.resize(np.asarray(self.trace[: n + 1], dtype=np.int64), n + 1)
             delays = np.where(tr < 0, self.d_min, tr)
             lost = (tr < 0) | (rng.random(n + 1) < self.loss)
             return delays, lost
@@ -101,8 +104,9 @@ def delay_model_from(params: dict, dead_time_steps: int, h: float, node: str) ->
     Parameters
     ----------
     params : dict
-        ``delay_model``, ``delay_min``, ``delay_max`` (s; negative or absent = the relay's
-        ``dead_time``), ``delay_loss``, ``delay_seed``, ``delay_trace`` (path).
+        ``delay_model``, ``delay_min``, ``delay_max`` (s; :data:`UNSET` (-1) or absent = the
+        relay's ``dead_time``, any other negative value is refused), ``delay_loss``,
+        ``delay_seed``, ``delay_trace`` (path; only with ``delay_model`` trace).
     dead_time_steps : int
         The relay's nominal dead time (periods): ``fixed`` uses it.
     h : float
@@ -119,15 +123,24 @@ def delay_model_from(params: dict, dead_time_steps: int, h: float, node: str) ->
         raise ParameterError(f"`{node}.delay_seed` = {seed!r} must be a whole number >= 0")
     bounds = []
     for key in ("delay_min", "delay_max"):
-        v = params.get(key, -1.0)
-        if isinstance(v, (int, float)) and not isinstance(v, bool) and v < 0:
+        v = params.get(key, UNSET)
+        if isinstance(v, (int, float)) and not isinstance(v, bool) and v == UNSET:
             bounds.append(None)
+        elif isinstance(v, (int, float)) and not isinstance(v, bool) and v < 0:
+            raise ParameterError(f"`{node}.{key}` = {v!r} s must be a delay >= 0 s (whole "
+                                 f"control periods of {h!r} s), or {UNSET!r} for "
+                                 f"`{node}.dead_time`")
         else:
             bounds.append(whole_periods(f"{node}.{key}", v, h, minimum=0))
     lo, hi = bounds
     if lo is not None and hi is not None and lo > hi:
         raise ParameterError(f"`{node}.delay_min` = {lo * h!r} s must be <= `{node}.delay_max` "
                              f"= {hi * h!r} s")
+    path = params.get("delay_trace", "")
+    if kind != "trace" and path:
+        raise ParameterError(f"`{node}.delay_trace` = {str(path)!r} is read only by "
+                             f"delay_model trace, not by `{node}.delay_model` = {kind!r} "
+                             "(drop the trace or use delay_model trace)")
     if kind == "fixed":
         for key, v in zip(("delay_min", "delay_max"), bounds, strict=True):
             if v is not None and v != dead_time_steps:
@@ -142,17 +155,66 @@ def delay_model_from(params: dict, dead_time_steps: int, h: float, node: str) ->
             raise ParameterError(f"`{node}.delay_min` = {lo * h!r} s must be <= "
                                  f"`{node}.delay_max` = {hi * h!r} s")
         return DelayModel("uniform", lo, hi, float(loss), seed)
-    path = params.get("delay_trace", "")
     if not path:
         raise ParameterError(f"`{node}.delay_trace` is required by delay_model trace "
                              "(a CSV file of delays in s)")
-    trace = read_trace(path, h)
-    got = [d for d in trace if d >= 0]
-    tlo, thi = (min(got), max(got)) if got else (0, 0)
+    trace = trace_periods(path, h)
+    got = trace[trace >= 0]
+    tlo, thi = (int(got.min()), int(got.max())) if got.size else (0, 0)
     if (lo is not None and tlo < lo) or (hi is not None and thi > hi):
         raise ParameterError(f"`{node}.delay_trace` {path}: delays {tlo * h!r}..{thi * h!r} s "
                              "outside delay_min..delay_max")
-    return DelayModel("trace", tlo, thi, float(loss), seed, tuple(trace), str(path))
+    return DelayModel("trace", tlo, thi, float(loss), seed, tuple(trace.tolist()), str(path))
+
+
+def trace_periods(path: str | os.PathLike, h: float) -> np.ndarray:
+    """:func:`read_trace` as an int64 array, in time and memory O(the file's size).
+
+    A fast path parses the whole file in C (``numpy.fromstring`` over the bytes, ``lost`` /
+    ``nan`` rows as NaN) and checks the values vectorised: 10^7 rows in seconds, where a
+    row-by-row parse takes minutes. It is taken only when the file holds nothing but numbers,
+    ``lost``/``nan`` words and line breaks, one value per line; anything else (blank rows,
+    more columns, quoting, a bad value) goes through the row-by-row parser, which gives the same
+    result and names the offending line.
+    """
+    p = Path(path)
+    try:
+        data = p.read_bytes()
+    except OSError as exc:
+        raise ParameterError(f"`delay_trace` {p}: cannot read ({exc})") from None
+    fast = _fast_trace(data, h)
+    return fast if fast is not None else np.asarray(read_trace(p, h), dtype=np.int64)
+
+
+#: Bytes the fast path of :func:`trace_periods` accepts (after lower-casing, ``lost`` -> nan).
+_FAST_BYTES = b"0123456789.e+-na \t\r\n"
+
+
+def _fast_trace(data: bytes, h: float) -> np.ndarray | None:
+    """Periods of a plain trace file, or None when the row-by-row parser must decide."""
+    import warnings
+
+    head, nl, body = data.partition(b"\n")
+    if head.strip() != TRACE_HEADER.encode() or not body:
+        return None
+    body = body.lower().replace(b"lost", b"nan")
+    if body.translate(None, _FAST_BYTES) or not body.endswith(b"\n"):
+        return None
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # stopping early is detected by the count below
+        values = np.fromstring(body, dtype=float, sep="\n")
+    if values.size != body.count(b"\n"):
+        return None  # a blank row (lost) or a value fromstring stopped at
+    lost = np.isnan(values)
+    v = values[~lost]
+    if v.size and (not np.all(np.isfinite(v)) or v.min() < 0):
+        return None
+    n = np.rint(v / h)
+    if np.any(np.abs(n * h - v) > 1e-9 * np.maximum(1.0, np.abs(v))):
+        return None
+    out = np.full(values.size, -1, dtype=np.int64)
+    out[~lost] = n.astype(np.int64)
+    return out
 
 
 def read_trace(path: str | os.PathLike, h: float) -> list[int]:

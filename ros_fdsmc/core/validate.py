@@ -86,3 +86,41 @@ def whole_periods(name: str, value: float, period: float, *, minimum: int = 0) -
             f"of {period!r} s"
         )
     return int(n)
+
+
+def output_file(name: str, value: object, suffixes: Iterable[str]) -> str:
+    """Return ``value`` if a file of that name can be written, checked before any work.
+
+    Parameters
+    ----------
+    name : str
+        Parameter name for the error message (``--out``).
+    value : path-like
+        The file to write.
+    suffixes : iterable of str
+        Allowed suffixes (``.csv``, ``.npz``).
+
+    Raises
+    ------
+    ParameterError
+        Wrong suffix, a directory of that name, a missing parent directory, or one this
+        process may not write into.
+    """
+    import os
+    from pathlib import Path
+
+    suffixes = tuple(suffixes)
+    path = Path(os.fspath(value))  # type: ignore[arg-type]
+    if path.suffix not in suffixes:
+        raise ParameterError(f"`{name}` = {str(path)!r} must end in "
+                             f"{' or '.join(suffixes)}")
+    parent = path.parent if str(path.parent) else Path(".")
+    if path.is_dir():
+        raise ParameterError(f"`{name}` = {str(path)!r} is a directory; allowed: a file name")
+    if not parent.is_dir():
+        raise ParameterError(f"`{name}` = {str(path)!r}: directory {str(parent)!r} does not "
+                             "exist (create it first)")
+    if not os.access(parent, os.W_OK | os.X_OK) or (path.exists() and
+                                                    not os.access(path, os.W_OK)):
+        raise ParameterError(f"`{name}` = {str(path)!r}: not writable by this user")
+    return str(path)

@@ -18,6 +18,7 @@ agree sample for sample.
 from __future__ import annotations
 
 import math
+from array import array
 from collections.abc import Callable
 
 import numpy as np
@@ -61,9 +62,8 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
     line_m = DelayLine(m.delay_steps)
     xm = (0.0, 0.0, 0.0, 0.0)
     em = (0.0, 0.0)
-    rec_m: list[tuple[float, ...]] = []
-    rec_s: list[tuple[float, ...]] = []
-    diag: list[tuple[float, ...]] = []
+    # flat arrays of doubles (8 bytes a value), not lists of tuples (about 40 bytes a value)
+    rec_m, rec_s, diag = array("d"), array("d"), array("d")
     s = scenario.slave
     if s is not None:
         ctrl = controller if controller is not None else make_controller(
@@ -77,15 +77,15 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
         t = k * h
         um = pd_torque(t, xm, ref, gains)
         am = line_m.push(um)
-        rec_m.append((*xm, *um, *am))
+        rec_m.extend((*xm, *um, *am))
         if s is not None:
             if k in changes:
                 tuner.accept(changes[k])
                 tuner.apply(k)
             us = ctrl.step(k, t, (*xm, *em), (*xs, *es))
             a_s = line_s.push(us)
-            rec_s.append((*xs, *us, *a_s))
-            diag.append(ctrl.diagnostics)
+            rec_s.extend((*xs, *us, *a_s))
+            diag.extend(ctrl.diagnostics)
         if k == n:
             break
         xm = rk4_period(xm, am[0], am[1], cm, h, m.substeps, math)
@@ -97,7 +97,7 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
             progress(k, n)
     t_arr = np.arange(n + 1) * h
     labels = tuple(ctrl.diagnostic_labels) if s is not None else ()
-    diag_arr = (np.asarray(diag, dtype=float).reshape(n + 1, len(labels)) if s is not None
+    diag_arr = (np.frombuffer(diag, dtype=float).reshape(n + 1, len(labels)) if s is not None
                 else np.zeros((n + 1, 0)))
     return SimResult(t=t_arr, master=_trace(rec_m),
                      slave=_trace(rec_s) if s is not None else None,
@@ -107,6 +107,6 @@ def simulate(scenario: Scenario, controller: SlaveController | None = None,
                      param_changes=schedule.rows() if schedule else ())
 
 
-def _trace(rows: list[tuple[float, ...]]) -> RobotTrace:
-    a = np.asarray(rows, dtype=float)
+def _trace(rows: array) -> RobotTrace:
+    a = np.frombuffer(rows, dtype=float).reshape(-1, 8)
     return RobotTrace(theta=a[:, 0:2], dtheta=a[:, 2:4], tau_cmd=a[:, 4:6], tau_app=a[:, 6:8])

@@ -17,6 +17,8 @@ from ros_fdsmc.errors import ParameterError
 RMSE_WINDOWS = ((0.1, 20.0), (5.0, 20.0))
 #: A tracking error above this (rad) counts as divergence.
 DIVERGED = 10.0
+#: Rows converted to text at a time by :meth:`SimResult.save` (CSV).
+_CSV_BLOCK = 8192
 
 
 @dataclass
@@ -103,12 +105,14 @@ class SimResult:
             np.savez_compressed(path, scenario=json.dumps(self.scenario), **cols)
         elif path.suffix == ".csv":
             names = list(cols)
-            data = np.column_stack([cols[n] for n in names])
             with path.open("w", newline="") as fh:
                 w = csv.writer(fh)
                 w.writerow(names)
-                for row in data.tolist():
-                    w.writerow([repr(v) for v in row])
+                n = len(self.t)
+                for i in range(0, n, _CSV_BLOCK):  # in blocks: memory O(block), not O(run)
+                    block = np.column_stack([cols[c][i:i + _CSV_BLOCK] for c in names])
+                    for row in block.tolist():
+                        w.writerow([repr(v) for v in row])
         else:
             raise ParameterError(f"`--out` = {str(path)!r} must end in .csv or .npz")
         return path

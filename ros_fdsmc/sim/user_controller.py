@@ -104,7 +104,71 @@ def make_user_controller(scenario: Scenario) -> SlaveController:
             setattr(ctrl, attr, default)
     if not hasattr(ctrl, "diagnostics"):
         ctrl.diagnostics = ()
+    try:
+        ctrl.step = checked_step(ctrl, spec)
+    except AttributeError as exc:  # __slots__ or a read-only step: no check possible
+        raise ParameterError(f"{_OPTION} = {spec!r}: {cls.__name__}.step cannot be wrapped "
+                             f"for checking ({exc})") from None
     return ctrl
+
+
+def checked_step(ctrl: Any, spec: str):
+    """``ctrl.step`` wrapped so that a fault names the class, the sample and the fault.
+
+    The wrapper calls the user's ``step(k, t, master, slave)`` and returns its torque as a
+    tuple of 2 floats; the reference simulation and the graph's controller node both call it,
+    so ``simulate`` and ``run`` report the same line. Faults: ``step`` raising, returning
+    anything but 2 finite real numbers (None, strings, another length), or
+    ``diagnostics`` whose length differs from ``diagnostic_labels``.
+
+    Raises
+    ------
+    ParameterError
+        ``--controller-module = SPEC: CLASS.step at sample k (t = ... s) <fault>``.
+    """
+    import math
+    from numbers import Real
+
+    step = ctrl.step
+    cls = type(ctrl).__name__
+    n_labels = len(tuple(getattr(ctrl, "diagnostic_labels", ())))
+
+    def fault(k: int, t: float, what: str) -> ParameterError:
+        return ParameterError(f"{_OPTION} = {spec!r}: {cls}.step at sample {k} (t = {t!r} s) "
+                              f"{what}")
+
+    def checked(k: int, t: float, master, slave) -> tuple[float, float]:
+        try:
+            u = step(k, t, master, slave)
+        except Exception as exc:  # the user's code: any error is its fault
+            raise fault(k, t, f"raised {type(exc).__name__}: {exc}") from exc
+        try:
+            out = tuple(u)
+        except TypeError:
+            out = None
+        if (out is None or len(out) != 2
+                or not all(isinstance(v, Real) and not isinstance(v, bool) for v in out)):
+            raise fault(k, t, f"returned {_short(u)}; allowed: 2 real numbers (torques, "
+                              "N*m)")
+        out = (float(out[0]), float(out[1]))
+        if not (math.isfinite(out[0]) and math.isfinite(out[1])):
+            raise fault(k, t, f"returned {out!r}; allowed: 2 finite numbers (N*m)")
+        try:
+            n_diag = len(ctrl.diagnostics)
+        except TypeError:
+            n_diag = -1
+        if n_diag != n_labels:
+            raise fault(k, t, f"left diagnostics {_short(ctrl.diagnostics)}; allowed: "
+                              f"{n_labels} numbers, one per diagnostic_labels")
+        return out
+
+    return checked
+
+
+def _short(value: Any) -> str:
+    """``repr`` cut to one short line for an error message."""
+    text = " ".join(repr(value).split())
+    return text if len(text) <= 80 else text[:77] + "..."
 
 
 def module_config(spec: str, delay_placement: str) -> dict[str, Any]:
