@@ -147,11 +147,49 @@ def connect(address: str, nw: int):
         cluster = LocalCluster(n_workers=nw, threads_per_worker=1, processes=True,
                                host="127.0.0.1", dashboard_address=None, silence_logs=50)
         return Client(cluster), cluster
-    try:
-        return Client(address, timeout=CONNECT_TIMEOUT), None
-    except (OSError, TimeoutError) as exc:
+    return _bounded_client(Client, address), None
+
+
+def _bounded_client(client_cls: type, address: str):
+    """``client_cls(address)`` within :data:`CONNECT_TIMEOUT` (+2 s), whatever answers there.
+
+    The attempt runs in a daemon thread with distributed's logging muted: a port that is not a
+    Dask scheduler's (a silent server, another protocol whose first bytes decode as a huge
+    frame length, ...) ends in one :class:`SchedulerError`, never a hang or a traceback.
+    """
+    import logging
+    import threading
+
+    box: dict = {}
+
+    def attempt() -> None:
+        try:
+            box["client"] = client_cls(address, timeout=CONNECT_TIMEOUT)
+        except BaseException as exc:  # noqa: BLE001 - anything that port answered
+            box["error"] = exc
+
+    loggers = [logging.getLogger(n) for n in ("distributed", "tornado", "asyncio")]
+    levels = [lg.level for lg in loggers]
+    for lg in loggers:
+        lg.setLevel(logging.CRITICAL + 1)
+    thread = threading.Thread(target=attempt, name="dask-connect", daemon=True)
+    thread.start()
+    thread.join(CONNECT_TIMEOUT + 2.0)
+    if not thread.is_alive():  # a thread still trying keeps them muted until exit
+        for lg, level in zip(loggers, levels, strict=True):
+            lg.setLevel(level)
+    if "client" in box:
+        return box["client"]
+    exc = box.get("error")
+    if exc is None:
+        raise SchedulerError(f"--scheduler {address}: no Dask scheduler answered within "
+                             f"{CONNECT_TIMEOUT + 2:g} s (is HOST:PORT a Dask scheduler's "
+                             "address?)")
+    if isinstance(exc, OSError | TimeoutError):
         raise SchedulerError(f"--scheduler {address}: unreachable within "
                              f"{CONNECT_TIMEOUT:g} s ({type(exc).__name__})") from None
+    raise SchedulerError(f"--scheduler {address}: not a Dask scheduler (its answer failed the "
+                         f"Dask handshake: {type(exc).__name__})") from None
 
 
 def _dask(text: str, todo: Iterable[int], address: str, nw: int,

@@ -97,7 +97,24 @@ def load_spec(out: Path) -> AtlasSpec:
     p = Path(out) / SPEC_FILE
     if not p.is_file():
         raise DataError(f"{str(out)!r} is not an atlas directory (no {SPEC_FILE})")
-    return AtlasSpec.from_json(p.read_text())
+    import json
+
+    from ros_fdsmc.errors import FdsmcError
+
+    what = "an atlas spec written by `ros-fdsmc atlas` (start again with another --out)"
+    try:
+        spec = AtlasSpec.from_json(p.read_text())
+        spec.n_rows  # noqa: B018 - the grid must unfold from the stored axes
+    except FdsmcError as exc:
+        raise DataError(f"{str(p)!r} is not {what}: {exc}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise DataError(f"{str(p)!r} cannot be read ({exc})") from None
+    except json.JSONDecodeError as exc:
+        why = "it is empty" if not exc.doc.strip() else f"line {exc.lineno}: {exc.msg}"
+        raise DataError(f"{str(p)!r} is not valid JSON ({why}); it must be {what}") from None
+    except (TypeError, ValueError, AttributeError, KeyError, IndexError) as exc:
+        raise DataError(f"{str(p)!r} is not {what} ({type(exc).__name__}: {exc})") from None
+    return spec
 
 
 def load_table(out: Path) -> list[dict]:
