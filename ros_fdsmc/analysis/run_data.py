@@ -28,11 +28,13 @@ def _robot_topics(robot: str) -> dict[str, str]:
             "app": f"/{robot}/tau_applied"}
 
 
-def load_run(bag: str | Path, workers: int | None = None) -> SimResult:
+def load_run(bag: str | Path, workers: int | None = None,
+             skip_corrupt: bool = False) -> SimResult:
     """Read a graph bag into a :class:`SimResult` (``slave`` is None when not recorded).
 
     Topics are decoded in parallel over ``workers`` processes (default: the machine's cores;
-    deserialisation dominates the cost).
+    deserialisation dominates the cost). ``skip_corrupt``: read only the chunks that pass their
+    CRC (:func:`ros_fdsmc.bag.reader.read_messages`; ``analyze --allow-corrupt``).
 
     Raises
     ------
@@ -60,7 +62,7 @@ def load_run(bag: str | Path, workers: int | None = None) -> SimResult:
     wanted = [t for r in robots for t in _robot_topics(r).values() if t in present]
     if DIAG_TOPIC in present:
         wanted.append(DIAG_TOPIC)
-    rows, labels = _read_topics(str(bag), wanted, workers)
+    rows, labels = _read_topics(str(bag), wanted, workers, skip_corrupt)
     js = np.asarray(rows[_robot_topics("master")["js"]], dtype=float)
     if len(js) < 2:
         raise DataError(f"bag {str(bag)!r} holds fewer than 2 master samples")
@@ -85,13 +87,14 @@ def load_run(bag: str | Path, workers: int | None = None) -> SimResult:
                      scenario=scenario, param_changes=changes)
 
 
-def _decode(bag: str, topics: list[str]) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
+def _decode(bag: str, topics: list[str],
+            skip_corrupt: bool = False) -> tuple[dict[str, np.ndarray], tuple[str, ...]]:
     """Decode ``topics`` of ``bag`` into one float array per topic (column 0: stamp or k)."""
     from ros_fdsmc.bag import read_messages
 
     rows: dict[str, list] = {t: [] for t in topics}
     labels: tuple[str, ...] = ()
-    for topic, _typ, _stamp, msg in read_messages(bag, topics):
+    for topic, _typ, _stamp, msg in read_messages(bag, topics, skip_corrupt=skip_corrupt):
         if topic.endswith("joint_states"):
             s = msg.header.stamp
             rows[topic].append((s.sec * 1_000_000_000 + s.nanosec, *msg.position,
@@ -103,21 +106,22 @@ def _decode(bag: str, topics: list[str]) -> tuple[dict[str, np.ndarray], tuple[s
     return {t: np.asarray(v, dtype=float) for t, v in rows.items()}, labels
 
 
-def _read_topics(bag: str, topics: list[str], workers: int | None):
+def _read_topics(bag: str, topics: list[str], workers: int | None,
+                 skip_corrupt: bool = False):
     """:func:`_decode` split over processes, one share of the topics each."""
     import os
     import warnings
 
     n = min(len(topics), workers or os.cpu_count() or 1)
     if n <= 1:
-        return _decode(bag, topics)
+        return _decode(bag, topics, skip_corrupt)
     from concurrent.futures import ProcessPoolExecutor
 
     shares = [topics[i::n] for i in range(n)]
     rows: dict[str, np.ndarray] = {}
     labels: tuple[str, ...] = ()
     with warnings.catch_warnings(), ProcessPoolExecutor(max_workers=n) as ex:
-        for part, lab in ex.map(_decode, [bag] * n, shares):
+        for part, lab in ex.map(_decode, [bag] * n, shares, [skip_corrupt] * n):
             rows.update(part)
             labels = labels or lab
     return rows, labels

@@ -32,6 +32,7 @@ __all__ = [
     "BagInfo",
     "BagRecoveryWarning",
     "TopicInfo",
+    "check_intact",
     "info",
     "open_bag",
     "read_messages",
@@ -60,12 +61,12 @@ def _wanted(available: set[str], topics: Iterable[str] | None) -> set[str] | Non
 
 
 def _read(
-    bag: Bag, topics: Iterable[str] | None
+    bag: Bag, topics: Iterable[str] | None, skip_corrupt: bool = False
 ) -> tuple[list[Scan], list[tuple[int, int, int, int]]]:
     """Scan ``bag`` keeping the payloads of ``topics``; return scans and sorted rows."""
-    scans, notes, recovered = scan_bag(bag, keep=None)
+    scans, notes, recovered = scan_bag(bag, keep=None, skip_corrupt=skip_corrupt)
     wanted = _check_topics(scans, topics)
-    if recovered:
+    if recovered and not skip_corrupt:
         warnings.warn("; ".join(notes), BagRecoveryWarning, stacklevel=3)
     rows: list[tuple[int, int, int, int]] = []  # (stamp, file, position, channel)
     for i, scan in enumerate(scans):
@@ -113,7 +114,7 @@ def _indexed_rows(bag: Bag, topics: Iterable[str] | None, known_types=None):
 
 
 def read_raw(
-    path: str | Path | Bag, topics: Iterable[str] | None = None
+    path: str | Path | Bag, topics: Iterable[str] | None = None, skip_corrupt: bool = False
 ) -> Iterator[tuple[str, str, int, bytes]]:
     """Yield ``(topic, msgtype, stamp_ns, raw_cdr_bytes)`` in stamp order.
 
@@ -123,6 +124,9 @@ def read_raw(
         The bag.
     topics : iterable of str, optional
         Only these topics (default: all).
+    skip_corrupt : bool
+        Stream the chunks and skip those failing their CRC, ignoring the summary (what
+        ``--allow-corrupt`` reads; :func:`check_intact` says what is skipped).
 
     Raises
     ------
@@ -136,11 +140,11 @@ def read_raw(
         The bag was not closed properly; the recovered messages are yielded.
     """
     bag = open_bag(path)
-    fast = _indexed_rows(bag, topics)
+    fast = None if skip_corrupt else _indexed_rows(bag, topics)
     if fast is not None:
         yield from fast
         return
-    scans, rows = _read(bag, topics)
+    scans, rows = _read(bag, topics, skip_corrupt)
     for _t, i, j, cid in rows:
         scan = scans[i]
         _cid, t, data = scan.messages[j]
@@ -148,21 +152,22 @@ def read_raw(
 
 
 def read_messages(
-    path: str | Path | Bag, topics: Iterable[str] | None = None
+    path: str | Path | Bag, topics: Iterable[str] | None = None, skip_corrupt: bool = False
 ) -> Iterator[tuple[str, str, int, Any]]:
     """Yield ``(topic, msgtype, stamp_ns, message)`` in stamp order, deserialised.
 
     Messages are deserialised with rosbags' Jazzy typestore; types it lacks are registered
-    from the definitions stored in the bag. Same errors and warning as :func:`read_raw`.
+    from the definitions stored in the bag. Same errors, warning and ``skip_corrupt`` as
+    :func:`read_raw`.
     """
     bag = open_bag(path)
     store = jazzy_typestore()
-    fast = _indexed_rows(bag, topics, known_types=store.fielddefs)
+    fast = None if skip_corrupt else _indexed_rows(bag, topics, known_types=store.fielddefs)
     if fast is not None:
         for topic, msgtype, stamp, raw in fast:
             yield topic, msgtype, stamp, _deserialize(store, raw, msgtype, topic, stamp)
         return
-    scans, rows = _read(bag, topics)
+    scans, rows = _read(bag, topics, skip_corrupt)
     bag_types = {
         s.schemas[ch.schema_id].name: s.schemas[ch.schema_id].data
         for s in scans
@@ -184,3 +189,53 @@ def _deserialize(store: Typestore, raw: bytes, msgtype: str, topic: str, stamp: 
         raise BagError(
             f"cannot deserialize a {msgtype} message of {topic} at {stamp} ns: {exc}"
         ) from None
+
+
+def _is_corruption(problem: str) -> bool:
+    """A problem of :func:`~ros_fdsmc.bag.verify.verify` that means damaged bytes (not a cut
+    file or a count, which the reader recovers or reports itself)."""
+    return "CRC mismatch" in problem or " is corrupt" in problem or "corrupt record" in problem
+
+
+def check_intact(path: str | Path | Bag, allow_corrupt: bool = False) -> list[str]:
+    """Refuse a bag whose bytes fail their CRCs (:func:`~ros_fdsmc.bag.verify.verify`).
+
+    Parameters
+    ----------
+    path : str, Path or Bag
+        The bag.
+    allow_corrupt : bool
+        Go on anyway: read with ``skip_corrupt=True`` (corrupt chunks skipped, the summary
+        ignored).
+
+    Returns
+    -------
+    list of str
+        What will be skipped (one line each), empty for an intact bag.
+
+    Raises
+    ------
+    BagError
+        A corrupt chunk, data section or summary and not ``allow_corrupt``: one line naming
+        the first.
+    """
+    from ros_fdsmc.bag.verify import verify
+
+    report = verify(path)
+    bad = [p for p in report.problems if _is_corruption(p)]
+    if not bad:
+        return []
+    if not allow_corrupt:
+        more = f" (and {len(bad) - 1} more problem{'s' * (len(bad) > 2)})" if len(bad) > 1 else ""
+        raise BagError(f"bag {report.path} fails its CRC check: {bad[0]}{more}; refusing "
+                       "corrupt data (`ros-fdsmc bag info --verify` lists every problem; "
+                       "--allow-corrupt reads the intact chunks only)")
+    chunks = [p for p in bad if " chunk #" in p]
+    out = [f"skipped {p.replace(' is corrupt (', ' (corrupt: ')}" for p in chunks]
+    if any("summary CRC" in p for p in bad):
+        out.append(f"skipped the summary of {report.path} (index, statistics; corrupt): "
+                   "messages read by streaming the chunks")
+    if not out:
+        out.append(f"{bad[0]}: read the chunks that pass their CRC only")
+    out.append(f"{report.message_count} messages in intact chunks are read")
+    return out

@@ -72,6 +72,7 @@ class Scan:
     chunks_with_crc: int = 0
     data_crc: int | None = None
     summary_crc: int | None = None
+    skipped: list[str] = dataclasses.field(default_factory=list)
 
     def topic(self, channel_id: int) -> str:
         return self.channels[channel_id].topic
@@ -127,25 +128,56 @@ def _take(scan: Scan, rec: Any, keep: set[str] | None, keep_ids: set[int]) -> No
         scan.complete = True
 
 
-def scan_file(path: Path, keep: set[str] | None) -> Scan:
-    """Stream one MCAP file; keep the payloads of topics in ``keep`` (all if ``None``)."""
+def _crc_fault(chunk: Chunk) -> str | None:
+    """Why ``chunk`` fails its CRC (or size, or decompression), or None if it is intact."""
+    from ros_fdsmc.bag.verify import _uncompressed  # the check ``bag info --verify`` makes
+
+    try:
+        data = _uncompressed(chunk)
+    except STREAM_ERRORS as exc:
+        return f"{type(exc).__name__}: {exc}"
+    if len(data) != chunk.uncompressed_size:
+        return f"{len(data)} bytes instead of {chunk.uncompressed_size}"
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        return "CRC mismatch"
+    return None
+
+
+def scan_file(path: Path, keep: set[str] | None, skip_corrupt: bool = False) -> Scan:
+    """Stream one MCAP file; keep the payloads of topics in ``keep`` (all if ``None``).
+
+    ``skip_corrupt``: chunks that fail their CRC are skipped (named in ``Scan.skipped``) and
+    the summary section is not read (its records may be the corrupt ones; every message is in
+    the data section).
+    """
     scan = Scan(path, size=path.stat().st_size)
     keep_ids: set[int] = set()
     with path.open("rb") as f:
         src = WholeReads(f)
         reader = StreamReader(src, emit_chunks=True, record_size_limit=scan.size)
+        start = 8  # after the magic
         try:
             for top in reader.records:
                 if isinstance(top, Chunk):
                     scan.compressions.add(top.compression)
                     scan.chunks += 1
                     scan.chunks_with_crc += top.uncompressed_crc != 0
-                    records: Iterable[Any] = breakup_chunk(top)
+                    fault = _crc_fault(top) if skip_corrupt else None
+                    if fault:
+                        scan.skipped.append(f"{path.name} chunk #{scan.chunks - 1} at byte "
+                                            f"{start} ({fault})")
+                        records: Iterable[Any] = ()
+                    else:
+                        records = breakup_chunk(top)
+                elif skip_corrupt and isinstance(top, DataEnd):
+                    scan.complete = True
+                    scan.good_bytes = src.pos
+                    break
                 else:
                     records = (top,)
                 for rec in records:
                     _take(scan, rec, keep, keep_ids)
-                scan.good_bytes = src.pos
+                scan.good_bytes = start = src.pos
         except RecordLengthLimitExceeded:
             src.cut = True  # a record longer than the whole file: it runs past the cut
         except STREAM_ERRORS as exc:
@@ -159,8 +191,10 @@ def scan_file(path: Path, keep: set[str] | None) -> Scan:
     return scan
 
 
-def scan_bag(bag: Bag, keep: set[str] | None) -> tuple[list[Scan], list[str], bool]:
-    scans = [scan_file(file, keep) for file in bag.files]
+def scan_bag(bag: Bag, keep: set[str] | None,
+             skip_corrupt: bool = False) -> tuple[list[Scan], list[str], bool]:
+    """Scan every file of ``bag`` (:func:`scan_file`); notes on what was recovered."""
+    scans = [scan_file(file, keep, skip_corrupt) for file in bag.files]
     notes = list(bag.warnings)
     recovered = bag.metadata is None and bag.path.is_dir()
     for scan in scans:
@@ -177,7 +211,7 @@ def scan_bag(bag: Bag, keep: set[str] | None) -> tuple[list[Scan], list[str], bo
             f"{scan.path.name} was not closed properly ({scan.problem}); "
             f"{n} complete message{'' if n == 1 else 's'} recovered"
         )
-    if bag.metadata is not None:
+    if bag.metadata is not None and not skip_corrupt:
         listed = bag.metadata.get("message_count")
         found = sum(sum(s.counts.values()) for s in scans)
         if isinstance(listed, int) and listed != found:

@@ -19,6 +19,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("bag", metavar="BAG", help="rosbag2 directory (metadata.yaml + .mcap)")
     p.add_argument("--out", metavar="DIR", help="output directory (default BAG/analysis/)")
     p.add_argument("--no-figures", action="store_true", help="metrics and report only")
+    p.add_argument("--allow-corrupt", action="store_true",
+                   help="analyse a bag that fails its CRC check (`bag info --verify`) from its "
+                        "intact chunks only, saying what was skipped (default: refuse, exit 2)")
     p.set_defaults(func=run)
 
 
@@ -26,11 +29,15 @@ def run(args: argparse.Namespace) -> int:
     """Analyse the bag and write the results."""
     from ros_fdsmc.analysis.run_analysis import analyze_result
     from ros_fdsmc.analysis.run_data import load_run
+    from ros_fdsmc.bag.reader import check_intact
 
     t0 = time.perf_counter()
     bag = Path(args.bag)
     out = Path(args.out) if args.out else bag / "analysis"
-    res = load_run(bag)
+    skipped = check_intact(bag, args.allow_corrupt)
+    for note in skipped:
+        print(f"analyze: warning: --allow-corrupt: {note}", file=sys.stderr)
+    res = load_run(bag, skip_corrupt=bool(skipped))
     print(f"analyze: read {len(res.t)} samples from {bag} in {time.perf_counter() - t0:.1f} s",
           file=sys.stderr)
     metrics = analyze_result(res, out, source=str(bag), figures=not args.no_figures)

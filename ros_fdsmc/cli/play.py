@@ -62,6 +62,9 @@ def add_parser(subparsers: Any) -> None:
                         "acknowledgements (default %(default)s)")
     p.add_argument("--quiet", action="store_true",
                    help="no progress lines (the final summary line is still printed)")
+    p.add_argument("--allow-corrupt", action="store_true",
+                   help="play a bag that fails its CRC check (`bag info --verify`): only its "
+                        "intact chunks, saying what was skipped (default: refuse, exit 2)")
     p.set_defaults(func=run)
 
 
@@ -85,9 +88,12 @@ def run(args: argparse.Namespace) -> int:
 
     dds_defaults()
 
-    from ros_fdsmc.bag.reader import open_bag
+    from ros_fdsmc.bag.reader import check_intact, open_bag
 
     open_bag(args.bag)  # a BagError before rclpy starts, for the plainest failures
+    skipped = check_intact(args.bag, getattr(args, "allow_corrupt", False))
+    for note in skipped:
+        print(f"ros-fdsmc play: warning: --allow-corrupt: {note}", file=sys.stderr)
 
     import rclpy
     from rclpy.signals import SignalHandlerOptions
@@ -106,6 +112,7 @@ def run(args: argparse.Namespace) -> int:
             topics=args.topics,
             start_offset=args.start_offset,
             window=args.window,
+            skip_corrupt=bool(skipped),
         )
         stop.install()
         for note in player.warnings:

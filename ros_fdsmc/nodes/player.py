@@ -78,6 +78,8 @@ class Player(Node):
         Skip the first ``start_offset`` seconds of the bag (from its first stamp), s.
     window : int
         Messages published between two waits for acknowledgement (>= 1).
+    skip_corrupt : bool
+        Read only the chunks that pass their CRC (``play --allow-corrupt``).
     **kwargs
         Passed to :class:`rclpy.node.Node` (``context=`` ...).
 
@@ -98,6 +100,7 @@ class Player(Node):
         start_offset: float = 0.0,
         window: int = 100,
         node_name: str = "player",
+        skip_corrupt: bool = False,
         **kwargs: Any,
     ) -> None:
         if not rate >= 0:
@@ -110,7 +113,7 @@ class Player(Node):
         self.warnings = list(summary.warnings)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BagRecoveryWarning)
-            rows = list(read_raw(bag, topics))
+            rows = list(read_raw(bag, topics, skip_corrupt=skip_corrupt))
         if topics is None:
             rows = [r for r in rows if r[0] != "/run_config"]
         if rows and start_offset > 0:
