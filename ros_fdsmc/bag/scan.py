@@ -146,9 +146,10 @@ def _crc_fault(chunk: Chunk) -> str | None:
 def scan_file(path: Path, keep: set[str] | None, skip_corrupt: bool = False) -> Scan:
     """Stream one MCAP file; keep the payloads of topics in ``keep`` (all if ``None``).
 
-    ``skip_corrupt``: chunks that fail their CRC are skipped (named in ``Scan.skipped``) and
-    the summary section is not read (its records may be the corrupt ones; every message is in
-    the data section).
+    ``skip_corrupt``: chunks that fail their CRC are skipped (named in ``Scan.skipped``); of
+    the summary section only the schemas and channels the data section did not declare are
+    taken (a skipped chunk may have held them), nothing else (its index and statistics may be
+    the corrupt bytes; every message is in the data section).
     """
     scan = Scan(path, size=path.stat().st_size)
     keep_ids: set[int] = set()
@@ -156,6 +157,7 @@ def scan_file(path: Path, keep: set[str] | None, skip_corrupt: bool = False) -> 
         src = WholeReads(f)
         reader = StreamReader(src, emit_chunks=True, record_size_limit=scan.size)
         start = 8  # after the magic
+        in_summary, orphans = False, []
         try:
             for top in reader.records:
                 if isinstance(top, Chunk):
@@ -169,13 +171,18 @@ def scan_file(path: Path, keep: set[str] | None, skip_corrupt: bool = False) -> 
                         records: Iterable[Any] = ()
                     else:
                         records = breakup_chunk(top)
-                elif skip_corrupt and isinstance(top, DataEnd):
-                    scan.complete = True
-                    scan.good_bytes = src.pos
-                    break
+                elif skip_corrupt and (in_summary or isinstance(top, DataEnd)):
+                    in_summary = True  # only declarations the data section lacks, and the end
+                    known = scan.schemas if isinstance(top, Schema) else scan.channels
+                    fresh = isinstance(top, Schema | Channel) and top.id not in known
+                    records = (top,) if fresh or isinstance(top, Footer) else ()
                 else:
                     records = (top,)
                 for rec in records:
+                    if (skip_corrupt and isinstance(rec, Message)
+                            and rec.channel_id not in scan.channels):
+                        orphans.append(rec)  # its channel may be declared in the summary
+                        continue
                     _take(scan, rec, keep, keep_ids)
                 scan.good_bytes = start = src.pos
         except RecordLengthLimitExceeded:
@@ -183,6 +190,8 @@ def scan_file(path: Path, keep: set[str] | None, skip_corrupt: bool = False) -> 
         except STREAM_ERRORS as exc:
             if not src.cut:
                 scan.problem = f"corrupt record after byte {scan.good_bytes} ({exc})"
+    for rec in orphans:  # messages whose channel only the summary declared
+        _take(scan, rec, keep, keep_ids)
     if not scan.complete and scan.problem is None:
         scan.problem = (
             f"cut at byte {scan.size}, last complete record ends at byte {scan.good_bytes}, "
