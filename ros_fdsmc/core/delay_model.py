@@ -58,9 +58,10 @@ class DelayModel:
         Probability in [0, 1) that a command is lost (seeded).
     seed : int
         Seed of ``numpy.random.default_rng``.
-    trace : tuple of int, optional
-        ``trace`` only: per-command delays (periods), ``-1`` = lost; repeated cyclically when
-        the run has more commands.
+    trace : bytes or tuple of int, optional
+        ``trace`` only: per-command delays (periods), ``-1`` = lost, as the bytes of an int64
+        array (8 bytes a command, hashable) or a tuple; repeated cyclically when the run has
+        more commands.
     trace_path : str
         The trace file (for the record).
     """
@@ -70,7 +71,7 @@ class DelayModel:
     d_max: int = 0
     loss: float = 0.0
     seed: int = 0
-    trace: tuple[int, ...] | None = None
+    trace: bytes | tuple[int, ...] | None = None
     trace_path: str = ""
 
     @property
@@ -83,7 +84,10 @@ class DelayModel:
         rng = np.random.default_rng(self.seed)
         if self.kind == "trace":
             assert self.trace is not None
-            tr = np.resize(np.asarray(self.trace[: n + 1], dtype=np.int64), n + 1)
+            t = self.trace
+            head = (np.frombuffer(t, dtype=np.int64, count=min(n + 1, len(t) // 8))
+                    if isinstance(t, bytes) else np.asarray(t[: n + 1], dtype=np.int64))
+            tr = np.resize(head, n + 1)
             delays = np.where(tr < 0, self.d_min, tr)
             lost = (tr < 0) | (rng.random(n + 1) < self.loss)
             return delays, lost
@@ -164,7 +168,7 @@ def delay_model_from(params: dict, dead_time_steps: int, h: float, node: str) ->
     if (lo is not None and tlo < lo) or (hi is not None and thi > hi):
         raise ParameterError(f"`{node}.delay_trace` {path}: delays {tlo * h!r}..{thi * h!r} s "
                              "outside delay_min..delay_max")
-    return DelayModel("trace", tlo, thi, float(loss), seed, tuple(trace.tolist()), str(path))
+    return DelayModel("trace", tlo, thi, float(loss), seed, trace.tobytes(), str(path))
 
 
 def trace_periods(path: str | os.PathLike, h: float) -> np.ndarray:
