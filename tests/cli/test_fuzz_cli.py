@@ -55,22 +55,30 @@ def check(argv: list[str]) -> None:
     assert "Traceback" not in err.getvalue(), (argv, err.getvalue())
 
 
+def mostly(valid, hostile):
+    """A valid value 3 times in 4, else a hostile one (so most runs get past the parser)."""
+    return st.one_of(valid, valid, valid, hostile)
+
+
 @st.composite
 def simulate_options(draw) -> list[str]:
-    argv = ["simulate", "--quiet", "--duration", draw(DURATIONS)]
+    argv = ["simulate", "--quiet", "--duration",
+            draw(mostly(st.sampled_from(["0.005", "0.01", "0.02"]), DURATIONS))]
     if draw(st.booleans()):
         argv += ["--scenario", draw(st.sampled_from(["chaos", "sync-nominal",
                                                      "sync-uncertain"]))]
     if draw(st.booleans()):
         argv += ["--controller", draw(st.sampled_from(["pd", "fdsmc", "smc"]))]
-    for flag in ("--L", "--delay-min", "--delay-max", "--delay-loss"):
+    delays = st.sampled_from(["0.005", "0.01", "0.015", "0.02"])
+    for flag, valid in (("--L", delays), ("--delay-min", delays), ("--delay-max", delays),
+                        ("--delay-loss", st.sampled_from(["0", "0.1", "0.5"]))):
         if draw(st.integers(0, 2)) == 0:
-            argv += [flag, draw(NUMBERS)]
+            argv += [flag, draw(mostly(valid, NUMBERS))]
     if draw(st.booleans()):
         argv += ["--delay-model", draw(st.sampled_from(["fixed", "uniform", "trace"]))]
     if draw(st.integers(0, 3)) == 0:
         argv += ["--delay-seed", draw(st.sampled_from(["-1", "0", "3", "1.5", "x"]))]
-    if draw(st.integers(0, 3)) == 0:
+    if draw(st.integers(0, 2)) == 0:
         argv += ["--out", draw(st.sampled_from(["/nonexistent/dir/x.csv", "x.txt",
                                                 "{tmp}/r.csv", "{tmp}/r.npz", "{tmp}"]))]
     if draw(st.integers(0, 4)) == 0:
@@ -80,7 +88,7 @@ def simulate_options(draw) -> list[str]:
     return argv
 
 
-@FUZZ
+@settings(FUZZ, max_examples=40)
 @given(simulate_options())
 def test_simulate_options(argv):
     """Random simulate options (values in and out of range) never give a traceback."""
