@@ -195,30 +195,42 @@ _FAST_BYTES = b"0123456789.e+-na \t\r\n"
 
 
 def _fast_trace(data: bytes, h: float) -> np.ndarray | None:
-    """Periods of a plain trace file, or None when the row-by-row parser must decide."""
+    """Periods of a plain trace file, or None when the row-by-row parser must decide.
+
+    Memory: the file's bytes twice (lower-cased copy), the values (8 bytes a row) and
+    temporaries of at most :data:`_BLOCK` rows.
+    """
     import warnings
 
-    head, nl, body = data.partition(b"\n")
-    if head.strip() != TRACE_HEADER.encode() or not body:
+    cut = data.find(b"\n")
+    if cut < 0 or data[:cut].strip() != TRACE_HEADER.encode():
         return None
-    body = body.lower().replace(b"lost", b"nan")
-    if body.translate(None, _FAST_BYTES) or not body.endswith(b"\n"):
+    body = data[cut + 1:].lower().replace(b"lost", b"nan")
+    if not body or body.translate(None, _FAST_BYTES) or not body.endswith(b"\n"):
         return None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # stopping early is detected by the count below
         values = np.fromstring(body, dtype=float, sep="\n")
-    if values.size != body.count(b"\n"):
+    rows = body.count(b"\n")
+    del body
+    if values.size != rows:
         return None  # a blank row (lost) or a value fromstring stopped at
-    lost = np.isnan(values)
-    v = values[~lost]
-    if v.size and (not np.all(np.isfinite(v)) or v.min() < 0):
-        return None
-    n = np.rint(v / h)
-    if np.any(np.abs(n * h - v) > 1e-9 * np.maximum(1.0, np.abs(v))):
-        return None
-    out = np.full(values.size, -1, dtype=np.int64)
-    out[~lost] = n.astype(np.int64)
+    out = np.empty(values.size, dtype=np.int64)
+    for i in range(0, values.size, _BLOCK):  # the checks of whole_periods, vectorised
+        v = values[i:i + _BLOCK]
+        lost = np.isnan(v)
+        w = np.where(lost, 0.0, v)
+        if not np.all(np.isfinite(w)) or (w.size and w.min() < 0):
+            return None
+        n = np.rint(w / h)
+        if np.any(np.abs(n * h - w) > 1e-9 * np.maximum(1.0, w)):
+            return None
+        out[i:i + _BLOCK] = np.where(lost, -1, n.astype(np.int64))
     return out
+
+
+#: Rows checked at a time by :func:`_fast_trace`.
+_BLOCK = 1 << 20
 
 
 def read_trace(path: str | os.PathLike, h: float) -> list[int]:
