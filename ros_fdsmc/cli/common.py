@@ -76,23 +76,26 @@ def scenario_from_args(args: argparse.Namespace) -> Scenario:
 
     ctrl = controller_config(args.controller, args.delay_placement,
                              getattr(args, "controller_module", None) or "")
-    from ros_fdsmc.core.validate import non_negative, output_file
+    from ros_fdsmc.core.validate import non_negative
 
     delay = {k: getattr(args, k, None) for k in DELAY_FLAGS}
     for key in ("delay_min", "delay_max"):  # -1 = "the dead time" only inside the files
         if delay[key] is not None:
             non_negative(f"--{key.replace('_', '-')}", delay[key])
-    if getattr(args, "out", None):  # before the run: not a whole run lost to a typo
-        output_file("--out", args.out, (".csv", ".npz"))
     return build_scenario(args.scenario, param_files=args.params, duration=args.duration,
                           L=args.L, controller=ctrl, delay=delay)
 
 
-def check_budget(sc: Scenario, window: int | None = None) -> None:
-    """Refuse, before anything starts, a run the machine cannot hold (memory) or finish
-    within a day (:mod:`ros_fdsmc.core.budget`): the reference (``window`` None) or the graph
-    with back-pressure ``window``."""
+def check_before_run(sc: Scenario, args: argparse.Namespace,
+                     window: int | None = None) -> None:
+    """Refuse, before anything starts, an ``--out`` that cannot be written and a run the
+    machine cannot hold (memory) or finish within a day (:mod:`ros_fdsmc.core.budget`): the
+    reference (``window`` None) or the graph with back-pressure ``window``."""
     from ros_fdsmc.core import budget
+    from ros_fdsmc.core.validate import output_file
+
+    if getattr(args, "out", None):  # not a whole run lost to a typo in the path
+        output_file("--out", args.out, (".csv", ".npz"))
 
     if window is None:
         budget.check_simulate(sc)

@@ -13,7 +13,7 @@ from ros_fdsmc.cli.common import (
     ProgressLine,
     add_delay_options,
     add_scenario_options,
-    check_budget,
+    check_before_run,
     scenario_from_args,
 )
 from ros_fdsmc.errors import GraphError, ParameterError
@@ -131,7 +131,7 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.launch import plan_part, run_graph
 
     sc = scenario_from_args(args)  # validate before starting anything
-    check_budget(sc, args.window)
+    check_before_run(sc, args, args.window)
     opts = options_from_args(args)
     part = plan_part(opts, sc)
     if args.out and any(r != RECORDER for r in part.remote):

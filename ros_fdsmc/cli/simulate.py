@@ -11,7 +11,7 @@ from ros_fdsmc.cli.common import (
     ProgressLine,
     add_delay_options,
     add_scenario_options,
-    check_budget,
+    check_before_run,
     scenario_from_args,
 )
 
@@ -48,7 +48,7 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.sim.reference import simulate
 
     sc = scenario_from_args(args)
-    check_budget(sc)
+    check_before_run(sc, args)
     schedule = None
     if getattr(args, "schedule", None):
         from ros_fdsmc.sim.schedule import load_schedule

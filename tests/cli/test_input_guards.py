@@ -180,3 +180,10 @@ def test_graph_node_calls_the_same_check(tmp_path):
     with pytest.raises(ParameterError, match=r"Nothing.step at sample 7 \(t = 0.007 s\) "
                                              "returned None"):
         ctrl.step(7, 0.007, (0.0,) * 6, (0.0,) * 6)
+
+
+def test_atlas_replay_is_not_checked_for_a_file_out(capsys):
+    """``atlas replay`` shares the scenario options but its parent's ``--out`` is the atlas
+    directory: the file check of simulate/run's ``--out`` must not apply to it."""
+    assert main(["atlas", "replay", "--duration", "0.05", "--controller", "pd"]) == 0
+    assert capsys.readouterr().out.strip().startswith("{")
