@@ -128,12 +128,25 @@ def _take(scan: Scan, rec: Any, keep: set[str] | None, keep_ids: set[int]) -> No
         scan.complete = True
 
 
-def _crc_fault(chunk: Chunk) -> str | None:
-    """Why ``chunk`` fails its CRC (or size, or decompression), or None if it is intact."""
-    from ros_fdsmc.bag.verify import _uncompressed  # the check ``bag info --verify`` makes
+def uncompressed(chunk: Chunk) -> bytes:
+    """The records of ``chunk``, decompressed (``""`` or ``zstd``)."""
+    if chunk.compression == "zstd":
+        return zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size
+        )
+    if chunk.compression == "":
+        return chunk.data
+    raise ValueError(f"compression {chunk.compression!r} is not supported")
 
+
+def chunk_fault(chunk: Chunk) -> str | None:
+    """Why ``chunk`` is corrupt (size, CRC-32 of its records, decompression), or None.
+
+    The check of ``bag info --verify`` (:mod:`ros_fdsmc.bag.verify`) and of reading with
+    ``skip_corrupt``. A CRC of 0 means "not computed" and is not checked.
+    """
     try:
-        data = _uncompressed(chunk)
+        data = uncompressed(chunk)
     except STREAM_ERRORS as exc:
         return f"{type(exc).__name__}: {exc}"
     if len(data) != chunk.uncompressed_size:
@@ -164,7 +177,7 @@ def scan_file(path: Path, keep: set[str] | None, skip_corrupt: bool = False) -> 
                     scan.compressions.add(top.compression)
                     scan.chunks += 1
                     scan.chunks_with_crc += top.uncompressed_crc != 0
-                    fault = _crc_fault(top) if skip_corrupt else None
+                    fault = chunk_fault(top) if skip_corrupt else None
                     if fault:
                         scan.skipped.append(f"{path.name} chunk #{scan.chunks - 1} at byte "
                                             f"{start} ({fault})")

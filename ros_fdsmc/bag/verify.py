@@ -25,12 +25,11 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-import zstandard
 from mcap.records import Channel, Chunk, DataEnd, Footer, Message, Statistics
 from mcap.stream_reader import StreamReader, breakup_chunk
 
 from ros_fdsmc.bag.metadata import Bag, open_bag
-from ros_fdsmc.bag.scan import STREAM_ERRORS, WholeReads
+from ros_fdsmc.bag.scan import STREAM_ERRORS, WholeReads, chunk_fault
 
 _FOOTER_CRC_OFFSET = 1 + 8 + 8 + 8  # opcode, length, summary_start, summary_offset_start
 
@@ -89,29 +88,14 @@ class _FileCheck:
     problems: list[str] = dataclasses.field(default_factory=list)
 
 
-def _uncompressed(chunk: Chunk) -> bytes:
-    if chunk.compression == "zstd":
-        return zstandard.ZstdDecompressor().decompress(
-            chunk.data, max_output_size=chunk.uncompressed_size
-        )
-    if chunk.compression == "":
-        return chunk.data
-    raise ValueError(f"compression {chunk.compression!r} is not supported")
-
-
 def _check_chunk(fc: _FileCheck, chunk: Chunk, start: int) -> None:
     """Check one chunk's CRC and count its messages (only if it is intact)."""
     where = f"{fc.name} chunk #{fc.chunks} at byte {start}"
     fc.chunks += 1
     fc.crc_flags.append(chunk.uncompressed_crc != 0)
     fc.checked += chunk.uncompressed_crc != 0
-    reason = None
+    reason = chunk_fault(chunk)
     try:
-        data = _uncompressed(chunk)
-        if len(data) != chunk.uncompressed_size:
-            reason = f"{len(data)} bytes instead of {chunk.uncompressed_size}"
-        elif chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
-            reason = "CRC mismatch"
         records = [] if reason else list(breakup_chunk(chunk))
     except STREAM_ERRORS as exc:
         reason, records = f"{type(exc).__name__}: {exc}", []
