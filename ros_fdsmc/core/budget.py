@@ -20,11 +20,12 @@ from typing import Any
 
 from ros_fdsmc.errors import ParameterError
 
-#: Bytes the reference simulation holds per sample and robot (8 doubles of state, commanded
-#: and applied torque), measured 64; plus the metrics' transient copies and spectrum.
+#: Bytes the reference simulation holds per sample and robot (8 doubles: state, commanded
+#: and applied torque).
 SIM_BYTES_PER_SAMPLE_ROBOT = 64
-#: Transient bytes per sample of the metrics (error, torque copies, the torque's spectrum).
-METRICS_BYTES_PER_SAMPLE = 100
+#: Transient bytes per sample of the metrics (error, torque copies, the torque's spectrum:
+#: numpy's FFT of a length without small factors takes ~230 B a sample, measured at 600 s).
+METRICS_BYTES_PER_SAMPLE = 250
 #: Bytes per slot of a delay line (a pointer; a filled slot holds a tuple of 2 floats).
 LINE_BYTES_PER_SLOT = 8
 LINE_BYTES_PER_FILLED_SLOT = 110
@@ -81,14 +82,19 @@ def _culprit(sc: Any) -> tuple[str, Any]:
     return "duration", sc.duration
 
 
-def _check_memory(need: float, what: str, sc: Any) -> None:
+def _check_memory(per_sample: float, fixed: float, what: str, sc: Any) -> None:
+    """Refuse when ``samples * per_sample + fixed`` bytes exceed the available memory."""
+    need = (sc.n_steps + 1) * per_sample + fixed
     have = available_memory()
     if need > have:
         name, value = _culprit(sc)
+        if name == "duration" and have > fixed:
+            fits = f"--duration below about {(have - fixed) / per_sample * sc.control_period:.3g} s"
+        else:
+            fits = "a shorter dead time"
         raise ParameterError(
             f"`{name}` = {value!r} s: {what} needs at least {_size(need)} of memory, this "
-            f"machine has {_size(have)} available; allowed: a run that fits (shorter "
-            "--duration or dead time)")
+            f"machine has {_size(have)} available; allowed: a run that fits ({fits})")
 
 
 def _check_time(seconds: float, what: str, sc: Any) -> None:
@@ -120,9 +126,9 @@ def check_simulate(sc: Any) -> None:
     """
     samples = sc.n_steps + 1
     robots = [sc.master] + ([sc.slave] if sc.slave is not None else [])
-    need = samples * (SIM_BYTES_PER_SAMPLE_ROBOT * len(robots) + METRICS_BYTES_PER_SAMPLE)
-    need += sum(_line_bytes(r.delay_steps, samples) for r in robots)
-    _check_memory(need, f"the reference run ({samples} samples)", sc)
+    per_sample = SIM_BYTES_PER_SAMPLE_ROBOT * len(robots) + METRICS_BYTES_PER_SAMPLE
+    lines = sum(_line_bytes(r.delay_steps, samples) for r in robots)
+    _check_memory(per_sample, lines, f"the reference run ({samples} samples)", sc)
     steps = sum(r.substeps for r in robots)
     _check_time(samples * (SAMPLE_S + steps * RK4_STEP_S), "the reference run", sc)
 
@@ -150,8 +156,8 @@ def check_graph(sc: Any, depth: int) -> None:
         raise ParameterError(
             f"`{name}` = {value!r} s: the graph's streams would need a history depth of "
             f"{depth} messages; allowed: at most {MAX_DEPTH} (a DDS limit)")
-    need = samples * GRAPH_BYTES_PER_SAMPLE + depth * GRAPH_HISTORIES * GRAPH_BYTES_PER_SLOT
-    _check_memory(need, f"the graph (history depth {depth}, {samples} samples)", sc)
+    _check_memory(GRAPH_BYTES_PER_SAMPLE, depth * GRAPH_HISTORIES * GRAPH_BYTES_PER_SLOT,
+                  f"the graph (history depth {depth}, {samples} samples)", sc)
     robots = [sc.master] + ([sc.slave] if sc.slave is not None else [])
     steps = max(r.substeps for r in robots)
     _check_time(samples * (GRAPH_SAMPLE_S + steps * RK4_STEP_S), "the graph run", sc)
