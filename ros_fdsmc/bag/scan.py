@@ -72,6 +72,7 @@ class Scan:
     chunks_with_crc: int = 0
     data_crc: int | None = None
     summary_crc: int | None = None
+    skipped: list[str] = dataclasses.field(default_factory=list)
 
     def topic(self, channel_id: int) -> str:
         return self.channels[channel_id].topic
@@ -127,30 +128,83 @@ def _take(scan: Scan, rec: Any, keep: set[str] | None, keep_ids: set[int]) -> No
         scan.complete = True
 
 
-def scan_file(path: Path, keep: set[str] | None) -> Scan:
-    """Stream one MCAP file; keep the payloads of topics in ``keep`` (all if ``None``)."""
+def uncompressed(chunk: Chunk) -> bytes:
+    """The records of ``chunk``, decompressed (``""`` or ``zstd``)."""
+    if chunk.compression == "zstd":
+        return zstandard.ZstdDecompressor().decompress(
+            chunk.data, max_output_size=chunk.uncompressed_size
+        )
+    if chunk.compression == "":
+        return chunk.data
+    raise ValueError(f"compression {chunk.compression!r} is not supported")
+
+
+def chunk_fault(chunk: Chunk) -> str | None:
+    """Why ``chunk`` is corrupt (size, CRC-32 of its records, decompression), or None.
+
+    The check of ``bag info --verify`` (:mod:`ros_fdsmc.bag.verify`) and of reading with
+    ``skip_corrupt``. A CRC of 0 means "not computed" and is not checked.
+    """
+    try:
+        data = uncompressed(chunk)
+    except STREAM_ERRORS as exc:
+        return f"{type(exc).__name__}: {exc}"
+    if len(data) != chunk.uncompressed_size:
+        return f"{len(data)} bytes instead of {chunk.uncompressed_size}"
+    if chunk.uncompressed_crc and zlib.crc32(data) != chunk.uncompressed_crc:
+        return "CRC mismatch"
+    return None
+
+
+def scan_file(path: Path, keep: set[str] | None, skip_corrupt: bool = False) -> Scan:
+    """Stream one MCAP file; keep the payloads of topics in ``keep`` (all if ``None``).
+
+    ``skip_corrupt``: chunks that fail their CRC are skipped (named in ``Scan.skipped``); of
+    the summary section only the schemas and channels the data section did not declare are
+    taken (a skipped chunk may have held them), nothing else (its index and statistics may be
+    the corrupt bytes; every message is in the data section).
+    """
     scan = Scan(path, size=path.stat().st_size)
     keep_ids: set[int] = set()
     with path.open("rb") as f:
         src = WholeReads(f)
         reader = StreamReader(src, emit_chunks=True, record_size_limit=scan.size)
+        start = 8  # after the magic
+        in_summary, orphans = False, []
         try:
             for top in reader.records:
                 if isinstance(top, Chunk):
                     scan.compressions.add(top.compression)
                     scan.chunks += 1
                     scan.chunks_with_crc += top.uncompressed_crc != 0
-                    records: Iterable[Any] = breakup_chunk(top)
+                    fault = chunk_fault(top) if skip_corrupt else None
+                    if fault:
+                        scan.skipped.append(f"{path.name} chunk #{scan.chunks - 1} at byte "
+                                            f"{start} ({fault})")
+                        records: Iterable[Any] = ()
+                    else:
+                        records = breakup_chunk(top)
+                elif skip_corrupt and (in_summary or isinstance(top, DataEnd)):
+                    in_summary = True  # only declarations the data section lacks, and the end
+                    known = scan.schemas if isinstance(top, Schema) else scan.channels
+                    fresh = isinstance(top, Schema | Channel) and top.id not in known
+                    records = (top,) if fresh or isinstance(top, Footer) else ()
                 else:
                     records = (top,)
                 for rec in records:
+                    if (skip_corrupt and isinstance(rec, Message)
+                            and rec.channel_id not in scan.channels):
+                        orphans.append(rec)  # its channel may be declared in the summary
+                        continue
                     _take(scan, rec, keep, keep_ids)
-                scan.good_bytes = src.pos
+                scan.good_bytes = start = src.pos
         except RecordLengthLimitExceeded:
             src.cut = True  # a record longer than the whole file: it runs past the cut
         except STREAM_ERRORS as exc:
             if not src.cut:
                 scan.problem = f"corrupt record after byte {scan.good_bytes} ({exc})"
+    for rec in orphans:  # messages whose channel only the summary declared
+        _take(scan, rec, keep, keep_ids)
     if not scan.complete and scan.problem is None:
         scan.problem = (
             f"cut at byte {scan.size}, last complete record ends at byte {scan.good_bytes}, "
@@ -159,8 +213,10 @@ def scan_file(path: Path, keep: set[str] | None) -> Scan:
     return scan
 
 
-def scan_bag(bag: Bag, keep: set[str] | None) -> tuple[list[Scan], list[str], bool]:
-    scans = [scan_file(file, keep) for file in bag.files]
+def scan_bag(bag: Bag, keep: set[str] | None,
+             skip_corrupt: bool = False) -> tuple[list[Scan], list[str], bool]:
+    """Scan every file of ``bag`` (:func:`scan_file`); notes on what was recovered."""
+    scans = [scan_file(file, keep, skip_corrupt) for file in bag.files]
     notes = list(bag.warnings)
     recovered = bag.metadata is None and bag.path.is_dir()
     for scan in scans:
@@ -177,7 +233,7 @@ def scan_bag(bag: Bag, keep: set[str] | None) -> tuple[list[Scan], list[str], bo
             f"{scan.path.name} was not closed properly ({scan.problem}); "
             f"{n} complete message{'' if n == 1 else 's'} recovered"
         )
-    if bag.metadata is not None:
+    if bag.metadata is not None and not skip_corrupt:
         listed = bag.metadata.get("message_count")
         found = sum(sum(s.counts.values()) for s in scans)
         if isinstance(listed, int) and listed != found:
