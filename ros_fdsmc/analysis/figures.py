@@ -167,7 +167,7 @@ def bifurcation(L: object, maxima: object, path: str | Path, *,
 
 
 def reconstructed_attractor(t: object, theta2: object, path: str | Path, *,
-                            delay: float = 5.0) -> Path:
+                            delay: float = 5.0, title: str = "reconstructed attractor") -> Path:
     """θ2(t) against θ2(t − delay) (rad), the paper's reconstructed attractor (delay 5 s).
 
     ``t`` must be uniform; the lag is ``round(delay / dt)`` samples (``delay_embed``).
@@ -183,11 +183,12 @@ def reconstructed_attractor(t: object, theta2: object, path: str | Path, *,
         ax.plot(Y[:, 1], Y[:, 0], lw=0.4)
         ax.set_xlabel(f"θ2(t − {delay:g} s) (rad)")
         ax.set_ylabel("θ2(t) (rad)")
-        ax.set_title("reconstructed attractor")
+        ax.set_title(title)
         return _save(fig, path)
 
 
-def joint_attractor(theta1: object, theta2: object, path: str | Path) -> Path:
+def joint_attractor(theta1: object, theta2: object, path: str | Path, *,
+                    title: str = "joint-space attractor") -> Path:
     """θ2 against θ1 (rad): the attractor in joint space."""
     q1, q2 = _arr("theta1", theta1), _arr("theta2", theta2)
     _same_len(theta1=q1, theta2=q2)
@@ -196,13 +197,14 @@ def joint_attractor(theta1: object, theta2: object, path: str | Path) -> Path:
         ax.plot(q1, q2, lw=0.4)
         ax.set_xlabel("θ1 (rad)")
         ax.set_ylabel("θ2 (rad)")
-        ax.set_title("joint-space attractor")
+        ax.set_title(title)
         return _save(fig, path)
 
 
 def poincare_map(t: object, theta1: object, theta2: object, dtheta2: object,
-                 path: str | Path, *, level: float = 0.5) -> Path:
-    """Poincaré section θ1 = ``level`` (rad, upward): (θ2, θ̇2) at each crossing."""
+                 path: str | Path, *, level: float = 0.5, title: str = "") -> Path:
+    """Poincaré section θ1 = ``level`` (rad, upward): (θ2, θ̇2) at each crossing; the title
+    says the section, the number of crossings and the time span (``title`` is prepended)."""
     tt, q1, q2, w2 = (_arr("t", t), _arr("theta1", theta1), _arr("theta2", theta2),
                       _arr("dtheta2", dtheta2))
     _same_len(t=tt, theta1=q1, theta2=q2, dtheta2=w2)
@@ -212,7 +214,9 @@ def poincare_map(t: object, theta1: object, theta2: object, dtheta2: object,
         ax.plot(sec.points[:, 1], sec.points[:, 2], "k.", ms=3)
         ax.set_xlabel("θ2 (rad)")
         ax.set_ylabel("θ̇2 (rad/s)")
-        ax.set_title(f"Poincaré section θ1 = {level:g} rad ({len(sec)} crossings)")
+        head = f"{title}\n" if title else ""
+        ax.set_title(f"{head}Poincaré section θ1 = {level:g} rad, upward: {len(sec)} "
+                     f"crossings in t = {tt[0]:.0f}–{tt[-1]:.0f} s")
         return _save(fig, path)
 
 
@@ -236,22 +240,76 @@ def tracking_error(t: object, e2: object, path: str | Path, *,
         return _save(fig, path)
 
 
-def sliding_surfaces(t: object, S: object, path: str | Path, *, unit: str = "rad/s") -> Path:
-    """Sliding surfaces S1, S2 against time; ``S`` shape (n, 2) or (n,) in ``unit``."""
-    Y = _columns(_arr("S", S, (1, 2)))
-    return time_series(t, Y, path, ylabel=f"S ({unit})",
-                       labels=[f"S{j + 1}" for j in range(Y.shape[1])],
-                       title="sliding surfaces")
+def sliding_surfaces(t: object, S: object, path: str | Path, *, unit: str = "rad/s",
+                     title: str = "sliding surfaces", zoom_from: float | None = None) -> Path:
+    """Sliding surfaces S1, S2 against time; ``S`` shape (n, 2) or (n,) in ``unit``.
+
+    Two panels: the whole run on a symmetric-log axis (linear within the steady state's
+    scale, logarithmic beyond it, so the start-up transient does not flatten the rest) and
+    the steady state from ``zoom_from`` (s; default 5 s, or the second half of a shorter run)
+    on a linear axis.
+    """
+    tt, Y = _arr("t", t), _columns(_arr("S", S, (1, 2)))
+    _same_len(t=tt, S=Y)
+    t0 = zoom_from if zoom_from is not None else (5.0 if tt[-1] > 10.0 else tt[-1] / 2)
+    late = tt >= t0
+    scale = float(np.max(np.abs(Y[late]))) if late.any() else 0.0
+    with figure_style():
+        fig, (a0, a1) = _figure(2, 1, size=(6.4, 5.4))
+        for j in range(Y.shape[1]):
+            a0.plot(tt, Y[:, j], label=f"S{j + 1}")
+            a1.plot(tt[late], Y[late, j], label=f"S{j + 1}")
+        if scale > 0.0:
+            a0.set_yscale("symlog", linthresh=scale, linscale=3.0)
+        a0.set_ylabel(f"S ({unit}, symlog)")
+        a0.set_title(title)
+        a0.legend(loc="upper right")
+        a1.set_ylabel(f"S ({unit})")
+        a1.set_xlabel("time (s)")
+        a1.set_title(f"steady state, t ≥ {t0:g} s", fontsize=9)
+        return _save(fig, path)
+
+
+def workspace_overlay(master: tuple[object, object], slave: tuple[object, object],
+                      path: str | Path, *, params_master: RobotParams = NOMINAL,
+                      params_slave: RobotParams = NOMINAL,
+                      title: str = "end-effector paths, master and slave") -> Path:
+    """The master's and the slave's end-effector paths (x, y in m) in one workspace
+    (paper Figs. 2a / 5a); ``master``, ``slave`` are ``(theta1, theta2)`` arrays (rad), each
+    robot drawn with its own link lengths ``2 l_i`` (an Eq. 26 slave has shorter links, so
+    synchronised joints trace a smaller path)."""
+    m1, m2 = _arr("master theta1", master[0]), _arr("master theta2", master[1])
+    s1, s2 = _arr("slave theta1", slave[0]), _arr("slave theta2", slave[1])
+    _same_len(theta1=m1, theta2=m2)
+    _same_len(theta1=s1, theta2=s2)
+    xm, ym = forward_kinematics(m1, m2, params_master, np)
+    xs, ys = forward_kinematics(s1, s2, params_slave, np)
+    reach = 2.0 * max(params_master.l1 + params_master.l2, params_slave.l1 + params_slave.l2)
+    with figure_style():
+        fig, ax = _figure(size=(5.4, 5.4))
+        ax.plot(xm, ym, lw=2.2, color="0.7", label="master")
+        ax.plot(xs, ys, lw=0.7, color="C3", ls="--", label="slave")
+        ax.add_patch(_circle(reach))
+        ax.plot([0.0], [0.0], "ko", ms=4, label="base")
+        ax.set_aspect("equal")
+        ax.set_xlim(-1.05 * reach, 1.05 * reach)
+        ax.set_ylim(-1.05 * reach, 1.05 * reach)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title(title)
+        ax.legend(loc="lower left")
+        return _save(fig, path)
 
 
 def control_inputs(t: object, tau: object, path: str | Path, *,
-                   marks: Sequence[tuple[float, str]] = ()) -> Path:
+                   marks: Sequence[tuple[float, str]] = (),
+                   title: str = "control inputs") -> Path:
     """Joint torques τ1, τ2 (N·m) against time; ``tau`` shape (n, 2) or (n,); ``marks``:
     :func:`mark_changes`."""
     Y = _columns(_arr("tau", tau, (1, 2)))
     return time_series(t, Y, path, ylabel="torque (N·m)",
                        labels=[f"τ{j + 1}" for j in range(Y.shape[1])],
-                       title="control inputs", marks=marks)
+                       title=title, marks=marks)
 
 
 def rosenstein_curve(time: object, divergence: object, fit: tuple[float, float],

@@ -14,6 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ros_fdsmc.atlas.axes import AXES
 from ros_fdsmc.atlas.spec import AtlasSpec
 
 METRIC = "rmse_link2_5_20"
@@ -71,6 +72,19 @@ def _edges(v) -> np.ndarray:
     return np.concatenate([[2 * v[0] - mid[0]], mid, [2 * v[-1] - mid[-1]]])
 
 
+def axis_label(name: str) -> str:
+    """An axis title with its unit: ``dead_time (s)``, ``uncertainty u (relative, 0-1)``;
+    a unit-less gain or probability says so."""
+    a = AXES.get(name)
+    if a is None or a.unit:
+        return f"{name} ({a.unit})" if a is not None else name
+    if name == "uncertainty":
+        return "uncertainty u (relative parameter change, 0–1)"
+    if name == "delay_loss":
+        return "delay_loss (probability)"
+    return f"{name} (dimensionless)"
+
+
 def heat_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[tuple[str, str]]:
     """Write ``map-<controller>.png`` per controller; return ``(caption, file name)`` pairs."""
     import matplotlib
@@ -101,8 +115,8 @@ def heat_maps(spec: AtlasSpec, rows: list[dict], out: Path) -> list[tuple[str, s
                                   cmap=cmap, norm=LogNorm(lo, hi))
             fig.colorbar(m, ax=ax)
             ax.set_title(title, fontsize=10)
-            ax.set_xlabel(names[0] if names else "")
-            ax.set_ylabel(names[1] if len(names) > 1 else "")
+            ax.set_xlabel(axis_label(names[0]) if names else "")
+            ax.set_ylabel(axis_label(names[1]) if len(names) > 1 else "")
             _mark_points(ax, names, xs, ys)
         fig.suptitle(f"{ctrl}: {spec.scenario}, {spec.duration:g} s, {spec.samples} draws per "
                      "cell (black: that run diverged)")

@@ -63,7 +63,9 @@ def afdsmc_section(out: Path, demo: bool, log: Callable[[str], None]) -> dict:
     res = simulate(scenario_for("eq26", duration=T))
     i = list(res.diagnostic_labels).index(PI_LABELS[0])
     base_parameters(res.t, res.diagnostics[:, i:i + 5],
-                    _coeffs(res.scenario["slave"]["params"]), d / "base_parameters.png")
+                    _coeffs(res.scenario["slave"]["params"]), d / "base_parameters.png",
+                    title=f"identified base parameters, Eq. 26 slave, afdsmc through-relay, "
+                          f"slave L = 15 ms, {T:g} s")
     summary = {k: {f: r.get(f) for f in ("rmse_link2", "tv_per_s", "diverged",
                                          "param_error_5s")} for k, r in done.items()}
     summary["box"] = {k: box[k] for k in ("p95", "median", "max", "n_diverged")}

@@ -50,6 +50,7 @@ def test_all_figures(tmp_path, motion):
         fg.tracking_error(t, e2, tmp_path / "err.png"),
         fg.sliding_surfaces(t, tau, tmp_path / "S.png"),
         fg.control_inputs(t, tau, tmp_path / "tau.png"),
+        fg.workspace_overlay((q1, q2), (q1 + 1e-3, q2), tmp_path / "overlay.png"),
         fg.rosenstein_curve(t[:100], 0.5 * t[:100] - 3, (0.5, -3.0), (0.1, 0.6),
                            tmp_path / "ros.png"),
         fg.benettin_running(t[1:200], 0.7 + 1 / t[1:200], tmp_path / "ben.png",
