@@ -210,13 +210,23 @@ def poincare_map(t: object, theta1: object, theta2: object, dtheta2: object,
     _same_len(t=tt, theta1=q1, theta2=q2, dtheta2=w2)
     sec = poincare_section(tt, np.c_[q1, q2, w2], coord=0, level=level, method="cubic")
     with figure_style():
-        fig, ax = _figure(size=(5.0, 4.5))
-        ax.plot(sec.points[:, 1], sec.points[:, 2], "k.", ms=3)
+        fig, ax = _figure(size=(5.6, 5.0))
+        ax.plot(sec.points[:, 1], sec.points[:, 2], "k.", ms=3 if len(sec) < 300 else 1.5)
+        if len(sec):
+            # a period-1 orbit is one point: keep a readable scale instead of zooming into
+            # rounding (1e-10 rad), and say how tight the point is
+            for lim, col, half in ((ax.set_xlim, 1, 0.05), (ax.set_ylim, 2, 0.5)):
+                v = sec.points[:, col]
+                if np.ptp(v) < half / 50:
+                    lim(v.mean() - half, v.mean() + half)
+            ax.annotate(f"RMS spread {sec.spread():.2g}", (0.02, 0.97), xycoords="axes fraction",
+                        va="top", fontsize=8)
+        ax.ticklabel_format(useOffset=False)
         ax.set_xlabel("θ2 (rad)")
         ax.set_ylabel("θ̇2 (rad/s)")
         head = f"{title}\n" if title else ""
-        ax.set_title(f"{head}Poincaré section θ1 = {level:g} rad, upward: {len(sec)} "
-                     f"crossings in t = {tt[0]:.0f}–{tt[-1]:.0f} s")
+        ax.set_title(f"{head}Poincaré section θ1 = {level:g} rad, upward\n{len(sec)} "
+                     f"crossings in t = {tt[0]:.0f}–{tt[-1]:.0f} s", fontsize=10)
         return _save(fig, path)
 
 

@@ -18,9 +18,10 @@ PAPER = {
 
 WHY = {
     "lyapunov_chaotic": (
-        "The paper gives no unit or method. Ours is Benettin on the delay system (robot state "
-        "plus the whole torque history perturbed and renormalised) in 1/s; the paper's 0.041 "
-        "matches a per-sample value at ≈ 0.05 s sampling, so we also print λ·0.05 s."),
+        "The paper gives no unit, method or sampling. Ours is in 1/s, with its estimator and "
+        "run length beside it; the per-sample value at Δt = 0.05 s is λ·0.05. Neither form can "
+        "be matched to the unit-less 0.041 without the paper's Δt, so we compare signs (chaos: "
+        "positive) and say which value is which."),
     "lyapunov_controlled": (
         "Rosenstein on the slave's θ2 (100 Hz). A synchronised slave follows the periodic master, "
         "so the honest value is ≤ 0 (neighbours converge onto a stable "
@@ -28,14 +29,34 @@ WHY = {
         "0.0032 has no unit and is within the method's noise of zero."),
     "rmse_nominal": (
         "Our window is stated (steady state 5–20 s and whole controlled run 0.1–20 s). The "
-        "paper's surface and gains read literally do not synchronise (see controller table); "
-        "ours is the project's FDSMC (position surface, λ = 0.1, boundary layer, dead-time "
-        "predictor), with the torque passing the slave's 15 ms dead time."),
+        "paper's surface and gains read literally do not synchronise (ablation, step 1); "
+        "ours is a redesign, the project's FDSMC (position surface, λ = 0.1, boundary layer, "
+        "dead-time predictor), with the torque passing the slave's 15 ms dead time."),
     "rmse_uncertain": (
         "Same controller, nominal model inside, real slave with Eq. 26 parameters. The "
         "uncertain robot is unstable under the delayed PD alone, so the FDSMC is active from "
         "t = 0 (not 0.1 s) in this scenario."),
 }
+
+
+def estimator_label(d: dict[str, Any]) -> str:
+    """Estimator and run length of a Lyapunov result's record (``to_dict()`` of
+    :func:`~ros_fdsmc.analysis.delay_lyapunov.max_lyapunov_delay`: method, duration,
+    transient, seeds, blocks, d0 when it has them), e.g. ``"tangent Benettin, 60 s after a
+    20 s transient, 2 seeds × 2 blocks"``. A record without ``method`` is the twin estimate."""
+    method = d.get("method")
+    if method is None or method == "twin":
+        name = "twin Benettin" + (f" (d0 = {d['d0']:g})" if d.get("d0") is not None else "")
+    else:
+        name = str(method) if "benettin" in str(method).lower() else f"{method} Benettin"
+    parts = [name]
+    if d.get("duration") is not None:
+        parts.append(f"{d['duration']:g} s" + (f" after a {d['transient']:g} s transient"
+                                                if d.get("transient") is not None else ""))
+    if d.get("seeds") is not None:
+        parts.append(f"{d['seeds']} seeds" + (f" × {d['blocks']} blocks" if d.get("blocks")
+                                               else ""))
+    return ", ".join(parts)
 
 
 def fmt(v: Any, unit: str = "") -> str:
@@ -47,12 +68,24 @@ def fmt(v: Any, unit: str = "") -> str:
     return str(v)
 
 
+#: The reason for a data-based (Rosenstein) value in the chaotic row (a run's own report).
+WHY_ROSENSTEIN = (
+    "The paper gives no unit, method or sampling. This run's value is Rosenstein's on the "
+    "recorded θ2 alone (data-based, 1/s; fragile here: it depends on the embedding and fit "
+    "range), not the Benettin estimate on the delay system that `ros-fdsmc reproduce` and "
+    "`ros-fdsmc lyapunov` report; the per-sample value at Δt = 0.05 s is λ·0.05.")
+
+
 def comparison_table(ours: dict[str, str]) -> str:
-    """Markdown table: quantity, paper (as printed), ours, why they differ."""
+    """Markdown table: quantity, paper (as printed), ours, why they differ; a chaotic-row
+    value computed by Rosenstein's method gets :data:`WHY_ROSENSTEIN`."""
     lines = ["| quantity | paper (as printed) | ours | why the numbers differ |",
              "|---|---|---|---|"]
     for key, (paper, what) in PAPER.items():
-        lines.append(f"| {what} | {paper} | {ours.get(key, 'not in this run')} | {WHY[key]} |")
+        why = WHY[key]
+        if key == "lyapunov_chaotic" and "Rosenstein" in ours.get(key, ""):
+            why = WHY_ROSENSTEIN
+        lines.append(f"| {what} | {paper} | {ours.get(key, 'not in this run')} | {why} |")
     return "\n".join(lines) + "\n"
 
 

@@ -65,8 +65,7 @@ def run(args: argparse.Namespace) -> int:
     ctx = ReportContext(out=out, demo=args.demo, log=log, use_graph=not args.no_graph,
                         summary={"demo": args.demo})
     ctx.shared["loop"] = getattr(args, "loop", "digital")
-    for section in SECTIONS:
-        section(ctx)
+    run_sections(ctx, SECTIONS)
     summary = ctx.summary
     summary["wall_s"] = time.perf_counter() - t_start
     (out / "metrics.json").write_text(json.dumps(summary, indent=2, default=str))
@@ -84,6 +83,68 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Wall time (s) of each section of a quiet ``--demo`` run on 2 cores (digital loop; the
+#: continuous loop's section measured with ``--loop continuous``), scaled by the full run's
+#: longer settings: what the ETA lines assume before the run has measured its own pace.
+TYPICAL_DEMO_S = {"chaos_one_robot": 8.0, "chaos_bifurcation": 12.0, "chaos_benettin": 10.0,
+                  "chaos_continuous": 40.0, "results_and_ablation": 30.0, "master_slave": 25.0,
+                  "controller_comparison": 6.0, "delay_robustness": 6.0, "adaptive_fdsmc": 8.0,
+                  "robustness_atlas": 10.0, "chaos_summary": 0.0}
+#: How much longer each section runs without ``--demo`` (rough, for the ETA only).
+FULL_FACTOR = 8.0
+
+
+def _typical(ctx: ReportContext, section: Callable) -> float:
+    name = section.__name__
+    if name == "chaos_continuous" and ctx.shared.get("loop") != "continuous":
+        return 0.0
+    return TYPICAL_DEMO_S.get(name, 5.0) * (1.0 if ctx.demo else FULL_FACTOR)
+
+
+def run_sections(ctx: ReportContext, sections: list[Callable[[ReportContext], None]]) -> None:
+    """Run ``sections`` in order, with a progress line and an ETA before and after each.
+
+    The ETA is the typical time of the remaining sections (:data:`TYPICAL_DEMO_S`) scaled by
+    this run's pace so far (elapsed / typical time of the sections done), so a loaded machine
+    gets a proportionally longer ETA. Each section's wall time goes to
+    ``summary["stage_wall_s"]``.
+    """
+    t0 = time.perf_counter()
+    walls = ctx.summary.setdefault("stage_wall_s", {})
+    n = len(sections)
+    for i, section in enumerate(sections):
+        name = section.__name__
+        typ_done = sum(_typical(ctx, s) for s in sections[:i])
+        elapsed = time.perf_counter() - t0
+        pace = elapsed / typ_done if typ_done > 0 and elapsed > 1.0 else 1.0
+        rest = pace * sum(_typical(ctx, s) for s in sections[i:])
+        if _typical(ctx, section) > 0:
+            ctx.log(f"[{i + 1}/{n}] {name}: start; elapsed {elapsed:.0f} s, "
+                    f"ETA of the whole run ≈ {rest:.0f} s more")
+        ts = time.perf_counter()
+        section(ctx)
+        walls[name] = round(time.perf_counter() - ts, 2)
+        if _typical(ctx, section) > 0:
+            ctx.log(f"[{i + 1}/{n}] {name}: done in {walls[name]:.0f} s")
+
+
+def eta(ctx: ReportContext, label: str, every: float = 5.0) -> Callable[..., None]:
+    """A ``progress(i, n, *rest)`` callback logging ``label i/n`` with this stage's ETA, at
+    most once per ``every`` wall seconds (and at the end)."""
+    t0 = time.perf_counter()
+    last = [t0]
+
+    def progress(i: int, n: int, *_rest: object) -> None:
+        now = time.perf_counter()
+        if i < n and (i <= 0 or now - last[0] < every):
+            return
+        last[0] = now
+        el = now - t0
+        ctx.log(f"{label} {i}/{n}, {el:.0f} s, ETA of this stage ≈ {el / i * (n - i):.0f} s")
+
+    return progress
+
+
 # -- sections: each adds to the shared ReportContext ------------------------------------------
 def chaos_one_robot(ctx: ReportContext) -> None:
     """1a. One robot under delayed PD at L = 15 ms and 5 ms, analysed (Figs. 2, 3b, 4)."""
@@ -97,12 +158,43 @@ def chaos_one_robot(ctx: ReportContext) -> None:
         m = analyze_result(res, ctx.out / tag, source="reference simulation")
         ctx.summary[tag] = {k: m[k] for k in ("lyapunov_data_master_theta2",)}
         ctx.log(f"{tag}: {chaos_T:g} s simulated and analysed")
+        if not ctx.demo:  # the section of Fig. 4b from a run long enough for >= 500 crossings
+            ctx.summary[tag]["poincare"] = _long_poincare(L, ctx.out / tag / "master_poincare.png")
+            ctx.log(f"{tag}: Poincaré section from {POINCARE_T:g} s, "
+                    f"{ctx.summary[tag]['poincare']['crossings']} crossings")
     ctx.figures += [(f"one robot, L = 15 ms: {c}", f"chaos-L15ms/{f}") for c, f in (
         ("end-effector path (Fig. 2a)", "master_workspace.png"),
         ("time series of link 2 (Fig. 2b)", "master_theta2.png"),
         ("reconstructed attractor, 5 s delay (Fig. 3b)", "master_reconstructed.png"),
         ("joint-space attractor (Fig. 4a)", "master_joint_attractor.png"),
-        ("Poincaré map θ1 = 0.5 rad (Fig. 4b)", "master_poincare.png"))]
+        ("Poincaré map θ1 = 0.5 rad, upward, transient dropped (Fig. 4b" + (
+            "; demo: the 60 s run, the full run draws >= 500 crossings from 2100 s)"
+            if ctx.demo else f"; {POINCARE_T:g} s run)"), "master_poincare.png"))]
+
+
+#: Length (s) of the full run's Poincaré runs: θ1 = 0.5 rad is crossed upward once per 4 s
+#: reference period, so 2100 s give >= 500 crossings after the 20 s transient.
+POINCARE_T, POINCARE_FROM = 2100.0, 20.0
+
+
+def _long_poincare(L: float, path: Path) -> dict:
+    """Redraw one robot's Poincaré section θ1 = 0.5 rad from a :data:`POINCARE_T` run (the
+    first :data:`POINCARE_FROM` s dropped); return its size and span."""
+    from ros_fdsmc.analysis import figures as fig
+    from ros_fdsmc.sim import build_scenario, simulate
+
+    res = simulate(build_scenario("chaos", duration=POINCARE_T, L=L))
+    keep = res.t >= POINCARE_FROM
+    r = res.master
+    fig.poincare_map(res.t[keep], r.theta[keep, 0], r.theta[keep, 1], r.dtheta[keep, 1], path,
+                     title=f"one robot under delayed PD, L = {L * 1e3:g} ms, digital loop")
+    import numpy as np
+
+    from ros_fdsmc.analysis.poincare import poincare_section
+
+    sec = poincare_section(res.t[keep], np.c_[r.theta[keep, 0]], coord=0, level=0.5,
+                           method="cubic")
+    return {"duration": POINCARE_T, "from_s": POINCARE_FROM, "crossings": len(sec)}
 
 
 def chaos_bifurcation(ctx: ReportContext) -> None:
@@ -122,7 +214,7 @@ def chaos_bifurcation(ctx: ReportContext) -> None:
     tb = time.perf_counter()
     bif = bifurcation_diagram(L_values, duration=bif_T, transient=bif_T / 2,
                               control_period=h_bif,
-                              progress=lambda k, n: None)
+                              progress=eta(ctx, "bifurcation: control periods"))
     fig.bifurcation(bif.L_of_maxima, bif.maxima, ctx.out / "bifurcation.png")
     ctx.figures.insert(2, ("bifurcation diagram w.r.t. L (Fig. 3a)", "bifurcation.png"))
     n_dist = [bif.n_distinct(i) for i in range(len(bif.L))]
@@ -135,6 +227,14 @@ def chaos_bifurcation(ctx: ReportContext) -> None:
             f"{time.perf_counter() - tb:.0f} s; irregular from L = {fmt(onset)} s")
 
 
+def lyapunov_label(r) -> str:
+    """Estimator and run length of a :func:`max_lyapunov_delay` result
+    (:func:`~ros_fdsmc.analysis.report.estimator_label` of its ``to_dict()``)."""
+    from ros_fdsmc.analysis.report import estimator_label
+
+    return estimator_label(r.to_dict())
+
+
 def chaos_benettin(ctx: ReportContext) -> None:
     """1c. The maximum Lyapunov exponent by Benettin on the delay system (the paper's 0.041)."""
     from ros_fdsmc.analysis import figures as fig
@@ -145,17 +245,21 @@ def chaos_benettin(ctx: ReportContext) -> None:
         r = max_lyapunov_delay(L, duration=60.0 if ctx.demo else 200.0,
                                seeds=2 if ctx.demo else 4)
         lyap[L] = r
-        ctx.log(f"Benettin at L = {L * 1000:g} ms: {r.exponent:.3f} ± {r.stderr:.3f} 1/s")
+        ctx.log(f"Lyapunov exponent at L = {L * 1000:g} ms: {r.exponent:.3f} ± "
+                f"{r.stderr:.3f} 1/s ({lyapunov_label(r)})")
     r15 = lyap[0.015]
     ctx.summary["lyapunov_benettin"] = {f"L{round(L * 1000)}ms": lyap[L].to_dict()
                                         for L in lyap}
     ctx.ours["lyapunov_chaotic"] = (
-        f"{r15.exponent:.3f} ± {r15.stderr:.3f} 1/s (Benettin, L = 15 ms) = "
-        f"{r15.per_sample:.3f} per {r15.sample_interval:g} s sample; "
-        f"L = 5 ms: {lyap[0.005].exponent:.3f} 1/s")
+        f"{r15.exponent:.3f} ± {r15.stderr:.3f} 1/s (L = 15 ms, digital loop; "
+        f"{lyapunov_label(r15)}); the per-sample value at Δt = {r15.sample_interval:g} s is "
+        f"λ·{r15.sample_interval:g} = {r15.per_sample:.3f}; L = 5 ms: "
+        f"{lyap[0.005].exponent:.3f} 1/s")
     fig.benettin_running(r15.benettin.time, r15.benettin.running,
                          ctx.out / "benettin_L15ms.png")
-    ctx.figures.append(("Benettin running estimate, L = 15 ms", "benettin_L15ms.png"))
+    ctx.figures.append((f"running estimate of the largest Lyapunov exponent, one robot, "
+                        f"L = 15 ms, digital loop ({lyapunov_label(r15)}; the paper's 0.041, "
+                        "Sec. 4.1)", "benettin_L15ms.png"))
     ctx.shared["lyapunov"] = lyap
 
 
@@ -190,6 +294,28 @@ def master_slave(ctx: ReportContext) -> None:
         ctx.log(f"{scen}: analysed ({source})")
 
 
+def results_and_ablation(ctx: ReportContext) -> None:
+    """The ablation (the paper's law to ``fdsmc``, one change at a time) and the headline
+    runs: ``results.json`` (every number README's results tables quote, each with its
+    command) and ``ablation.md``; the ablation is the report's first section."""
+    from ros_fdsmc.analysis.ablation import ablation_markdown
+    from ros_fdsmc.analysis.results_file import write_results
+    from ros_fdsmc.analysis.results_tables import all_entries, all_specs
+
+    n = len(all_specs())
+    ctx.log(f"results: {n} reference runs of 20 s (ablation and headline table), 2 processes")
+    entries = all_entries(workers=2, progress=eta(ctx, "results: run"))
+    write_results(ctx.out / "results.json", entries,
+                  "ros-fdsmc reproduce" + (" --demo" if ctx.demo else ""))
+    table = ablation_markdown(entries)
+    (ctx.out / "ablation.md").write_text(table)
+    ctx.summary["results_file"] = {"path": "results.json", "entries": len(entries)}
+    ctx.sections.insert(0, ("From the paper's law to `fdsmc`, one change at a time", table + (
+        "\nStep 1 is the paper's law as we read it (docs/controller.md); the `fdsmc` rows "
+        "are a redesign, not the paper's controller. Every number here and in README's "
+        "results tables is in `results.json` with the command that prints it.")))
+
+
 def controller_comparison(ctx: ReportContext) -> None:
     """3. The controller comparison table (reference simulation; docs/controller.md)."""
     from ros_fdsmc.analysis.compare import VARIANTS, controller_table, table_markdown
@@ -199,9 +325,7 @@ def controller_comparison(ctx: ReportContext) -> None:
                                                    and not v[2])
     rows = controller_table(20.0, variants=variants,
                             placements=None if not ctx.demo else ("through-relay",),
-                            progress=lambda i, n, r: ctx.log(
-                                f"controller table {i}/{n}: {r['label']}, {r['scenario']}, "
-                                f"{r['placement']}"))
+                            progress=eta(ctx, "controller table: run"))
     table = table_markdown(rows)
     (ctx.out / "controllers.md").write_text(table)
     (ctx.out / "controllers.json").write_text(json.dumps(rows, indent=1, default=str))
@@ -221,8 +345,9 @@ def chaos_summary(ctx: ReportContext) -> None:
         f"Bifurcation diagram: {len(L_values)} values of L from {L_values[0] * 1e3:g} to "
         f"{L_values[-1] * 1e3:g} ms, {bif_T:g} s each (maxima of θ2 after {bif_T / 2:g} s); "
         f"the motion is irregular from L ≈ {fmt(onset)} s on (more than 4 distinct maxima). "
-        f"Benettin: {r15.exponent:.3f} ± {r15.stderr:.3f} 1/s at 15 ms, "
-        f"{lyap[0.005].exponent:.3f} ± {lyap[0.005].stderr:.3f} 1/s at 5 ms.")))
+        f"Largest Lyapunov exponent, digital loop: {r15.exponent:.3f} ± {r15.stderr:.3f} 1/s "
+        f"at 15 ms ({lyapunov_label(r15)}), {lyap[0.005].exponent:.3f} ± "
+        f"{lyap[0.005].stderr:.3f} 1/s at 5 ms ({lyapunov_label(lyap[0.005])}).")))
 
 
 def delay_robustness(ctx: ReportContext) -> None:
@@ -271,6 +396,7 @@ SECTIONS: list[Callable[[ReportContext], None]] = [
     chaos_benettin,
     chaos_continuous,
     master_slave,
+    results_and_ablation,
     controller_comparison,
     delay_robustness,
     adaptive_fdsmc,
