@@ -37,16 +37,69 @@ HEADLINE: tuple[tuple[str, RunSpec, str, float | None], ...] = (
 )
 
 
-def all_specs() -> list[tuple[str, RunSpec, str]]:
-    """``(key, spec, what)`` of every entry of the results file: headline, then ablation."""
-    return [(k, s, label) for k, s, label, _ in HEADLINE] + ablation_specs()
+#: ``--params`` file of each override of the controller comparison's variants
+#: (:data:`ros_fdsmc.analysis.compare.VARIANTS`).
+VARIANT_FILES = {(("surface", "paper"),): "msgs_config/params/variants/paper-surface.yaml",
+                 (("compensation", "none"),): "msgs_config/params/variants/no-compensation.yaml"}
+
+
+def comparison_specs() -> list[tuple[str, RunSpec, str]]:
+    """``(key, spec, label)`` of docs/controller.md's comparison table, in its row order
+    (scenario, placement, variant; :func:`ros_fdsmc.analysis.compare.controller_table`)."""
+    from ros_fdsmc.analysis.compare import PLACEMENTS, SCENARIOS, VARIANTS
+
+    out = []
+    for scen in SCENARIOS:
+        for pl in PLACEMENTS:
+            for label, kind, ov in VARIANTS:
+                params = (VARIANT_FILES[tuple(sorted(ov.items()))],) if ov else ()
+                out.append((f"comparison/{label}/{scen}/{pl}", RunSpec(scen, kind, pl, params),
+                            label))
+    return out
+
+
+def all_specs(comparison: bool = True) -> list[tuple[str, RunSpec, str]]:
+    """``(key, spec, what)`` of every entry of the results file: headline, ablation and (the
+    full run's) controller comparison."""
+    return ([(k, s, label) for k, s, label, _ in HEADLINE] + ablation_specs()
+            + (comparison_specs() if comparison else []))
 
 
 def all_entries(workers: int | None = None,
-                progress: Callable[[int, int, RunSpec], None] | None = None
-                ) -> dict[str, dict[str, Any]]:
+                progress: Callable[[int, int, RunSpec], None] | None = None,
+                comparison: bool = True) -> dict[str, dict[str, Any]]:
     """Run every entry of the results file over one process pool (key -> entry)."""
-    return run_entries(all_specs(), workers=workers, progress=progress)
+    return run_entries(all_specs(comparison), workers=workers, progress=progress)
+
+
+def comparison_rows(entries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
+    """The comparison entries as the rows :func:`~ros_fdsmc.analysis.compare.table_markdown`
+    prints (label, surface, placement, scenario, rmse, chattering)."""
+    from ros_fdsmc.sim.controllers import resolved_config
+
+    rows = []
+    for k, spec, label in comparison_specs():
+        if k not in entries:
+            continue
+        cfg = resolved_config(spec.build())
+        m = entries[k]["metrics"]
+        rows.append({"label": label, "controller": spec.controller,
+                     "surface": getattr(cfg, "surface", "-") if cfg is not None else "-",
+                     "placement": spec.placement, "scenario": spec.scenario,
+                     "rmse": m["rmse"], "chattering": m["chattering"],
+                     "diverged": m["diverged"], "command": entries[k]["command"]})
+    return rows
+
+
+def controller_doc_table(entries: dict[str, dict[str, Any]]) -> str:
+    """docs/controller.md's comparison table between :data:`BEGIN` and :data:`END`."""
+    from ros_fdsmc.analysis.compare import table_markdown
+
+    return (BEGIN + "\n" + table_markdown(comparison_rows(entries)) + "\nEach row: "
+            "`ros-fdsmc simulate --scenario S --controller C --delay-placement P [--params "
+            "msgs_config/params/variants/...] --json`, the exact command per row in "
+            "[results.json](results.json) (`comparison/<controller>/<scenario>/<placement>`).\n"
+            + END)
 
 
 def headline_markdown(entries: dict[str, dict[str, Any]]) -> str:

@@ -1,4 +1,4 @@
-"""The adaptive FDSMC's part of ``ros-fdsmc reproduce`` (issue 14's target table and figure)."""
+"""The adaptive FDSMC's part of ``ros-fdsmc reproduce`` (its target table and figure)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-#: (case name, required link-2 RMSE [5, 20] s (rad), goal) of issue 14.
+#: (case name, required link-2 RMSE [5, 20] s (rad), goal) the adaptive FDSMC was built to.
 TARGETS = {"nominal": (2e-5, 1e-5), "eq26": (1e-4, 3e-5), "eq26, assumed 13 ms": (1e-3, 1e-4),
            "eq26, assumed 17 ms": (1e-3, 1e-4), "eq26, noise": (1e-3, 3e-4),
            "box, 95th percentile": (3e-4, 1e-4)}
@@ -75,7 +75,7 @@ def afdsmc_section(out: Path, demo: bool, log: Callable[[str], None]) -> dict:
                                               "simulation)"},
             "figures": [("adaptive FDSMC, Eq. 26 slave: identified base parameters vs true",
                          "afdsmc/base_parameters.png")],
-            "sections": [(f"Adaptive FDSMC (issue 14; reference simulation, {T:g} s)", table +
+            "sections": [(f"Adaptive FDSMC (reference simulation, {T:g} s)", table +
                           "\nEstimator, predictor and what limits each case: "
                           "docs/controller.md, \"Adaptive FDSMC\".")]}
 

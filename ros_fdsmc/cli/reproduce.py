@@ -302,9 +302,12 @@ def results_and_ablation(ctx: ReportContext) -> None:
     from ros_fdsmc.analysis.results_file import write_results
     from ros_fdsmc.analysis.results_tables import all_entries, all_specs
 
-    n = len(all_specs())
-    ctx.log(f"results: {n} reference runs of 20 s (ablation and headline table), 2 processes")
-    entries = all_entries(workers=2, progress=eta(ctx, "results: run"))
+    full = not ctx.demo  # the demo leaves the controller comparison to its reduced stage
+    n = len(all_specs(comparison=full))
+    ctx.log(f"results: {n} reference runs of 20 s (headline table, ablation"
+            + (", controller comparison" if full else "") + "), 2 processes")
+    entries = all_entries(workers=2, progress=eta(ctx, "results: run"), comparison=full)
+    ctx.shared["results"] = entries
     write_results(ctx.out / "results.json", entries,
                   "ros-fdsmc reproduce" + (" --demo" if ctx.demo else ""))
     table = ablation_markdown(entries)
@@ -319,7 +322,17 @@ def results_and_ablation(ctx: ReportContext) -> None:
 def controller_comparison(ctx: ReportContext) -> None:
     """3. The controller comparison table (reference simulation; docs/controller.md)."""
     from ros_fdsmc.analysis.compare import VARIANTS, controller_table, table_markdown
+    from ros_fdsmc.analysis.results_tables import comparison_rows
 
+    rows = comparison_rows(ctx.shared.get("results", {}))
+    if rows:  # the full run: the results stage ran every row with its command
+        table = table_markdown(rows)
+        (ctx.out / "controllers.md").write_text(table)
+        (ctx.out / "controllers.json").write_text(json.dumps(rows, indent=1, default=str))
+        ctx.sections.append(("Controller comparison (reference simulation, 20 s)", table +
+                             "\nWhat the rows mean and how the project's gains were chosen: "
+                             "docs/controller.md; each row's command: results.json."))
+        return
     variants = VARIANTS if not ctx.demo else tuple(v for v in VARIANTS
                                                    if v[1] in ("pd", "paper", "fdsmc", "smc")
                                                    and not v[2])
@@ -351,7 +364,7 @@ def chaos_summary(ctx: ReportContext) -> None:
 
 
 def delay_robustness(ctx: ReportContext) -> None:
-    """Uncertain delay: jitter and loss on the slave's relay, per controller (issue #12)."""
+    """Uncertain delay: jitter and loss on the slave's relay, per controller."""
     from ros_fdsmc.analysis.robustness_report import robustness_section
 
     ctx.sections.append(robustness_section(ctx))
@@ -366,14 +379,14 @@ def _add_part(ctx: ReportContext, key: str, part: dict) -> None:
 
 
 def adaptive_fdsmc(ctx: ReportContext) -> None:
-    """The adaptive FDSMC's cases and its parameter estimates (issue #14)."""
+    """The adaptive FDSMC's cases and its parameter estimates."""
     from ros_fdsmc.cli.afdsmc_section import afdsmc_section
 
     _add_part(ctx, "afdsmc", afdsmc_section(ctx.out, ctx.demo, ctx.log))
 
 
 def chaos_continuous(ctx: ReportContext) -> None:
-    """With ``--loop continuous``: the paper's DDE beside the digital loop (issue #18)."""
+    """With ``--loop continuous``: the paper's DDE beside the digital loop."""
     if ctx.shared.get("loop") != "continuous":
         return
     from ros_fdsmc.cli.reproduce_chaos import chaos_continuous_section
@@ -382,7 +395,7 @@ def chaos_continuous(ctx: ReportContext) -> None:
 
 
 def robustness_atlas(ctx: ReportContext) -> None:
-    """Maps of uncertain slaves and delays, batched (issue #13)."""
+    """Maps of uncertain slaves and delays, batched."""
     from ros_fdsmc.atlas.report import atlas_section
 
     _add_part(ctx, "atlas", atlas_section(ctx.out, ctx.demo, ctx.log))

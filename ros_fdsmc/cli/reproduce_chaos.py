@@ -6,7 +6,7 @@
    loop's (which ``reproduce`` makes in ``chaos-L15ms/``, ``chaos-L5ms/``);
 2. the bifurcation diagram of the continuous loop beside the digital one (``bifurcation.png``);
 3. the exponent table: Benettin for both loops at L = 5, 10, 15, 20 ms with standard errors,
-   and jitcdde's continuous-DDE values quoted from issue #18 as the external check;
+   and jitcdde's continuous-DDE values quoted from an earlier external check;
 4. the digital loop's exponent as its hold h shrinks (1, 0.5, 0.25, 0.1 ms) at L = 10, 15 ms.
 
 The report's comparison with the paper's 0.041 uses the continuous loop's L = 15 ms value.
@@ -21,7 +21,9 @@ from typing import Any
 import numpy as np
 
 #: jitcdde 1.8.3 ``jitcdde_lyap`` on the continuous DDE, 1000 s after 100 s, SE of 5 blocks
-#: (issue #18): L (s) -> (exponent, standard error) in 1/s (SE not stated at 5 ms).
+#: (an earlier external check): L (s) -> (exponent, standard error) in 1/s (SE not stated at
+#: 5 ms). The 10 ms value was started without the exact history at rtol 1e-7 and is too low
+#: (a later check with the exact history and the tangent equation disagrees); shown as quoted.
 JITCDDE = {0.005: (-0.928, None), 0.010: (0.04, 0.02), 0.015: (0.54, 0.03),
            0.020: (-0.004, 0.003)}
 #: RK4 step of the continuous loop in the full run's trajectories and exponents (s); the demo
@@ -122,11 +124,17 @@ def _pm(row: dict) -> str:
 def _tables(exps: dict, sweep: dict, cfg: dict) -> str:
     """Markdown: the exponent table and the h sweep."""
     ly, sw = cfg["lyap"], cfg["sweep"]
-    lines = [f"Largest Lyapunov exponent (1/s), Benettin on the full delay state, "
+    from ros_fdsmc.analysis.report import estimator_label
+
+    first = exps[f"continuous_L{round(TABLE_L[0] * 1000)}ms"]
+    lines = [f"Largest Lyapunov exponent (1/s): {estimator_label(first)} as "
+             "`max_lyapunov_delay` reports it (requested: "
              f"{ly['duration']:g} s after a {ly['transient']:g} s transient and a "
-             f"{ly['align']:g} s alignment, {ly['seeds']} seeds × {ly['blocks']} blocks "
-             f"(± standard error). Continuous: RK4 step {cfg['dde_step'] * 1e3:g} ms; digital: "
-             "h = 1 ms.\n", "| L | continuous (ours) | continuous (jitcdde, issue #18) | "
+             f"{ly['align']:g} s alignment, {ly['seeds']} seeds × {ly['blocks']} blocks; "
+             f"± standard error). Continuous: RK4 step {cfg['dde_step'] * 1e3:g} ms; digital: "
+             "h = 1 ms. jitcdde: an earlier external check, quoted; its 10 ms value was started "
+             "without the exact history (rtol 1e-7) and is too low.\n",
+             "| L | continuous (ours) | continuous (jitcdde, quoted) | "
              "digital h = 1 ms (ours) |", "|---|---|---|---|"]
     for L in TABLE_L:
         k = round(L * 1000)
@@ -185,10 +193,13 @@ def chaos_continuous_section(out: Path, demo: bool, log: Callable[[str], None]) 
     summary["exponents"] = exps = _exponents(cfg, log)
     summary["h_sweep"] = sweep = _h_sweep(cfg, log)
     c15, d15 = exps["continuous_L15ms"], exps["digital_L15ms"]
+    from ros_fdsmc.analysis.report import estimator_label
+
     ours = {"lyapunov_chaotic": (
-        f"{_pm(c15)} 1/s (Benettin, continuous loop = the paper's DDE, L = 15 ms) = "
-        f"{c15['per_sample']:+.3f} per {c15['sample_interval']:g} s sample; digital loop "
-        f"(h = 1 ms): {_pm(d15)} 1/s")}
+        f"{_pm(c15)} 1/s (continuous loop = the paper's DDE, L = 15 ms; "
+        f"{estimator_label(c15)}); the per-sample value at Δt = {c15['sample_interval']:g} s "
+        f"is λ·{c15['sample_interval']:g} = {c15['per_sample']:+.3f}; digital loop "
+        f"(h = 1 ms): {_pm(d15)} 1/s ({estimator_label(d15)})")}
     onset = summary["bifurcation"]["onset_L_s"]
     text = (_tables(exps, sweep, cfg) + "\nBifurcation diagram of the continuous loop: "
             f"irregular from L ≈ {onset} s (more than 4 distinct maxima). Sampling and holding "
