@@ -126,9 +126,15 @@ def run_specs(specs: list[RunSpec], workers: int | None = None,
 def run_entries(labelled: list[tuple[str, RunSpec, str]], workers: int | None = None,
                 progress: Callable[[int, int, RunSpec], None] | None = None
                 ) -> dict[str, dict[str, Any]]:
-    """Run ``(key, spec, what)`` triples over one pool; the results-file entries by key."""
-    ms = run_specs([s for _, s, _ in labelled], workers=workers, progress=progress)
-    return {k: entry(s, m, what) for (k, s, what), m in zip(labelled, ms, strict=True)}
+    """Run ``(key, spec, what)`` triples over one pool; the results-file entries by key.
+
+    A spec that appears under several keys (e.g. the comparison's ``fdsmc`` row and the
+    headline's) runs once: the simulation is deterministic, so its metrics are the same."""
+    unique = list(dict.fromkeys(s.command() for _, s, _ in labelled))
+    by_cmd = {s.command(): s for _, s, _ in labelled}
+    ms = run_specs([by_cmd[c] for c in unique], workers=workers, progress=progress)
+    got = dict(zip(unique, ms, strict=True))
+    return {k: entry(s, got[s.command()], what) for k, s, what in labelled}
 
 
 def entry(spec: RunSpec, metrics: dict[str, Any], what: str) -> dict[str, Any]:

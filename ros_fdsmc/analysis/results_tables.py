@@ -43,33 +43,40 @@ VARIANT_FILES = {(("surface", "paper"),): "msgs_config/params/variants/paper-sur
                  (("compensation", "none"),): "msgs_config/params/variants/no-compensation.yaml"}
 
 
-def comparison_specs() -> list[tuple[str, RunSpec, str]]:
+#: The comparison rows ``--demo`` keeps: these variants, through the relay.
+DEMO_VARIANTS = ("pd", "paper", "fdsmc", "smc (sgn)")
+
+
+def comparison_specs(demo: bool = False) -> list[tuple[str, RunSpec, str]]:
     """``(key, spec, label)`` of docs/controller.md's comparison table, in its row order
-    (scenario, placement, variant; :func:`ros_fdsmc.analysis.compare.controller_table`)."""
+    (scenario, placement, variant; :func:`ros_fdsmc.analysis.compare.controller_table`);
+    ``demo``: only :data:`DEMO_VARIANTS` through the relay."""
     from ros_fdsmc.analysis.compare import PLACEMENTS, SCENARIOS, VARIANTS
 
     out = []
     for scen in SCENARIOS:
-        for pl in PLACEMENTS:
+        for pl in (("through-relay",) if demo else PLACEMENTS):
             for label, kind, ov in VARIANTS:
+                if demo and label not in DEMO_VARIANTS:
+                    continue
                 params = (VARIANT_FILES[tuple(sorted(ov.items()))],) if ov else ()
                 out.append((f"comparison/{label}/{scen}/{pl}", RunSpec(scen, kind, pl, params),
                             label))
     return out
 
 
-def all_specs(comparison: bool = True) -> list[tuple[str, RunSpec, str]]:
-    """``(key, spec, what)`` of every entry of the results file: headline, ablation and (the
-    full run's) controller comparison."""
+def all_specs(demo: bool = False) -> list[tuple[str, RunSpec, str]]:
+    """``(key, spec, what)`` of every entry of the results file: headline, ablation and the
+    controller comparison (``demo``: its reduced rows, :data:`DEMO_VARIANTS`)."""
     return ([(k, s, label) for k, s, label, _ in HEADLINE] + ablation_specs()
-            + (comparison_specs() if comparison else []))
+            + comparison_specs(demo))
 
 
 def all_entries(workers: int | None = None,
                 progress: Callable[[int, int, RunSpec], None] | None = None,
-                comparison: bool = True) -> dict[str, dict[str, Any]]:
+                demo: bool = False) -> dict[str, dict[str, Any]]:
     """Run every entry of the results file over one process pool (key -> entry)."""
-    return run_entries(all_specs(comparison), workers=workers, progress=progress)
+    return run_entries(all_specs(demo), workers=workers, progress=progress)
 
 
 def comparison_rows(entries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
@@ -78,7 +85,7 @@ def comparison_rows(entries: dict[str, dict[str, Any]]) -> list[dict[str, Any]]:
     from ros_fdsmc.sim.controllers import resolved_config
 
     rows = []
-    for k, spec, label in comparison_specs():
+    for k, spec, label in comparison_specs():  # every row there is, in table order
         if k not in entries:
             continue
         cfg = resolved_config(spec.build())

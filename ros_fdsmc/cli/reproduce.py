@@ -302,11 +302,10 @@ def results_and_ablation(ctx: ReportContext) -> None:
     from ros_fdsmc.analysis.results_file import write_results
     from ros_fdsmc.analysis.results_tables import all_entries, all_specs
 
-    full = not ctx.demo  # the demo leaves the controller comparison to its reduced stage
-    n = len(all_specs(comparison=full))
-    ctx.log(f"results: {n} reference runs of 20 s (headline table, ablation"
-            + (", controller comparison" if full else "") + "), 2 processes")
-    entries = all_entries(workers=2, progress=eta(ctx, "results: run"), comparison=full)
+    n = len({s.command() for _, s, _ in all_specs(ctx.demo)})
+    ctx.log(f"results: {n} reference runs of 20 s (headline table, ablation, controller "
+            f"comparison{' (reduced)' if ctx.demo else ''}), 2 processes")
+    entries = all_entries(workers=2, progress=eta(ctx, "results: run"), demo=ctx.demo)
     ctx.shared["results"] = entries
     write_results(ctx.out / "results.json", entries,
                   "ros-fdsmc reproduce" + (" --demo" if ctx.demo else ""))
@@ -325,7 +324,7 @@ def controller_comparison(ctx: ReportContext) -> None:
     from ros_fdsmc.analysis.results_tables import comparison_rows
 
     rows = comparison_rows(ctx.shared.get("results", {}))
-    if rows:  # the full run: the results stage ran every row with its command
+    if rows:  # the results stage ran every row (the demo: its reduced rows) with its command
         table = table_markdown(rows)
         (ctx.out / "controllers.md").write_text(table)
         (ctx.out / "controllers.json").write_text(json.dumps(rows, indent=1, default=str))

@@ -14,7 +14,13 @@ from pathlib import Path
 import pytest
 
 from ros_fdsmc.analysis.results_file import load_results, spec_of
-from ros_fdsmc.analysis.results_tables import BEGIN, END, all_specs, readme_tables
+from ros_fdsmc.analysis.results_tables import (
+    BEGIN,
+    END,
+    all_specs,
+    controller_doc_table,
+    readme_tables,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 RESULTS = ROOT / "docs" / "results.json"
@@ -28,6 +34,31 @@ def test_readme_tables_are_rendered_from_the_results_file():
     assert readme.count(BEGIN) == 1 and readme.count(END) == 1
     block = readme[readme.index(BEGIN):readme.index(END) + len(END)]
     assert block == readme_tables(ENTRIES)
+
+
+def test_controller_doc_table_is_rendered_from_the_results_file():
+    """Reference: ``docs/results.json``. docs/controller.md's comparison table (controller ×
+    placement × scenario) is exactly what the file's comparison entries render."""
+    doc = (ROOT / "docs" / "controller.md").read_text()
+    assert doc.count(BEGIN) == 1 and doc.count(END) == 1
+    assert doc[doc.index(BEGIN):doc.index(END) + len(END)] == controller_doc_table(ENTRIES)
+
+
+def test_controller_doc_adaptive_rows_agree_with_the_results_file():
+    """Reference: ``docs/results.json``'s headline entries. docs/controller.md's adaptive
+    table (written by the adaptive section of ``reproduce``) quotes the nominal and Eq. 26
+    afdsmc runs and fdsmc's TV beside them at 3 significant digits: they must be the file's
+    numbers to that precision (rtol 5e-3)."""
+    doc = (ROOT / "docs" / "controller.md").read_text().splitlines()
+    rows = {"| nominal slave |": ("afdsmc/sync-nominal", "fdsmc/sync-nominal"),
+            "| Eq. 26 slave |": ("afdsmc/sync-uncertain", "fdsmc/sync-uncertain")}
+    for head, (ad, fd) in rows.items():
+        cells = [c.strip() for c in next(ln for ln in doc if ln.startswith(head)).split("|")]
+        a, f = ENTRIES[f"headline/{ad}"]["metrics"], ENTRIES[f"headline/{fd}"]["metrics"]
+        assert math.isclose(float(cells[2]), a["rmse"]["5-20"]["link2"], rel_tol=5e-3), head
+        tv_a, tv_f = cells[5].replace(")", "").split(" (fdsmc ")
+        assert math.isclose(float(tv_a), a["chattering"]["tv_per_s"], rel_tol=5e-3), head
+        assert math.isclose(float(tv_f), f["chattering"]["tv_per_s"], rel_tol=5e-3), head
 
 
 def test_results_file_has_every_spec_with_its_command():
@@ -46,8 +77,22 @@ def _close(a, b):
     return math.isclose(a, b, rel_tol=1e-10, abs_tol=0.0)
 
 
+#: One key per distinct command (a command shared by several entries runs once; the file
+#: must then hold the same metrics under each: checked below).
+UNIQUE = sorted({e["command"]: k for k, e in sorted(ENTRIES.items(), reverse=True)}.values())
+
+
+def test_a_shared_command_has_one_set_of_metrics():
+    """Entries with the same command hold the same metrics (the runs are deterministic)."""
+    by_cmd: dict = {}
+    for e in ENTRIES.values():
+        by_cmd.setdefault(e["command"], []).append(e["metrics"])
+    for cmd, ms in by_cmd.items():
+        assert all(m == ms[0] for m in ms), cmd
+
+
 @pytest.mark.slow
-@pytest.mark.parametrize("key", sorted(ENTRIES))
+@pytest.mark.parametrize("key", UNIQUE)
 def test_each_command_prints_its_entry(key, monkeypatch):
     """Reference: the entry stored in ``docs/results.json``. The command runs in-process from
     the repository root (its ``--params`` paths are relative to it) and must print the same
