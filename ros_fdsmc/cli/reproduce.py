@@ -26,6 +26,8 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ros_fdsmc.cli.reproduce_progress import eta, run_sections
+
 if TYPE_CHECKING:
     from ros_fdsmc.analysis.report import ReportContext
 
@@ -81,68 +83,6 @@ def run(args: argparse.Namespace) -> int:
     print(f"results in {out.resolve()}/: report.md (open it first), metrics.json, "
           f"figures, bags/")
     return 0
-
-
-#: Wall time (s) of each section of a quiet ``--demo`` run on 2 cores (digital loop; the
-#: continuous loop's section measured with ``--loop continuous``), scaled by the full run's
-#: longer settings: what the ETA lines assume before the run has measured its own pace.
-TYPICAL_DEMO_S = {"chaos_one_robot": 8.0, "chaos_bifurcation": 12.0, "chaos_benettin": 10.0,
-                  "chaos_continuous": 40.0, "results_and_ablation": 30.0, "master_slave": 25.0,
-                  "controller_comparison": 6.0, "delay_robustness": 6.0, "adaptive_fdsmc": 8.0,
-                  "robustness_atlas": 10.0, "chaos_summary": 0.0}
-#: How much longer each section runs without ``--demo`` (rough, for the ETA only).
-FULL_FACTOR = 8.0
-
-
-def _typical(ctx: ReportContext, section: Callable) -> float:
-    name = section.__name__
-    if name == "chaos_continuous" and ctx.shared.get("loop") != "continuous":
-        return 0.0
-    return TYPICAL_DEMO_S.get(name, 5.0) * (1.0 if ctx.demo else FULL_FACTOR)
-
-
-def run_sections(ctx: ReportContext, sections: list[Callable[[ReportContext], None]]) -> None:
-    """Run ``sections`` in order, with a progress line and an ETA before and after each.
-
-    The ETA is the typical time of the remaining sections (:data:`TYPICAL_DEMO_S`) scaled by
-    this run's pace so far (elapsed / typical time of the sections done), so a loaded machine
-    gets a proportionally longer ETA. Each section's wall time goes to
-    ``summary["stage_wall_s"]``.
-    """
-    t0 = time.perf_counter()
-    walls = ctx.summary.setdefault("stage_wall_s", {})
-    n = len(sections)
-    for i, section in enumerate(sections):
-        name = section.__name__
-        typ_done = sum(_typical(ctx, s) for s in sections[:i])
-        elapsed = time.perf_counter() - t0
-        pace = elapsed / typ_done if typ_done > 0 and elapsed > 1.0 else 1.0
-        rest = pace * sum(_typical(ctx, s) for s in sections[i:])
-        if _typical(ctx, section) > 0:
-            ctx.log(f"[{i + 1}/{n}] {name}: start; elapsed {elapsed:.0f} s, "
-                    f"ETA of the whole run ≈ {rest:.0f} s more")
-        ts = time.perf_counter()
-        section(ctx)
-        walls[name] = round(time.perf_counter() - ts, 2)
-        if _typical(ctx, section) > 0:
-            ctx.log(f"[{i + 1}/{n}] {name}: done in {walls[name]:.0f} s")
-
-
-def eta(ctx: ReportContext, label: str, every: float = 5.0) -> Callable[..., None]:
-    """A ``progress(i, n, *rest)`` callback logging ``label i/n`` with this stage's ETA, at
-    most once per ``every`` wall seconds (and at the end)."""
-    t0 = time.perf_counter()
-    last = [t0]
-
-    def progress(i: int, n: int, *_rest: object) -> None:
-        now = time.perf_counter()
-        if i < n and (i <= 0 or now - last[0] < every):
-            return
-        last[0] = now
-        el = now - t0
-        ctx.log(f"{label} {i}/{n}, {el:.0f} s, ETA of this stage ≈ {el / i * (n - i):.0f} s")
-
-    return progress
 
 
 # -- sections: each adds to the shared ReportContext ------------------------------------------
