@@ -86,22 +86,37 @@ def run(args: argparse.Namespace) -> int:
 
 
 # -- sections: each adds to the shared ReportContext ------------------------------------------
-def chaos_one_robot(ctx: ReportContext) -> None:
-    """1a. One robot under delayed PD at L = 15 ms and 5 ms, analysed (Figs. 2, 3b, 4)."""
+def _chaos_one(job: tuple[float, float, str, bool]) -> dict:
+    """Pool task: one robot at ``L`` for ``T`` s, analysed into ``out/chaos-L<ms>ms``; in the
+    full run also the long Poincaré section. Returns its summary."""
     from ros_fdsmc.analysis.run_analysis import analyze_result
     from ros_fdsmc.sim import build_scenario, simulate
 
+    L, T, out, long_section = job
+    d = Path(out) / f"chaos-L{round(L * 1000)}ms"
+    m = analyze_result(simulate(build_scenario("chaos", duration=T, L=L)), d,
+                       source="reference simulation")
+    summary = {"lyapunov_data_master_theta2": m["lyapunov_data_master_theta2"]}
+    if long_section:  # Fig. 4b from a run long enough for >= 500 crossings
+        summary["poincare"] = _long_poincare(L, d / "master_poincare.png")
+    return summary
+
+
+def chaos_one_robot(ctx: ReportContext) -> None:
+    """1a. One robot under delayed PD at L = 15 ms and 5 ms, analysed (Figs. 2, 3b, 4); the
+    two run side by side in two processes."""
+    from concurrent.futures import ProcessPoolExecutor
+
     chaos_T = 60.0 if ctx.demo else 100.0
-    for L in (0.015, 0.005):
-        tag = f"chaos-L{round(L * 1000)}ms"
-        res = simulate(build_scenario("chaos", duration=chaos_T, L=L))
-        m = analyze_result(res, ctx.out / tag, source="reference simulation")
-        ctx.summary[tag] = {k: m[k] for k in ("lyapunov_data_master_theta2",)}
-        ctx.log(f"{tag}: {chaos_T:g} s simulated and analysed")
-        if not ctx.demo:  # the section of Fig. 4b from a run long enough for >= 500 crossings
-            ctx.summary[tag]["poincare"] = _long_poincare(L, ctx.out / tag / "master_poincare.png")
-            ctx.log(f"{tag}: Poincaré section from {POINCARE_T:g} s, "
-                    f"{ctx.summary[tag]['poincare']['crossings']} crossings")
+    jobs = [(L, chaos_T, str(ctx.out), not ctx.demo) for L in (0.015, 0.005)]
+    with ProcessPoolExecutor(max_workers=2) as ex:
+        for (L, *_), summary in zip(jobs, ex.map(_chaos_one, jobs), strict=True):
+            tag = f"chaos-L{round(L * 1000)}ms"
+            ctx.summary[tag] = summary
+            extra = (f"; Poincaré section from {POINCARE_T:g} s, "
+                     f"{summary['poincare']['crossings']} crossings" if "poincare" in summary
+                     else "")
+            ctx.log(f"{tag}: {chaos_T:g} s simulated and analysed{extra}")
     ctx.figures += [(f"one robot, L = 15 ms: {c}", f"chaos-L15ms/{f}") for c, f in (
         ("end-effector path (Fig. 2a)", "master_workspace.png"),
         ("time series of link 2 (Fig. 2b)", "master_theta2.png"),

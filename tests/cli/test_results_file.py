@@ -113,3 +113,28 @@ def test_each_command_prints_its_entry(key, monkeypatch):
         for link, v in links.items():
             assert _close(got["rmse"][w][link], v), (key, w, link)
     assert _close(got["chattering"]["tv_per_s"], want["chattering"]["tv_per_s"]), key
+
+
+@pytest.mark.slow
+def test_reproduce_results_stage_writes_the_committed_numbers(tmp_path, monkeypatch):
+    """Reference: ``docs/results.json``. ``reproduce``'s results stage (here on two of its
+    specs: the paper's literal law at the actuator and fdsmc on the Eq. 26 slave) writes
+    ``results.json`` and ``ablation.md``, puts the ablation first in the report, and its
+    entries equal the committed ones exactly (same runs, deterministic)."""
+    from ros_fdsmc.analysis import results_tables
+    from ros_fdsmc.analysis.report import ReportContext
+    from ros_fdsmc.cli import reproduce
+
+    keys = ("ablation/1-paper-literal/sync-nominal/at-actuator",
+            "headline/fdsmc/sync-uncertain")
+    subset = [t for t in results_tables.all_specs() if t[0] in keys]
+    monkeypatch.setattr(results_tables, "all_specs", lambda demo=False: subset)
+    ctx = ReportContext(out=tmp_path, demo=True, log=lambda line: None)
+    ctx.sections.append(("earlier section", "text"))
+    reproduce.results_and_ablation(ctx)
+    written = load_results(tmp_path / "results.json")
+    assert set(written) == set(keys)
+    for k in keys:
+        assert written[k] == ENTRIES[k], k
+    assert ctx.sections[0][0].startswith("From the paper's law to `fdsmc`")
+    assert "0.306 / 2.96" in (tmp_path / "ablation.md").read_text()
