@@ -137,6 +137,50 @@ def run_entries(labelled: list[tuple[str, RunSpec, str]], workers: int | None = 
     return {k: entry(s, got[s.command()], what) for k, s, what in labelled}
 
 
+class BackgroundRuns:
+    """:func:`run_entries` started now on ``workers`` processes and collected later.
+
+    ``reproduce`` starts the results runs before the node-graph runs, which leave a core
+    mostly idle, and collects them after: :meth:`collect` moves the runs not yet started to a
+    fresh pool of ``workers`` processes (the first pool finishes the few it had queued).
+
+    Parameters
+    ----------
+    labelled : list of (key, RunSpec, what)
+        As :func:`run_entries`.
+    workers : int
+        Processes while the caller does other work.
+    """
+
+    def __init__(self, labelled: list[tuple[str, RunSpec, str]], workers: int = 1) -> None:
+        self.labelled = labelled
+        self.unique = list(dict.fromkeys(s.command() for _, s, _ in labelled))
+        by_cmd = {s.command(): s for _, s, _ in labelled}
+        self.specs = [by_cmd[c] for c in self.unique]
+        # niced: the foreground work (the node graph) keeps its core
+        self._pool = ProcessPoolExecutor(max_workers=workers, initializer=os.nice,
+                                         initargs=(10,))
+        self._futures = [self._pool.submit(run_spec, s) for s in self.specs]
+
+    def collect(self, workers: int = 2,
+                progress: Callable[[int, int, RunSpec], None] | None = None
+                ) -> dict[str, dict[str, Any]]:
+        """Finish every run (the pending ones on ``workers`` new processes); the entries."""
+        todo = [i for i, f in enumerate(self._futures) if f.cancel()]
+        n, done = len(self.specs), 0
+        metrics: dict[int, dict[str, Any]] = {}
+        with ProcessPoolExecutor(max_workers=workers) as ex:
+            moved = {i: ex.submit(run_spec, self.specs[i]) for i in todo}
+            for i, f in enumerate(self._futures):
+                metrics[i] = (moved[i] if i in moved else f).result()
+                done += 1
+                if progress is not None:
+                    progress(done, n, self.specs[i])
+        self._pool.shutdown()
+        got = {self.unique[i]: m for i, m in metrics.items()}
+        return {k: entry(s, got[s.command()], what) for k, s, what in self.labelled}
+
+
 def entry(spec: RunSpec, metrics: dict[str, Any], what: str) -> dict[str, Any]:
     """One entry of the file: what it is, the command, the spec and the metrics."""
     keep = ("rmse", "chattering", "diverged", "diverged_at_s")

@@ -249,6 +249,19 @@ def master_slave(ctx: ReportContext) -> None:
         ctx.log(f"{scen}: analysed ({source})")
 
 
+def results_start(ctx: ReportContext) -> None:
+    """Start the results runs (:func:`results_and_ablation`) on one process, so that they
+    use the core the node-graph runs of :func:`master_slave` leave mostly idle."""
+    from ros_fdsmc.analysis.results_file import BackgroundRuns
+    from ros_fdsmc.analysis.results_tables import all_specs
+
+    bg = BackgroundRuns(all_specs(ctx.demo), workers=1)
+    ctx.shared["results_runs"] = bg
+    ctx.log(f"results: {len(bg.specs)} reference runs of 20 s started in the background "
+            "(headline table, ablation, controller comparison"
+            + (" (reduced)" if ctx.demo else "") + ")")
+
+
 def results_and_ablation(ctx: ReportContext) -> None:
     """The ablation (the paper's law to ``fdsmc``, one change at a time) and the headline
     runs: ``results.json`` (every number README's results tables quote, each with its
@@ -257,10 +270,15 @@ def results_and_ablation(ctx: ReportContext) -> None:
     from ros_fdsmc.analysis.results_file import write_results
     from ros_fdsmc.analysis.results_tables import all_entries, all_specs
 
-    n = len({s.command() for _, s, _ in all_specs(ctx.demo)})
-    ctx.log(f"results: {n} reference runs of 20 s (headline table, ablation, controller "
-            f"comparison{' (reduced)' if ctx.demo else ''}), 2 processes")
-    entries = all_entries(workers=2, progress=eta(ctx, "results: run"), demo=ctx.demo)
+    bg = ctx.shared.pop("results_runs", None)
+    if bg is not None:  # started by results_start before the graph runs
+        ctx.log(f"results: collecting {len(bg.specs)} reference runs, 2 processes")
+        entries = bg.collect(workers=2, progress=eta(ctx, "results: run"))
+    else:
+        n = len({s.command() for _, s, _ in all_specs(ctx.demo)})
+        ctx.log(f"results: {n} reference runs of 20 s (headline table, ablation, controller "
+                f"comparison{' (reduced)' if ctx.demo else ''}), 2 processes")
+        entries = all_entries(workers=2, progress=eta(ctx, "results: run"), demo=ctx.demo)
     ctx.shared["results"] = entries
     write_results(ctx.out / "results.json", entries,
                   "ros-fdsmc reproduce" + (" --demo" if ctx.demo else ""))
@@ -362,6 +380,7 @@ SECTIONS: list[Callable[[ReportContext], None]] = [
     chaos_bifurcation,
     chaos_benettin,
     chaos_continuous,
+    results_start,
     master_slave,
     results_and_ablation,
     controller_comparison,

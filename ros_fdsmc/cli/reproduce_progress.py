@@ -18,7 +18,8 @@ if TYPE_CHECKING:
 #: continuous loop's section measured with ``--loop continuous``), scaled by the full run's
 #: longer settings: what the ETA lines assume before the run has measured its own pace.
 TYPICAL_DEMO_S = {"chaos_one_robot": 8.0, "chaos_bifurcation": 12.0, "chaos_benettin": 10.0,
-                  "chaos_continuous": 40.0, "results_and_ablation": 30.0, "master_slave": 25.0,
+                  "chaos_continuous": 40.0, "results_start": 0.0,
+                  "results_and_ablation": 30.0, "master_slave": 25.0,
                   "controller_comparison": 6.0, "delay_robustness": 6.0, "adaptive_fdsmc": 8.0,
                   "robustness_atlas": 10.0, "chaos_summary": 0.0}
 #: How much longer each section runs without ``--demo`` (rough, for the ETA only).

@@ -78,3 +78,21 @@ def test_markdown_puts_the_paper_numbers_beside_the_literal_row():
     assert [r for r in rows if "7.089e-05 / 0.01675" in r] == [rows[0]]
     assert PAPER_STEP == STEPS[0][0]
     assert "| 0.002 / 4 | diverged / – | 0.002 / 4 | diverged / – |" in rows[0]
+
+
+def test_background_runs_equal_the_pool_runs():
+    """Reference: :func:`run_entries` of the same specs. Started in the background and
+    collected (pending runs moved to a fresh pool), the entries are the same doubles; a spec
+    listed twice runs once and fills both keys."""
+    from ros_fdsmc.analysis.results_file import BackgroundRuns, RunSpec, run_entries
+
+    a = RunSpec("sync-nominal", "fdsmc", duration=1.0)
+    b = RunSpec("sync-uncertain", "paper", "at-actuator", duration=1.0)
+    labelled = [("a", a, "a"), ("b", b, "b"), ("a again", a, "a")]
+    bg = BackgroundRuns(labelled, workers=1)
+    assert len(bg.specs) == 2
+    seen = []
+    got = bg.collect(workers=2, progress=lambda i, n, s: seen.append((i, n)))
+    assert got == run_entries(labelled, workers=1)
+    assert got["a"]["metrics"] == got["a again"]["metrics"]
+    assert seen[-1] == (2, 2)

@@ -13,7 +13,7 @@ def test_sections_are_functions_of_the_context_in_report_order():
     inserted where they belong."""
     names = [f.__name__ for f in reproduce.SECTIONS]
     assert names == ["chaos_one_robot", "chaos_bifurcation", "chaos_benettin",
-                     "chaos_continuous", "master_slave", "results_and_ablation",
+                     "chaos_continuous", "results_start", "master_slave", "results_and_ablation",
                      "controller_comparison",
                      "delay_robustness", "adaptive_fdsmc", "robustness_atlas", "chaos_summary"]
 
