@@ -345,7 +345,7 @@ def rosenstein_curve(time: object, divergence: object, fit: tuple[float, float],
 
 
 def benettin_running(time: object, running: object, path: str | Path, *,
-                     per_seed: object | None = None) -> Path:
+                     per_seed: object | None = None, title: str = "Benettin estimate") -> Path:
     """Benettin's running estimate of the largest exponent (1/s) against time (s)."""
     tt, r = _arr("time", time), _arr("running", running)
     _same_len(time=tt, running=r)
@@ -359,6 +359,6 @@ def benettin_running(time: object, running: object, path: str | Path, *,
         ax.axhline(0.0, color="0.3", lw=0.6)
         ax.set_xlabel("time after transient (s)")
         ax.set_ylabel("running λ (1/s)")
-        ax.set_title("Benettin estimate")
+        ax.set_title(title, fontsize=10)
         ax.legend()
         return _save(fig, path)

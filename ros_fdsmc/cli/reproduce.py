@@ -211,7 +211,9 @@ def chaos_benettin(ctx: ReportContext) -> None:
         f"λ·{r15.sample_interval:g} = {r15.per_sample:.3f}; L = 5 ms: "
         f"{lyap[0.005].exponent:.3f} 1/s")
     fig.benettin_running(r15.benettin.time, r15.benettin.running,
-                         ctx.out / "benettin_L15ms.png")
+                         ctx.out / "benettin_L15ms.png",
+                         title=f"largest Lyapunov exponent, running estimate: one robot, "
+                               f"L = 15 ms, digital loop\n{lyapunov_label(r15)}")
     ctx.figures.append((f"running estimate of the largest Lyapunov exponent, one robot, "
                         f"L = 15 ms, digital loop ({lyapunov_label(r15)}; the paper's 0.041, "
                         "Sec. 4.1)", "benettin_L15ms.png"))
