@@ -71,7 +71,7 @@ def run_figures(res: SimResult, out: Path, lyap=None) -> list[tuple[str, str]]:
             f"{name}_workspace.png", fig.workspace_path, q1, q2, params=_params(res, name),
             title=f"{name} end-effector path\n{ctx}")
         add(f"{name}: time series of link 2 (Fig. 2b)", f"{name}_theta2.png",
-            fig.theta2_series, t, q2, title=f"{name} link 2 angle, {ctx}")
+            fig.theta2_series, t, q2, title=f"{name} link 2 angle\n{ctx}")
         if t[-1] > 10.0:
             add(f"{name}: reconstructed attractor θ2(t) vs θ2(t − 5 s) (Figs. 3b, 7b)",
                 f"{name}_reconstructed.png", fig.reconstructed_attractor, t, q2,
@@ -81,7 +81,7 @@ def run_figures(res: SimResult, out: Path, lyap=None) -> list[tuple[str, str]]:
         keep = t >= t_settled
         add(f"{name}: Poincaré map on θ1 = 0.5 rad, from t = {t_settled:g} s (Fig. 4b)",
             f"{name}_poincare.png", fig.poincare_map, t[keep], q1[keep], q2[keep],
-            r.dtheta[keep, 1], title=f"{name}, {ctx}")
+            r.dtheta[keep, 1], title=f"{name}: {ctx}")
     if res.slave is not None:
         marks = change_marks(res)
         note = " (dotted: live gain changes)" if marks else ""
@@ -89,7 +89,7 @@ def run_figures(res: SimResult, out: Path, lyap=None) -> list[tuple[str, str]]:
         if np.isfinite(e2).all():
             add(f"tracking error of link 2 (Figs. 5b, 8a){note}", "tracking_error.png",
                 fig.tracking_error, t, e2, marks=marks,
-                title=f"link 2 tracking error, {ctx}")
+                title=f"link 2 tracking error\n{ctx}")
             sq = res.slave.theta
             if np.isfinite(sq).all():
                 add("end-effector paths of master and slave, each with its own links "
@@ -101,13 +101,13 @@ def run_figures(res: SimResult, out: Path, lyap=None) -> list[tuple[str, str]]:
         if np.isfinite(tau).all():
             add(f"control inputs: torque at the slave's joints (Figs. 6, 8b){note}",
                 "control_inputs.png", fig.control_inputs, t, tau, marks=marks,
-                title=f"torque at the slave's joints, {ctx}")
+                title=f"torque at the slave's joints\n{ctx}")
         labels = list(res.diagnostic_labels)
         if "surface1" in labels and np.isfinite(res.diagnostics).all():
             i = labels.index("surface1")
             add("sliding surfaces: whole run (symlog) and steady state (Figs. 6, 9)",
                 "sliding_surfaces.png", fig.sliding_surfaces, t, res.diagnostics[:, i:i + 2],
-                title=f"sliding surfaces, {ctx}")
+                title=f"sliding surfaces\n{ctx}")
         if "J1_hat" in labels and np.isfinite(res.diagnostics).all():  # afdsmc: pi^(t)
             from ros_fdsmc.analysis.adaptive_figure import base_parameters
             i = labels.index("J1_hat")
