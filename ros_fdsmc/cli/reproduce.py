@@ -27,6 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ros_fdsmc.cli.reproduce_progress import eta, run_sections
+from ros_fdsmc.cli.reproduce_results import results_and_ablation, results_start
 
 if TYPE_CHECKING:
     from ros_fdsmc.analysis.report import ReportContext
@@ -249,48 +250,6 @@ def master_slave(ctx: ReportContext) -> None:
             ("reconstructed attractor of the slave (Fig. 7b)", "slave_reconstructed.png"))
             if (ctx.out / scen / f).exists()]
         ctx.log(f"{scen}: analysed ({source})")
-
-
-def results_start(ctx: ReportContext) -> None:
-    """Start the results runs (:func:`results_and_ablation`) on one process, so that they
-    use the core the node-graph runs of :func:`master_slave` leave mostly idle."""
-    from ros_fdsmc.analysis.results_file import BackgroundRuns
-    from ros_fdsmc.analysis.results_tables import all_specs
-
-    bg = BackgroundRuns(all_specs(ctx.demo), workers=1)
-    ctx.shared["results_runs"] = bg
-    ctx.log(f"results: {len(bg.specs)} reference runs of 20 s started in the background "
-            "(headline table, ablation, controller comparison"
-            + (" (reduced)" if ctx.demo else "") + ")")
-
-
-def results_and_ablation(ctx: ReportContext) -> None:
-    """The ablation (the paper's law to ``fdsmc``, one change at a time) and the headline
-    runs: ``results.json`` (every number README's results tables quote, each with its
-    command) and ``ablation.md``; the ablation is the report's first section."""
-    from ros_fdsmc.analysis.ablation import ablation_markdown
-    from ros_fdsmc.analysis.results_file import write_results
-    from ros_fdsmc.analysis.results_tables import all_entries, all_specs
-
-    bg = ctx.shared.pop("results_runs", None)
-    if bg is not None:  # started by results_start before the graph runs
-        ctx.log(f"results: collecting {len(bg.specs)} reference runs, 2 processes")
-        entries = bg.collect(workers=2, progress=eta(ctx, "results: run"))
-    else:
-        n = len({s.command() for _, s, _ in all_specs(ctx.demo)})
-        ctx.log(f"results: {n} reference runs of 20 s (headline table, ablation, controller "
-                f"comparison{' (reduced)' if ctx.demo else ''}), 2 processes")
-        entries = all_entries(workers=2, progress=eta(ctx, "results: run"), demo=ctx.demo)
-    ctx.shared["results"] = entries
-    write_results(ctx.out / "results.json", entries,
-                  "ros-fdsmc reproduce" + (" --demo" if ctx.demo else ""))
-    table = ablation_markdown(entries)
-    (ctx.out / "ablation.md").write_text(table)
-    ctx.summary["results_file"] = {"path": "results.json", "entries": len(entries)}
-    ctx.sections.insert(0, ("From the paper's law to `fdsmc`, one change at a time", table + (
-        "\nStep 1 is the paper's law as we read it (docs/controller.md); the `fdsmc` rows "
-        "are a redesign, not the paper's controller. Every number here and in README's "
-        "results tables is in `results.json` with the command that prints it.")))
 
 
 def controller_comparison(ctx: ReportContext) -> None:

@@ -14,22 +14,29 @@ from typing import TYPE_CHECKING
 if TYPE_CHECKING:
     from ros_fdsmc.analysis.report import ReportContext
 
-#: Wall time (s) of each section of a quiet ``--demo`` run on 2 cores (digital loop; the
-#: continuous loop's section measured with ``--loop continuous``), scaled by the full run's
-#: longer settings: what the ETA lines assume before the run has measured its own pace.
-TYPICAL_DEMO_S = {"chaos_one_robot": 8.0, "chaos_bifurcation": 12.0, "chaos_benettin": 10.0,
+#: Wall time (s) of each section of a quiet ``--demo`` run on 2 cores (the stage walls of a
+#: loaded run, ``metrics.json`` ``stage_wall_s``, scaled to the quiet ≈ 100 s total; the
+#: continuous loop's section with ``--loop continuous``): what the ETA lines assume before the
+#: run has measured its own pace.
+TYPICAL_DEMO_S = {"chaos_one_robot": 2.0, "chaos_bifurcation": 15.0, "chaos_benettin": 22.0,
                   "chaos_continuous": 40.0, "results_start": 0.0,
-                  "results_and_ablation": 30.0, "master_slave": 25.0,
-                  "controller_comparison": 6.0, "delay_robustness": 6.0, "adaptive_fdsmc": 8.0,
-                  "robustness_atlas": 10.0, "chaos_summary": 0.0}
-#: How much longer each section runs without ``--demo`` (rough, for the ETA only).
+                  "results_and_ablation": 0.5, "master_slave": 28.0,
+                  "controller_comparison": 5.0, "delay_robustness": 6.5, "adaptive_fdsmc": 12.5,
+                  "robustness_atlas": 9.0, "chaos_summary": 0.0}
+#: How much longer each section runs without ``--demo`` (rough, for the ETA only) ...
 FULL_FACTOR = 8.0
+#: ... except these, measured apart (s): the 74 results runs (partly behind the graph runs),
+#: the one-robot runs with their 2100 s Poincaré runs.
+TYPICAL_FULL_S = {"results_and_ablation": 60.0, "chaos_one_robot": 90.0,
+                  "controller_comparison": 0.5}
 
 
 def _typical(ctx: ReportContext, section: Callable) -> float:
     name = section.__name__
     if name == "chaos_continuous" and ctx.shared.get("loop") != "continuous":
         return 0.0
+    if not ctx.demo and name in TYPICAL_FULL_S:
+        return TYPICAL_FULL_S[name]
     return TYPICAL_DEMO_S.get(name, 5.0) * (1.0 if ctx.demo else FULL_FACTOR)
 
 

@@ -123,13 +123,13 @@ def test_reproduce_results_stage_writes_the_committed_numbers(tmp_path, monkeypa
     entries equal the committed ones exactly (same runs, deterministic)."""
     from ros_fdsmc.analysis import results_tables
     from ros_fdsmc.analysis.report import ReportContext
-    from ros_fdsmc.cli import reproduce
+    from ros_fdsmc.cli import reproduce_results as reproduce
 
     keys = ("ablation/1-paper-literal/sync-nominal/at-actuator",
             "headline/fdsmc/sync-uncertain")
     subset = [t for t in results_tables.all_specs() if t[0] in keys]
     monkeypatch.setattr(results_tables, "all_specs", lambda demo=False: subset)
-    ctx = ReportContext(out=tmp_path, demo=True, log=lambda line: None)
+    ctx = ReportContext(out=tmp_path, demo=False, log=lambda line: None)
     ctx.sections.append(("earlier section", "text"))
     reproduce.results_and_ablation(ctx)
     written = load_results(tmp_path / "results.json")
@@ -138,3 +138,28 @@ def test_reproduce_results_stage_writes_the_committed_numbers(tmp_path, monkeypa
         assert written[k] == ENTRIES[k], k
     assert ctx.sections[0][0].startswith("From the paper's law to `fdsmc`")
     assert "0.306 / 2.96" in (tmp_path / "ablation.md").read_text()
+
+
+def test_demo_shows_the_committed_ablation_and_checks_it(tmp_path):
+    """``--demo`` runs no results run: it shows the committed file's ablation (said so) and
+    compares the file's fdsmc RMSEs with the demo's own graph runs (here: the file's own
+    values for nominal, a perturbed one for Eq. 26, which must be reported DIFFERENT)."""
+    import copy
+
+    from ros_fdsmc.analysis.report import ReportContext
+    from ros_fdsmc.cli import reproduce_results
+
+    lines: list[str] = []
+    ctx = ReportContext(out=tmp_path, demo=True, log=lines.append)
+    ctx.summary["sync-nominal"] = {"rmse": ENTRIES["headline/fdsmc/sync-nominal"]["metrics"]
+                                   ["rmse"]}
+    off = copy.deepcopy(ENTRIES["headline/fdsmc/sync-uncertain"]["metrics"]["rmse"])
+    off["5-20"]["link2"] *= 1 + 1e-12
+    ctx.summary["sync-uncertain"] = {"rmse": off}
+    reproduce_results.results_start(ctx)
+    assert "results_runs" not in ctx.shared
+    reproduce_results.results_and_ablation(ctx)
+    title, text = ctx.sections[0]
+    assert "from docs/results.json" in title and "0.306 / 2.96" in text
+    assert "sync-nominal: equal; sync-uncertain: DIFFERENT" in text
+    assert not (tmp_path / "results.json").exists()
