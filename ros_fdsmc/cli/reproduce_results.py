@@ -99,7 +99,7 @@ def _demo_from_committed(ctx: ReportContext) -> None:
             f"RMSEs against this run's graph runs: {verdict}")
     ctx.sections.insert(0, (
         "From the paper's law to `fdsmc`, one change at a time (from docs/results.json)",
-        f"`--demo` does not re-run these {len(entries)} runs: the table is the committed "
+        f"`--demo` does not re-run these {len(entries)} entries: the table is the committed "
         "`docs/results.json` (`ros-fdsmc reproduce` without `--demo` regenerates it). This "
         f"run's node-graph fdsmc RMSEs against the file: {verdict}.\n\n"
         + ablation_markdown(entries) + NOTE))
