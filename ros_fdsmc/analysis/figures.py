@@ -10,6 +10,7 @@ headless processes and worker threads.
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 from typing import Any
@@ -271,6 +272,11 @@ def sliding_surfaces(t: object, S: object, path: str | Path, *, unit: str = "rad
             a1.plot(tt[late], Y[late, j], label=f"S{j + 1}")
         if scale > 0.0:
             a0.set_yscale("symlog", linthresh=scale, linscale=3.0)
+            top = float(np.max(np.abs(Y[np.isfinite(Y)])))
+            k0, k1 = math.ceil(math.log10(scale)), math.floor(math.log10(max(top, scale)))
+            step = max(1, math.ceil((k1 - k0 + 1) / 3))  # at most ~3 decades labelled a side
+            pos = [10.0 ** k for k in range(k1, k0 - 1, -step)]
+            a0.set_yticks(sorted([-v for v in pos] + [0.0] + pos))
         a0.set_ylabel(f"S ({unit}, symlog)")
         a0.set_title(title)
         a0.legend(loc="upper right")
