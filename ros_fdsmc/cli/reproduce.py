@@ -43,7 +43,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="results/reproduce", metavar="DIR",
                    help="output directory (default %(default)s)")
     p.add_argument("--demo", action="store_true",
-                   help="shorter runs (what `make demo` does: a few minutes)")
+                   help="shorter runs (what `make demo` does: about 100 s on a quiet 2-core "
+                        "machine, 5-6 min under heavy load; the ablation and results.json "
+                        "are shown from docs/results.json, not re-run)")
     p.add_argument("--no-graph", action="store_true",
                    help="use the reference simulation instead of the node graph for the "
                         "master-slave runs")
