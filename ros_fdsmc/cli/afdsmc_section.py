@@ -1,4 +1,4 @@
-"""The adaptive FDSMC's part of ``ros-fdsmc reproduce`` (issue 14's target table and figure)."""
+"""The adaptive FDSMC's part of ``ros-fdsmc reproduce`` (its target table and figure)."""
 
 from __future__ import annotations
 
@@ -6,7 +6,7 @@ import json
 from collections.abc import Callable
 from pathlib import Path
 
-#: (case name, required link-2 RMSE [5, 20] s (rad), goal) of issue 14.
+#: (case name, required link-2 RMSE [5, 20] s (rad), goal) the adaptive FDSMC was built to.
 TARGETS = {"nominal": (2e-5, 1e-5), "eq26": (1e-4, 3e-5), "eq26, assumed 13 ms": (1e-3, 1e-4),
            "eq26, assumed 17 ms": (1e-3, 1e-4), "eq26, noise": (1e-3, 3e-4),
            "box, 95th percentile": (3e-4, 1e-4)}
@@ -63,7 +63,9 @@ def afdsmc_section(out: Path, demo: bool, log: Callable[[str], None]) -> dict:
     res = simulate(scenario_for("eq26", duration=T))
     i = list(res.diagnostic_labels).index(PI_LABELS[0])
     base_parameters(res.t, res.diagnostics[:, i:i + 5],
-                    _coeffs(res.scenario["slave"]["params"]), d / "base_parameters.png")
+                    _coeffs(res.scenario["slave"]["params"]), d / "base_parameters.png",
+                    title=f"identified base parameters, Eq. 26 slave, afdsmc through-relay, "
+                          f"slave L = 15 ms, {T:g} s")
     summary = {k: {f: r.get(f) for f in ("rmse_link2", "tv_per_s", "diverged",
                                          "param_error_5s")} for k, r in done.items()}
     summary["box"] = {k: box[k] for k in ("p95", "median", "max", "n_diverged")}
@@ -73,7 +75,7 @@ def afdsmc_section(out: Path, demo: bool, log: Callable[[str], None]) -> dict:
                                               "simulation)"},
             "figures": [("adaptive FDSMC, Eq. 26 slave: identified base parameters vs true",
                          "afdsmc/base_parameters.png")],
-            "sections": [(f"Adaptive FDSMC (issue 14; reference simulation, {T:g} s)", table +
+            "sections": [(f"Adaptive FDSMC (reference simulation, {T:g} s)", table +
                           "\nEstimator, predictor and what limits each case: "
                           "docs/controller.md, \"Adaptive FDSMC\".")]}
 

@@ -26,6 +26,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from ros_fdsmc.cli.reproduce_progress import eta, run_sections
+from ros_fdsmc.cli.reproduce_results import results_and_ablation, results_start
+
 if TYPE_CHECKING:
     from ros_fdsmc.analysis.report import ReportContext
 
@@ -40,7 +43,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", default="results/reproduce", metavar="DIR",
                    help="output directory (default %(default)s)")
     p.add_argument("--demo", action="store_true",
-                   help="shorter runs (what `make demo` does: a few minutes)")
+                   help="shorter runs (what `make demo` does: about 100 s on a quiet 2-core "
+                        "machine, 5-6 min under heavy load; the ablation and results.json "
+                        "are shown from docs/results.json, not re-run)")
     p.add_argument("--no-graph", action="store_true",
                    help="use the reference simulation instead of the node graph for the "
                         "master-slave runs")
@@ -65,8 +70,7 @@ def run(args: argparse.Namespace) -> int:
     ctx = ReportContext(out=out, demo=args.demo, log=log, use_graph=not args.no_graph,
                         summary={"demo": args.demo})
     ctx.shared["loop"] = getattr(args, "loop", "digital")
-    for section in SECTIONS:
-        section(ctx)
+    run_sections(ctx, SECTIONS)
     summary = ctx.summary
     summary["wall_s"] = time.perf_counter() - t_start
     (out / "metrics.json").write_text(json.dumps(summary, indent=2, default=str))
@@ -85,24 +89,70 @@ def run(args: argparse.Namespace) -> int:
 
 
 # -- sections: each adds to the shared ReportContext ------------------------------------------
-def chaos_one_robot(ctx: ReportContext) -> None:
-    """1a. One robot under delayed PD at L = 15 ms and 5 ms, analysed (Figs. 2, 3b, 4)."""
+def _chaos_one(job: tuple[float, float, str, bool]) -> dict:
+    """Pool task: one robot at ``L`` for ``T`` s, analysed into ``out/chaos-L<ms>ms``; in the
+    full run also the long Poincaré section. Returns its summary."""
     from ros_fdsmc.analysis.run_analysis import analyze_result
     from ros_fdsmc.sim import build_scenario, simulate
 
+    L, T, out, long_section = job
+    d = Path(out) / f"chaos-L{round(L * 1000)}ms"
+    m = analyze_result(simulate(build_scenario("chaos", duration=T, L=L)), d,
+                       source="reference simulation")
+    summary = {"lyapunov_data_master_theta2": m["lyapunov_data_master_theta2"]}
+    if long_section:  # Fig. 4b from a run long enough for >= 500 crossings
+        summary["poincare"] = _long_poincare(L, d / "master_poincare.png")
+    return summary
+
+
+def chaos_one_robot(ctx: ReportContext) -> None:
+    """1a. One robot under delayed PD at L = 15 ms and 5 ms, analysed (Figs. 2, 3b, 4); the
+    two run side by side in two processes."""
+    from concurrent.futures import ProcessPoolExecutor
+
     chaos_T = 60.0 if ctx.demo else 100.0
-    for L in (0.015, 0.005):
-        tag = f"chaos-L{round(L * 1000)}ms"
-        res = simulate(build_scenario("chaos", duration=chaos_T, L=L))
-        m = analyze_result(res, ctx.out / tag, source="reference simulation")
-        ctx.summary[tag] = {k: m[k] for k in ("lyapunov_data_master_theta2",)}
-        ctx.log(f"{tag}: {chaos_T:g} s simulated and analysed")
+    jobs = [(L, chaos_T, str(ctx.out), not ctx.demo) for L in (0.015, 0.005)]
+    with ProcessPoolExecutor(max_workers=2) as ex:
+        for (L, *_), summary in zip(jobs, ex.map(_chaos_one, jobs), strict=True):
+            tag = f"chaos-L{round(L * 1000)}ms"
+            ctx.summary[tag] = summary
+            extra = (f"; Poincaré section from {POINCARE_T:g} s, "
+                     f"{summary['poincare']['crossings']} crossings" if "poincare" in summary
+                     else "")
+            ctx.log(f"{tag}: {chaos_T:g} s simulated and analysed{extra}")
     ctx.figures += [(f"one robot, L = 15 ms: {c}", f"chaos-L15ms/{f}") for c, f in (
         ("end-effector path (Fig. 2a)", "master_workspace.png"),
         ("time series of link 2 (Fig. 2b)", "master_theta2.png"),
         ("reconstructed attractor, 5 s delay (Fig. 3b)", "master_reconstructed.png"),
         ("joint-space attractor (Fig. 4a)", "master_joint_attractor.png"),
-        ("Poincaré map θ1 = 0.5 rad (Fig. 4b)", "master_poincare.png"))]
+        ("Poincaré map θ1 = 0.5 rad, upward, transient dropped (Fig. 4b" + (
+            "; demo: the 60 s run, the full run draws >= 500 crossings from 2100 s)"
+            if ctx.demo else f"; {POINCARE_T:g} s run)"), "master_poincare.png"))]
+
+
+#: Length (s) of the full run's Poincaré runs: θ1 = 0.5 rad is crossed upward once per 4 s
+#: reference period, so 2100 s give >= 500 crossings after the 20 s transient.
+POINCARE_T, POINCARE_FROM = 2100.0, 20.0
+
+
+def _long_poincare(L: float, path: Path) -> dict:
+    """Redraw one robot's Poincaré section θ1 = 0.5 rad from a :data:`POINCARE_T` run (the
+    first :data:`POINCARE_FROM` s dropped); return its size and span."""
+    from ros_fdsmc.analysis import figures as fig
+    from ros_fdsmc.sim import build_scenario, simulate
+
+    res = simulate(build_scenario("chaos", duration=POINCARE_T, L=L))
+    keep = res.t >= POINCARE_FROM
+    r = res.master
+    fig.poincare_map(res.t[keep], r.theta[keep, 0], r.theta[keep, 1], r.dtheta[keep, 1], path,
+                     title=f"one robot under delayed PD, L = {L * 1e3:g} ms, digital loop")
+    import numpy as np
+
+    from ros_fdsmc.analysis.poincare import poincare_section
+
+    sec = poincare_section(res.t[keep], np.c_[r.theta[keep, 0]], coord=0, level=0.5,
+                           method="cubic")
+    return {"duration": POINCARE_T, "from_s": POINCARE_FROM, "crossings": len(sec)}
 
 
 def chaos_bifurcation(ctx: ReportContext) -> None:
@@ -122,7 +172,7 @@ def chaos_bifurcation(ctx: ReportContext) -> None:
     tb = time.perf_counter()
     bif = bifurcation_diagram(L_values, duration=bif_T, transient=bif_T / 2,
                               control_period=h_bif,
-                              progress=lambda k, n: None)
+                              progress=eta(ctx, "bifurcation: control periods"))
     fig.bifurcation(bif.L_of_maxima, bif.maxima, ctx.out / "bifurcation.png")
     ctx.figures.insert(2, ("bifurcation diagram w.r.t. L (Fig. 3a)", "bifurcation.png"))
     n_dist = [bif.n_distinct(i) for i in range(len(bif.L))]
@@ -135,6 +185,14 @@ def chaos_bifurcation(ctx: ReportContext) -> None:
             f"{time.perf_counter() - tb:.0f} s; irregular from L = {fmt(onset)} s")
 
 
+def lyapunov_label(r) -> str:
+    """Estimator and run length of a :func:`max_lyapunov_delay` result
+    (:func:`~ros_fdsmc.analysis.report.estimator_label` of its ``to_dict()``)."""
+    from ros_fdsmc.analysis.report import estimator_label
+
+    return estimator_label(r.to_dict())
+
+
 def chaos_benettin(ctx: ReportContext) -> None:
     """1c. The maximum Lyapunov exponent by Benettin on the delay system (the paper's 0.041)."""
     from ros_fdsmc.analysis import figures as fig
@@ -145,17 +203,23 @@ def chaos_benettin(ctx: ReportContext) -> None:
         r = max_lyapunov_delay(L, duration=60.0 if ctx.demo else 200.0,
                                seeds=2 if ctx.demo else 4)
         lyap[L] = r
-        ctx.log(f"Benettin at L = {L * 1000:g} ms: {r.exponent:.3f} ± {r.stderr:.3f} 1/s")
+        ctx.log(f"Lyapunov exponent at L = {L * 1000:g} ms: {r.exponent:.3f} ± "
+                f"{r.stderr:.3f} 1/s ({lyapunov_label(r)})")
     r15 = lyap[0.015]
     ctx.summary["lyapunov_benettin"] = {f"L{round(L * 1000)}ms": lyap[L].to_dict()
                                         for L in lyap}
     ctx.ours["lyapunov_chaotic"] = (
-        f"{r15.exponent:.3f} ± {r15.stderr:.3f} 1/s (Benettin, L = 15 ms) = "
-        f"{r15.per_sample:.3f} per {r15.sample_interval:g} s sample; "
-        f"L = 5 ms: {lyap[0.005].exponent:.3f} 1/s")
+        f"{r15.exponent:.3f} ± {r15.stderr:.3f} 1/s (L = 15 ms, digital loop; "
+        f"{lyapunov_label(r15)}); the per-sample value at Δt = {r15.sample_interval:g} s is "
+        f"λ·{r15.sample_interval:g} = {r15.per_sample:.3f}; L = 5 ms: "
+        f"{lyap[0.005].exponent:.3f} 1/s")
     fig.benettin_running(r15.benettin.time, r15.benettin.running,
-                         ctx.out / "benettin_L15ms.png")
-    ctx.figures.append(("Benettin running estimate, L = 15 ms", "benettin_L15ms.png"))
+                         ctx.out / "benettin_L15ms.png",
+                         title=f"largest Lyapunov exponent, running estimate: one robot, "
+                               f"L = 15 ms, digital loop\n{lyapunov_label(r15)}")
+    ctx.figures.append((f"running estimate of the largest Lyapunov exponent, one robot, "
+                        f"L = 15 ms, digital loop ({lyapunov_label(r15)}; the paper's 0.041, "
+                        "Sec. 4.1)", "benettin_L15ms.png"))
     ctx.shared["lyapunov"] = lyap
 
 
@@ -193,15 +257,23 @@ def master_slave(ctx: ReportContext) -> None:
 def controller_comparison(ctx: ReportContext) -> None:
     """3. The controller comparison table (reference simulation; docs/controller.md)."""
     from ros_fdsmc.analysis.compare import VARIANTS, controller_table, table_markdown
+    from ros_fdsmc.analysis.results_tables import comparison_rows
 
+    rows = comparison_rows(ctx.shared.get("results", {}))
+    if rows:  # the results stage ran every row (the demo: its reduced rows) with its command
+        table = table_markdown(rows)
+        (ctx.out / "controllers.md").write_text(table)
+        (ctx.out / "controllers.json").write_text(json.dumps(rows, indent=1, default=str))
+        ctx.sections.append(("Controller comparison (reference simulation, 20 s)", table +
+                             "\nWhat the rows mean and how the project's gains were chosen: "
+                             "docs/controller.md; each row's command: results.json."))
+        return
     variants = VARIANTS if not ctx.demo else tuple(v for v in VARIANTS
                                                    if v[1] in ("pd", "paper", "fdsmc", "smc")
                                                    and not v[2])
     rows = controller_table(20.0, variants=variants,
                             placements=None if not ctx.demo else ("through-relay",),
-                            progress=lambda i, n, r: ctx.log(
-                                f"controller table {i}/{n}: {r['label']}, {r['scenario']}, "
-                                f"{r['placement']}"))
+                            progress=eta(ctx, "controller table: run"))
     table = table_markdown(rows)
     (ctx.out / "controllers.md").write_text(table)
     (ctx.out / "controllers.json").write_text(json.dumps(rows, indent=1, default=str))
@@ -221,12 +293,13 @@ def chaos_summary(ctx: ReportContext) -> None:
         f"Bifurcation diagram: {len(L_values)} values of L from {L_values[0] * 1e3:g} to "
         f"{L_values[-1] * 1e3:g} ms, {bif_T:g} s each (maxima of θ2 after {bif_T / 2:g} s); "
         f"the motion is irregular from L ≈ {fmt(onset)} s on (more than 4 distinct maxima). "
-        f"Benettin: {r15.exponent:.3f} ± {r15.stderr:.3f} 1/s at 15 ms, "
-        f"{lyap[0.005].exponent:.3f} ± {lyap[0.005].stderr:.3f} 1/s at 5 ms.")))
+        f"Largest Lyapunov exponent, digital loop: {r15.exponent:.3f} ± {r15.stderr:.3f} 1/s "
+        f"at 15 ms ({lyapunov_label(r15)}), {lyap[0.005].exponent:.3f} ± "
+        f"{lyap[0.005].stderr:.3f} 1/s at 5 ms ({lyapunov_label(lyap[0.005])}).")))
 
 
 def delay_robustness(ctx: ReportContext) -> None:
-    """Uncertain delay: jitter and loss on the slave's relay, per controller (issue #12)."""
+    """Uncertain delay: jitter and loss on the slave's relay, per controller."""
     from ros_fdsmc.analysis.robustness_report import robustness_section
 
     ctx.sections.append(robustness_section(ctx))
@@ -241,14 +314,14 @@ def _add_part(ctx: ReportContext, key: str, part: dict) -> None:
 
 
 def adaptive_fdsmc(ctx: ReportContext) -> None:
-    """The adaptive FDSMC's cases and its parameter estimates (issue #14)."""
+    """The adaptive FDSMC's cases and its parameter estimates."""
     from ros_fdsmc.cli.afdsmc_section import afdsmc_section
 
     _add_part(ctx, "afdsmc", afdsmc_section(ctx.out, ctx.demo, ctx.log))
 
 
 def chaos_continuous(ctx: ReportContext) -> None:
-    """With ``--loop continuous``: the paper's DDE beside the digital loop (issue #18)."""
+    """With ``--loop continuous``: the paper's DDE beside the digital loop."""
     if ctx.shared.get("loop") != "continuous":
         return
     from ros_fdsmc.cli.reproduce_chaos import chaos_continuous_section
@@ -257,7 +330,7 @@ def chaos_continuous(ctx: ReportContext) -> None:
 
 
 def robustness_atlas(ctx: ReportContext) -> None:
-    """Maps of uncertain slaves and delays, batched (issue #13)."""
+    """Maps of uncertain slaves and delays, batched."""
     from ros_fdsmc.atlas.report import atlas_section
 
     _add_part(ctx, "atlas", atlas_section(ctx.out, ctx.demo, ctx.log))
@@ -270,7 +343,9 @@ SECTIONS: list[Callable[[ReportContext], None]] = [
     chaos_bifurcation,
     chaos_benettin,
     chaos_continuous,
+    results_start,
     master_slave,
+    results_and_ablation,
     controller_comparison,
     delay_robustness,
     adaptive_fdsmc,
