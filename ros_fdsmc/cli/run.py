@@ -162,6 +162,9 @@ def run(args: argparse.Namespace) -> int:
     print(f"{what}: {sc.duration:g} s simulated in {graph.step_wall_s:.2f} s of "
           f"stepping (real-time factor {graph.rtf:.2f}), {graph.messages} messages, "
           f"{rejected} rejected, ROS domain {graph.domain_id}")
+    if graph.rejections:
+        from ros_fdsmc.nodes.rejections import summary_lines
+        print("rejected messages, per node:", *summary_lines(graph.rejections), sep="\n")
     if graph.bag is not None:
         print(f"recorded {sum(graph.bag_counts.values())} messages on "
               f"{len(graph.bag_counts)} topics (all published) into {graph.bag}")

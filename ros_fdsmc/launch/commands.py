@@ -14,12 +14,16 @@ from ros_fdsmc.launch.options import DISCOVERY_RANGES, GraphOptions, Part
 from ros_fdsmc.nodes.dds_profile import dds_defaults
 from ros_fdsmc.nodes.lockstep import period_ns
 from ros_fdsmc.nodes.topology import (
+    APPLIED_COLUMNS,
+    DIAGNOSTICS,
     PROTOCOL_VERSION,
     RECORDER,
     RECORDER_ACK,
+    TORQUE_COLUMNS,
     NodeSpec,
     event_topics,
     published_topics,
+    tau_applied,
 )
 from ros_fdsmc.sim.scenario import Scenario
 
@@ -135,6 +139,8 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
         # samples) is dropped and counted
         "strict_stamps": [f"{n}=acked" if n == "/clock" else f"{n}={h_ns}"
                           for n, _ in topics],
+        # and only what the graph's consumers accept (shape, finite values, whole indices)
+        "validate": [_validator(n, t, sc, h_ns) for n, t in topics if n != "/clock"],
         "durability": "transient_local", "queue_depth": 0,
         "ack_topic": RECORDER_ACK,
         "ack_topics": [n for n, _ in topics if n != "/clock"],
@@ -142,6 +148,20 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
         "run_config": json.dumps(run_config(opts, sc), sort_keys=True, default=str),
         "status_path": status_path,
     }
+
+
+def _validator(name: str, msgtype: str, sc: Scenario, h_ns: int) -> str:
+    """The recorder's ``validate`` entry of a graph stream (its consumers' reader)."""
+    if msgtype.endswith("JointState"):
+        return f"{name}=joint_state:{h_ns}"
+    if name == tau_applied("slave"):
+        cols = APPLIED_COLUMNS
+    elif name == DIAGNOSTICS:
+        from ros_fdsmc.sim.controllers import make_controller
+        cols = ("k", *make_controller(sc).diagnostic_labels)
+    else:
+        cols = TORQUE_COLUMNS
+    return f"{name}=array:{','.join(cols)}:{h_ns}"
 
 
 def recorder_params_file(params: dict, workdir: Path) -> Path:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -31,6 +32,9 @@ class GraphRun:
         The domain the run used.
     rejected : dict
         Rejected messages per node.
+    rejections : dict
+        Per node (the recorder included), its rejections per topic and reason and the
+        topic's publishers (:meth:`ros_fdsmc.nodes.rejections.RejectionLog.as_dict`).
     bag : Path or None
         The bag the run was recorded into.
     bag_counts : dict
@@ -46,6 +50,7 @@ class GraphRun:
     messages: int
     domain_id: int
     rejected: dict[str, int] = field(default_factory=dict)
+    rejections: dict[str, dict] = field(default_factory=dict)
     bag: Path | None = None
     bag_counts: dict[str, int] = field(default_factory=dict)
     records: dict[str, dict[str, np.ndarray]] = field(default_factory=dict)
@@ -82,6 +87,8 @@ def collect(sc: Scenario, workdir: Path, names: list[str], domain_id: int) -> Gr
     records = read_records(workdir, names)
     messages = sum(int(r["n_published"]) for r in records.values())
     rejected = {name: int(r["rejected"]) for name, r in records.items()}
+    rejections = {name: json.loads(str(r["rejections"])) for name, r in records.items()
+                  if "rejections" in r}
     if "clock" in records:
         clock = records["clock"]
         wall = float(clock["wall_last"]) - float(clock["wall_first"])
@@ -95,4 +102,5 @@ def collect(sc: Scenario, workdir: Path, names: list[str], domain_id: int) -> Gr
     whole = all(spec.name in records for spec in nodes_for(sc))
     return GraphRun(result=assemble(sc, records) if whole else None, step_wall_s=wall,
                     messages=messages, domain_id=domain_id, rejected=rejected,
+                    rejections={n: r for n, r in rejections.items() if r},
                     records=records, part=tuple(names), duration=float(sc.duration))

@@ -44,6 +44,7 @@ from ros_fdsmc.launch.options import GraphOptions, Part, plan_part
 from ros_fdsmc.launch.recording import finish_recording
 from ros_fdsmc.launch.records import GraphRun, collect
 from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
+from ros_fdsmc.nodes.status import read_status
 from ros_fdsmc.nodes.topology import RECORDER, nodes_for
 
 #: Status files a previous run in the same ``log_dir`` may have left.
@@ -132,6 +133,9 @@ def run_description(desc: LaunchDescription, opts: GraphOptions,
         if part.recorder:
             run.bag = Path(opts.bag)
             run.bag_counts = finish_recording(procs, sc, workdir, opts.stall_timeout, part)
+            status = read_status(workdir / "recorder_status.json", {})
+            if isinstance(status, dict) and status.get("rejections"):
+                run.rejections[RECORDER] = status["rejections"]
         ok = True
         return run
     finally:

@@ -20,14 +20,14 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.lockstep import ClockMerger, NextIndex, validate_stride
+from ros_fdsmc.nodes.lockstep import ClockMerger, NextIndex, OutOfSequence, validate_stride
 from ros_fdsmc.nodes.messages import (
     RawJointStateReader,
     RejectedMessage,
     raw_clock,
     raw_clock_ns,
 )
-from ros_fdsmc.nodes.qos import latest_qos, stream_qos
+from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.spin import run_node
 from ros_fdsmc.nodes.status import write_status
 from ros_fdsmc.nodes.topology import CLOCK, DEFAULT_CLOCK_STRIDE
@@ -62,13 +62,11 @@ class ClockNode(GraphNode):
         acks = list(self._param("ack_topics") or [])
         self.merger = ClockMerger(self.n, self.stride, robots + acks)
         self.expect = {r: NextIndex() for r in robots}
-        q = stream_qos(self.depth)
         for r in robots:
-            self.create_subscription(JointState, f"{r}/joint_states",
-                                     lambda msg, r=r: self.on_state(r, msg), q, raw=True)
+            self.subscribe(JointState, f"{r}/joint_states",
+                           lambda msg, r=r: self.on_state(r, msg))
         for topic in acks:
-            self.create_subscription(Clock, topic, lambda msg, t=topic: self.on_ack(t, msg),
-                                     latest_qos(self.depth), raw=True)
+            self.subscribe(Clock, topic, lambda msg, t=topic: self.on_ack(t, msg))
         # every published /clock must reach the recorder: the stream is deterministic (all
         # multiples of the stride, and the last sample), at most window/stride + 1 in flight
         self.pub = self.publisher(Clock, CLOCK, stream_qos(self.depth))
@@ -93,7 +91,7 @@ class ClockNode(GraphNode):
         try:
             k = raw_clock_ns(msg) // self.h_ns
             if k < self.merger.last[topic]:
-                raise RejectedMessage(f"acknowledgement of sample {k} after "
+                raise OutOfSequence(f"acknowledgement of sample {k} after "
                                       f"{self.merger.last[topic]}")
         except RejectedMessage as exc:
             self.reject(topic, exc)

@@ -61,8 +61,8 @@ class SlaveControllerNode(GraphNode):
         self.pub = self.publisher(Float64MultiArray, "slave/tau_cmd", q)
         self.diag_pub = (self.publisher(Float64MultiArray, "~/diagnostics", q)
                          if self.labels else None)
-        self.create_subscription(JointState, "master/joint_states", self.on_master, q, raw=True)
-        self.create_subscription(JointState, "slave/joint_states", self.on_slave, q, raw=True)
+        self.subscribe(JointState, "master/joint_states", self.on_master)
+        self.subscribe(JointState, "slave/joint_states", self.on_slave)
         self.tuning = LiveTuning(self, self.ctrl)  # last: after every parameter is declared
 
     def on_master(self, msg: bytes) -> None:

@@ -10,8 +10,10 @@ override that disagrees with the parameter files (``-p name:=value``) is refused
 
 from __future__ import annotations
 
+import json
 import math
 import os
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -25,9 +27,10 @@ from std_msgs.msg import UInt64
 
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
-from ros_fdsmc.nodes.lockstep import history_depth
+from ros_fdsmc.nodes.lockstep import OutOfSequence, history_depth
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
-from ros_fdsmc.nodes.qos import latest_qos
+from ros_fdsmc.nodes.qos import input_qos, latest_qos
+from ros_fdsmc.nodes.rejections import MALFORMED, OUT_OF_SEQUENCE, RejectionLog
 from ros_fdsmc.nodes.topology import DEFAULT_WINDOW
 from ros_fdsmc.sim.controllers import controller_config
 from ros_fdsmc.sim.scenario import Scenario, build_scenario, slave_delay_steps
@@ -63,7 +66,7 @@ class GraphNode(Node):
        with the values it derives from the scenario, and raises
        :class:`~ros_fdsmc.errors.ParameterError` for anything it cannot run.
     2. It creates its outputs with :meth:`publisher` (so :meth:`finalize` waits until they
-       are acknowledged) and its inputs with ``create_subscription(..., raw=True)``; every
+       are acknowledged) and its inputs with :meth:`subscribe` (raw, KEEP_ALL); every
        lockstep rule (next expected index, advance gate, clock merging) is an object of
        :mod:`ros_fdsmc.nodes.lockstep`, the node only connects topics to it.
     3. It publishes only through :meth:`publish` (``self.publish(pub, data)``), which counts
@@ -86,6 +89,9 @@ class GraphNode(Node):
     def __init__(self, name: str, **kwargs: Any) -> None:
         super().__init__(name, **kwargs)
         self.rejected: dict[str, int] = {}
+        #: Rejections per resolved topic and reason, with the topic's publishers then.
+        self.rejections = RejectionLog(self._publisher_names)
+        self._input_names: dict[str, str] = {}
         self.n_published = 0
         #: CPU seconds (all threads of the process) spent spinning; set by ``spin.run_node``.
         self.cpu_spin_s = float("nan")
@@ -167,6 +173,18 @@ class GraphNode(Node):
         self._own_pubs.append(pub)
         return pub
 
+    def subscribe(self, msg_type, topic: str, callback: Callable[[bytes], None]):
+        """Subscribe to an input ``topic`` (raw bytes, :func:`~ros_fdsmc.nodes.qos.input_qos`:
+        KEEP_ALL, so that no burst evicts the expected samples); :meth:`reject` names it by
+        its resolved name."""
+        sub = self.create_subscription(msg_type, topic, callback, input_qos(), raw=True)
+        self._input_names[topic] = sub.topic_name
+        return sub
+
+    def _publisher_names(self, topic: str) -> list[str]:
+        return [f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+                for i in self.get_publishers_info_by_topic(topic)]
+
     def publish(self, pub, data) -> None:
         """Publish ``data`` (a message or its serialised bytes) on ``pub`` and count it."""
         pub.publish(data)
@@ -175,6 +193,8 @@ class GraphNode(Node):
     def reject(self, topic: str, exc: RejectedMessage) -> None:
         """Count and log (rate-limited) a rejected message; publish the running total."""
         self.rejected[topic] = self.rejected.get(topic, 0) + 1
+        self.rejections.add(self._input_names.get(topic, topic),
+                            OUT_OF_SEQUENCE if isinstance(exc, OutOfSequence) else MALFORMED)
         total = sum(self.rejected.values())
         self.get_logger().warning(f"rejected a message on {topic}: {exc} ({total} rejected so "
                                   "far; waiting for a valid one)", throttle_duration_sec=1.0)
@@ -203,6 +223,7 @@ class GraphNode(Node):
             rec = self.record()
             rec["n_published"] = np.asarray(self.n_published)
             rec["rejected"] = np.asarray(sum(self.rejected.values()))
+            rec["rejections"] = np.asarray(json.dumps(self.rejections.as_dict()))
             rec["cpu_spin_s"] = np.asarray(self.cpu_spin_s)
             tmp = f"{path}.part"  # whole or absent: the launcher takes its presence as done
             with open(tmp, "wb") as fh:

@@ -32,6 +32,11 @@ class RejectedMessage(Exception):  # noqa: N818 - a verdict, not an error
     """An incoming message is malformed (wrong length, non-finite, off-grid, out of order)."""
 
 
+class OutOfSequence(RejectedMessage):
+    """A well-formed message that is not the next one its stream expects (a repeat, a gap, a
+    sample from the future, an acknowledgement older than the newest)."""
+
+
 def period_ns(h: float) -> int:
     """The control period ``h`` (s) as integer nanoseconds; ``h`` must be a whole number of ns."""
     h_ns = round(h * 1e9)
@@ -66,7 +71,7 @@ class NextIndex:
             ``k`` is not the expected index; the expectation is unchanged.
         """
         if k != self.next:
-            raise RejectedMessage(f"{self.what} {k}, expected {self.next}")
+            raise OutOfSequence(f"{self.what} {k}, expected {self.next}")
         self.next = k + 1
 
 

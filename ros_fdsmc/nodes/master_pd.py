@@ -40,8 +40,7 @@ class MasterPDNode(GraphNode):
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.read_state = RawJointStateReader(self.h_ns)
         self.pub = self.publisher(Float64MultiArray, "master/tau_cmd", stream_qos(self.depth))
-        self.create_subscription(JointState, "master/joint_states", self.on_state,
-                                 stream_qos(self.depth), raw=True)
+        self.subscribe(JointState, "master/joint_states", self.on_state)
 
     def on_state(self, msg: bytes) -> None:
         """Command of the sample the (serialised) state belongs to."""

@@ -41,12 +41,9 @@ from std_msgs.msg import Float64MultiArray
 # re-exported: the protocol (rclpy-free) defines them
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.lockstep import RejectedMessage, period_ns  # noqa: F401
+from ros_fdsmc.nodes.topology import APPLIED_COLUMNS, TORQUE_COLUMNS  # noqa: F401
 
 JOINT_NAMES = ["joint1", "joint2"]
-TORQUE_COLUMNS = ("k", "tau1", "tau2")
-#: ``/slave/tau_applied`` (protocol 2): ``j_cmd`` = index of the command applied at sample ``k``
-#: (``-1``: none yet). Readers also accept the protocol-1 layout ``TORQUE_COLUMNS``.
-APPLIED_COLUMNS = ("k", "tau1", "tau2", "j_cmd")
 _NS = 1_000_000_000
 _isfinite = math.isfinite
 

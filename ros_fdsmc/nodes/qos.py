@@ -14,14 +14,29 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPo
 
 from ros_fdsmc.nodes.lockstep import history_depth
 
-__all__ = ["history_depth", "latest_qos", "qos_to_dict", "stream_qos",
+__all__ = ["history_depth", "input_qos", "latest_qos", "qos_to_dict", "stream_qos",
            "subscription_qos"]
-
 
 
 def stream_qos(depth: int) -> QoSProfile:
     """RELIABLE, KEEP_LAST(``depth``), TRANSIENT_LOCAL: joint states, torques, diagnostics."""
     return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=depth,
+                      reliability=ReliabilityPolicy.RELIABLE,
+                      durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def input_qos() -> QoSProfile:
+    """RELIABLE, KEEP_ALL, TRANSIENT_LOCAL: every input subscription of a graph node.
+
+    A reader's KEEP_LAST history is shared by all the writers of a topic, so a burst from a
+    foreign publisher would evict the expected samples before the node takes them (the run
+    would wait for them forever). A KEEP_ALL reader evicts nothing: every sample is taken,
+    the foreign ones are rejected and counted, and when the reader's resource limits are
+    reached Fast DDS refuses further samples, which a reliable writer sends again. It matches
+    every publisher :func:`stream_qos` and :func:`latest_qos` describe (history never decides
+    matching).
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_ALL, depth=1,
                       reliability=ReliabilityPolicy.RELIABLE,
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 

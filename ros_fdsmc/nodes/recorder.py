@@ -69,9 +69,15 @@ from ros_fdsmc.errors import FdsmcError, ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 from ros_fdsmc.nodes.dds_profile import dds_defaults
 from ros_fdsmc.nodes.lockstep import AckTracker
-from ros_fdsmc.nodes.messages import import_message
+from ros_fdsmc.nodes.messages import (
+    RawArrayReader,
+    RawJointStateReader,
+    RejectedMessage,
+    import_message,
+)
 from ros_fdsmc.nodes.qos import latest_qos, qos_to_dict, subscription_qos
 from ros_fdsmc.nodes.recorder_params import PROGRESS_TOPIC, RecorderParams
+from ros_fdsmc.nodes.rejections import MALFORMED, OUT_OF_SEQUENCE, RejectionLog
 from ros_fdsmc.nodes.spin import StopFlag, make_executor, spin_until_stopped
 from ros_fdsmc.nodes.status import write_status
 
@@ -133,8 +139,13 @@ class Recorder(Node):
         self._status_path = prm.status_path
         self._exclude = set(prm.exclude)
         self._strict = prm.strict()
+        self._validators = prm.validators()
         #: Messages dropped per topic by ``strict_stamps`` (garbage, stale, out of sequence).
         self.rejected: dict[str, int] = {}
+        #: The same per reason, with the topic's publishers at the time.
+        self.rejections = RejectionLog(lambda t: [
+            f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+            for i in self.get_publishers_info_by_topic(t)])
         self._policies = parse_stamp_policies(prm.stamp_policy)
         self._policies.update(stamp_functions or {})
         explicit = parse_topics(prm.topics)
@@ -213,17 +224,26 @@ class Recorder(Node):
         write: Callable[[int, bytes], None] | None = None  # the topic's writer_for
 
         step = self._strict.get(name)
+        check = _checker(*self._validators[name]) if name in self._validators else None
         rejected = self.rejected
+        log = self.rejections.add
         ack = self._ack
 
         def on_message(raw: bytes) -> None:
             nonlocal write
-            try:
-                stamp = stamp_fn(raw) if stamp_fn is not None else None
-            except (struct.error, IndexError):  # malformed CDR: no stamp in it
-                stamp = None
+            if check is not None:  # what the graph's consumers accept, or nothing
+                try:
+                    stamp = check(raw)
+                except RejectedMessage:
+                    stamp = None
+            else:
+                try:
+                    stamp = stamp_fn(raw) if stamp_fn is not None else None
+                except (struct.error, IndexError):  # malformed CDR: no stamp in it
+                    stamp = None
             if stamp is not None and not 0 <= stamp < 2**63 or not writer.is_open:
                 rejected[name] = rejected.get(name, 0) + 1  # no bag time / bag closed
+                log(name, MALFORMED)
                 return
             if step is not None:  # strict: only the stream's next stamp is data
                 t = newest[name]
@@ -239,6 +259,7 @@ class Recorder(Node):
                     bad = not t < stamp <= ack.acked
                 if bad:
                     rejected[name] = rejected.get(name, 0) + 1
+                    log(name, MALFORMED if stamp is None else OUT_OF_SEQUENCE)
                     return
             if stamp is None:
                 stamp = max(clock.now().nanoseconds, 0)
@@ -324,7 +345,8 @@ class Recorder(Node):
         """Write ``status_path`` (counts, newest stamps, acknowledged stamps, rejections)."""
         write_status(self._status_path, {"counts": self.counts, "newest_ns": self.newest,
                                          "acked_ns": self._ack.acked,
-                                         "rejected": self.rejected})
+                                         "rejected": self.rejected,
+                                         "rejections": self.rejections.as_dict()})
 
     def _on_progress_timer(self) -> None:
         if self.writer.is_open and (
@@ -358,6 +380,16 @@ class Recorder(Node):
             self.close()
         finally:
             super().destroy_node()
+
+
+def _checker(kind: str, columns: tuple[str, ...], h_ns: int) -> Callable[[bytes], int]:
+    """``raw -> k h_ns`` with the consumers' reader (``validate``); raises RejectedMessage."""
+    read = RawJointStateReader(h_ns) if kind == "joint_state" else RawArrayReader(columns)
+
+    def check(raw: bytes) -> int:
+        return read(raw)[0] * h_ns
+
+    return check
 
 
 def main(args: list[str] | None = None) -> int:

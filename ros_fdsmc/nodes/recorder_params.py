@@ -49,6 +49,11 @@ class RecorderParams:
                "'/topic=acked': 0 first, then newer but not beyond the recorder's own last "
                "acknowledgement (a topic like /clock that follows it); drop and count the "
                "rest"})
+    validate: tuple[str, ...] = field(default=(), metadata={
+        "doc": "'/topic=joint_state:H_NS' or '/topic=array:COL,COL,...:H_NS': write only "
+               "messages the graph's consumers accept (two joints, finite, on the H_NS grid; "
+               "the columns, finite, a whole index k), stamped k H_NS; drop and count the "
+               "rest (combine with strict_stamps)"})
     queue_depth: int = field(default=0, metadata={"doc": "0 = KEEP_ALL, else KEEP_LAST depth"})
     reliability: str = field(default="reliable", metadata={"doc": "reliable | best_effort"})
     progress_every: int = field(default=64, metadata={"doc": "messages per progress"})
@@ -86,6 +91,25 @@ class RecorderParams:
                                  f"{self.discovery_period} s; allowed: > 0")
         self.config()  # validate the JSON now
         self.strict()
+        self.validators()
+
+    def validators(self) -> dict[str, tuple[str, tuple[str, ...], int]]:
+        """``validate`` as ``{topic: (kind, columns, h_ns)}``, kind ``joint_state`` or
+        ``array`` (columns empty for ``joint_state``)."""
+        out = {}
+        for entry in self.validate:
+            topic, _, spec = entry.partition("=")
+            kind, _, rest = spec.partition(":")
+            cols, _, h_ns = rest.rpartition(":")
+            columns = tuple(c for c in cols.split(",") if c)
+            ok = (topic.startswith("/") and h_ns.isdigit() and int(h_ns) >= 1 and
+                  (kind == "joint_state" and not cols or kind == "array" and len(columns) > 1))
+            if not ok:
+                raise ParameterError(f"`validate` entry {entry!r}; allowed: "
+                                     "'/topic=joint_state:H_NS' or "
+                                     "'/topic=array:COL,COL,...:H_NS' (H_NS >= 1)")
+            out[topic] = (kind, columns, int(h_ns))
+        return out
 
     def strict(self) -> dict[str, tuple[int, str]]:
         """``strict_stamps`` as ``{topic: (step_ns, mode)}``.

@@ -73,8 +73,7 @@ class DelayRelayNode(GraphNode):
         self.read_cmd = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(Float64MultiArray, f"{robot}/tau_applied",
                                   stream_qos(self.depth))
-        self.create_subscription(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd,
-                                 stream_qos(self.depth), raw=True)
+        self.subscribe(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd)
         if self.rule is not None:
             for k, tau, j in self.rule.initial():
                 self._send(k, tau, j)

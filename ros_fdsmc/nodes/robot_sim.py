@@ -20,14 +20,14 @@ from std_msgs.msg import Float64MultiArray
 
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.lockstep import AdvanceGate, NextIndex
+from ros_fdsmc.nodes.lockstep import AdvanceGate, NextIndex, OutOfSequence
 from ros_fdsmc.nodes.messages import (
     RawAppliedReader,
     RawJointStateWriter,
     RejectedMessage,
     raw_clock_ns,
 )
-from ros_fdsmc.nodes.qos import latest_qos, stream_qos
+from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
 
@@ -55,10 +55,8 @@ class RobotSimNode(GraphNode):
         self.writer = RawJointStateWriter(self.h_ns)
         self.read_applied = RawAppliedReader()
         self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))
-        self.create_subscription(Float64MultiArray, "~/tau_applied", self.on_applied,
-                                 stream_qos(self.depth), raw=True)
-        self.create_subscription(Clock, "/clock", self.on_clock, latest_qos(self.depth),
-                                 raw=True)
+        self.subscribe(Float64MultiArray, "~/tau_applied", self.on_applied)
+        self.subscribe(Clock, "/clock", self.on_clock)
         self.publish(self.pub, self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
 
     def on_applied(self, msg: bytes) -> None:
@@ -83,8 +81,10 @@ class RobotSimNode(GraphNode):
         try:
             ns = raw_clock_ns(msg)
             k, r = divmod(ns, self.h_ns)
-            if r or k < gate.ack_k or k > gate.k:
-                raise RejectedMessage(f"/clock at {ns} ns: off the grid, older than sample "
+            if r:
+                raise RejectedMessage(f"/clock at {ns} ns: off the {self.h_ns} ns grid")
+            if k < gate.ack_k or k > gate.k:
+                raise OutOfSequence(f"/clock at {ns} ns: older than sample "
                                       f"{gate.ack_k} or ahead of sample {gate.k}")
         except RejectedMessage as exc:
             self.reject("/clock", exc)

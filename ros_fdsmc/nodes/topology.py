@@ -33,6 +33,11 @@ CLOCK = "/clock"
 DIAGNOSTICS = "/controller/diagnostics"
 #: The controller's live gain changes (``nodes/tuning.py``): not a lockstep stream.
 PARAM_CHANGES = "/controller/param_changes"
+#: Columns of the torque arrays (``tau_cmd``, the master's ``tau_applied``).
+TORQUE_COLUMNS = ("k", "tau1", "tau2")
+#: ``/slave/tau_applied`` (protocol 2): ``j_cmd`` = index of the command applied at sample ``k``
+#: (``-1``: none yet). Readers also accept the protocol-1 layout ``TORQUE_COLUMNS``.
+APPLIED_COLUMNS = ("k", "tau1", "tau2", "j_cmd")
 #: Message types of the graph's topics.
 JOINT_STATE = "sensor_msgs/msg/JointState"
 ARRAY = "std_msgs/msg/Float64MultiArray"
