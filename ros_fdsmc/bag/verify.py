@@ -10,7 +10,10 @@ chunk can be named) and
   ``data_section_crc``, and that of the summary (summary start up to the footer's CRC field)
   with the footer's ``summary_crc``;
 - the messages counted per channel with the summary's Statistics record, and per topic with
-  ``metadata.yaml``'s ``topics_with_message_count`` and ``message_count``.
+  ``metadata.yaml``'s ``topics_with_message_count`` and ``message_count``;
+- in a bag of the node graph (a run configuration with ``protocol_version``), the graph's own
+  invariants (:mod:`ros_fdsmc.bag.protocol_check`: one message per index per stream, indices
+  contiguous, stamps ``k h``, applied torques equal to the commands they name).
 
 A CRC of 0 means "not computed" (MCAP specification): bags written without CRCs (rosbags, or
 this project before CRCs) verify as ``crcs='absent'``, with their counts still checked.
@@ -44,7 +47,8 @@ class VerifyReport:
     path : str
         The bag.
     ok : bool
-        No CRC mismatch, no corrupt or missing record, every count consistent.
+        No CRC mismatch, no corrupt or missing record, every count consistent, and (graph
+        bags) no violation of the protocol.
     crcs : str
         ``present`` (every chunk, data section and summary has a CRC), ``absent`` or
         ``partial``.
@@ -198,6 +202,19 @@ def _check_metadata(bag: Bag, per_topic: Counter, problems: list[str]) -> None:
             )
 
 
+def _check_protocol(bag: Bag) -> list[str]:
+    """:func:`~ros_fdsmc.bag.protocol_check.protocol_problems` of a graph bag."""
+    import warnings
+
+    from ros_fdsmc.bag.info import info
+    from ros_fdsmc.bag.protocol_check import protocol_problems
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # a recovered bag: said by bag info already
+        summary = info(bag)
+        return protocol_problems(bag, summary.run_config, [t.name for t in summary.topics])
+
+
 def verify(path: str | Path | Bag) -> VerifyReport:
     """Check every CRC (chunks, data section, summary) and the message counts of a bag.
 
@@ -225,6 +242,8 @@ def verify(path: str | Path | Bag) -> VerifyReport:
     problems = [p for fc in checks for p in fc.problems]
     if not any(fc.first_corrupt for fc in checks):
         _check_metadata(bag, per_topic, problems)
+        if not problems:  # the data is sound: does it keep the graph's protocol?
+            problems += _check_protocol(bag)
     flags = [f for fc in checks for f in fc.crc_flags]
     crcs = "present" if flags and all(flags) else ("partial" if any(flags) else "absent")
     return VerifyReport(
