@@ -28,6 +28,11 @@ class BagError(FdsmcError):
     """A bag is missing, malformed, truncated, or would be overwritten."""
 
 
+class DiskFullError(BagError):
+    """The bag's device is full: the bag was closed with what was written (message says
+    which bag, which device and how much)."""
+
+
 class GraphError(FdsmcError):
     """The node graph failed: a node died, peers never appeared, a timeout expired."""
 

@@ -34,6 +34,8 @@ from rosbags.interfaces import Connection
 from rosbags.rosbag2.enums import CompressionMode
 from rosbags.rosbag2.storage_mcap import McapWriter
 
+from ros_fdsmc.bag.diskspace import CLOSE_MARGIN, SpaceReserve, free_bytes
+
 #: Offset of ``uncompressed_crc`` in a Chunk record: opcode u8, length u64, start and end
 #: time u64, uncompressed size u64 (MCAP specification).
 _CHUNK_CRC_AT = 1 + 8 + 8 + 8 + 8
@@ -114,6 +116,11 @@ class McapStorageWriter(McapWriter):
         self.chunk_span_ns = chunk_span_ns
         self.flushed_messages = 0
         self._chunk_messages = 0
+        #: True once the device was full: the last chunk went into the released reserve, the
+        #: bag must be closed now (BagWriter raises DiskFullError).
+        self.full = False
+        self._reserve = SpaceReserve(path, min(2 * max(chunk_size, 64 * 1024), 2**21)
+                                     + CLOSE_MARGIN)
         self.bio.flush()
         head = self.path.read_bytes()
         self._file = _CrcFile(self.bio, zlib.crc32(head), len(head))
@@ -176,6 +183,9 @@ class McapStorageWriter(McapWriter):
             self.bio = self._file  # type: ignore[assignment]
         with spool.getbuffer() as buf:  # no copy: set the CRC in place, write it out
             _set_u32(buf, _CHUNK_CRC_AT, crc)
+            if self._reserve.size and free_bytes(self.path) < len(buf) + CLOSE_MARGIN:
+                self._reserve.release()  # room for this chunk and the summary, then close
+                self.full = True
             self._file.write(buf)
         self._file.flush()
         self.flushed_messages += self._chunk_messages
@@ -206,7 +216,9 @@ class McapStorageWriter(McapWriter):
         _set_u32(buf, crc_end, zlib.crc32(buf[begin:crc_end]))
         self._file.write(buf)
         self._file.close()
+        self._reserve.release()
 
     def abort(self) -> None:
         """Close the file without summary and footer."""
         self._file.close()
+        self._reserve.release()

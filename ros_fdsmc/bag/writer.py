@@ -226,8 +226,27 @@ class BagWriter:
             self._closed = True
 
     def flush(self) -> None:
-        """Write out the chunk in progress now (call it from a timer to bound SIGKILL loss)."""
-        self._require_open().flush()
+        """Write out the chunk in progress now (call it from a timer to bound SIGKILL loss).
+
+        Raises
+        ------
+        DiskFullError
+            As :meth:`write`.
+        """
+        storage = self._require_open()
+        storage.flush()
+        if storage.full:
+            self._disk_full()
+
+    def _disk_full(self) -> None:
+        """The device is full: close the bag with what was written and say so."""
+        from ros_fdsmc.bag.diskspace import device_of
+        from ros_fdsmc.errors import DiskFullError
+
+        n = sum(self._writer.counts.values()) if self._writer is not None else 0
+        self.close()
+        raise DiskFullError(f"no space left on {device_of(self.path)}: bag {self.path} closed "
+                            f"with the {n} messages written (metadata.yaml lists them)")
 
     def __enter__(self) -> BagWriter:
         return self.open()
@@ -389,6 +408,8 @@ class BagWriter:
                 writer.min_timestamp = stamp_ns
             if stamp_ns > writer.max_timestamp:
                 writer.max_timestamp = stamp_ns
+            if storage.full:
+                self._disk_full()
 
         self._fast[topic.topic] = fast
         return fast

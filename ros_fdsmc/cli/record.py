@@ -88,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         node = GraphRecorder(args.bag, args.topics or None, force=args.force,
                              compression=args.compression)
+        node.stop_flag = stop  # set when the device is full (the bag is then closed)
         stop.install()
         print(f"record: recording {'every topic' if args.all else ' '.join(args.topics)} "
               f"into {node.writer.path}", file=sys.stderr, flush=True)
@@ -98,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
         while not stop and rclpy.ok() and (end is None or time.monotonic() < end):
             left = 0.1 if end is None else min(0.1, max(end - time.monotonic(), 0.0))
             executor.spin_until_future_complete(never, timeout_sec=left)
-        node.publish_progress()
+        if node.error is None:
+            node.publish_progress()
     finally:
         if executor is not None:  # off the node first, as run_node does (no event in flight
             executor.shutdown()   # holds an entity that destroy_node then waits for)
@@ -107,6 +109,9 @@ def run(args: argparse.Namespace) -> int:
         rclpy.try_shutdown()
         for sig, handler in saved.items():
             signal.signal(sig, handler)
+    if node.error is not None:
+        print(f"record: error: {node.error}", file=sys.stderr)
+        return 1
     return _report(node)
 
 

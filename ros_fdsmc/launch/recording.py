@@ -15,7 +15,7 @@ import numpy as np
 
 from ros_fdsmc.errors import GraphError, NodeDiedError
 from ros_fdsmc.launch.options import Part
-from ros_fdsmc.launch.supervise import tail
+from ros_fdsmc.launch.supervise import recorder_error, tail
 from ros_fdsmc.nodes.lockstep import period_ns
 from ros_fdsmc.nodes.status import read_int_map
 from ros_fdsmc.nodes.topology import (
@@ -85,6 +85,8 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
             break
         total, now = sum(counts.values()), time.monotonic()
         if rec.poll() is not None:
+            if (err := recorder_error(workdir)) is not None:
+                raise err
             raise NodeDiedError(f"node {RECORDER!r} died (status {rec.returncode}) before "
                                 "recording the end of the run", RECORDER,
                                 tail(workdir / f"{RECORDER}.log"))
@@ -103,6 +105,8 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
         raise GraphError(f"the recorder did not close the bag within {RECORDER_CLOSE_S:g} s; "
                          "it was killed (the bag is recoverable: ros-fdsmc bag info)") from None
     if rc != 0:
+        if (err := recorder_error(workdir)) is not None:
+            raise err
         raise NodeDiedError(f"node {RECORDER!r} exited with status {rc} closing the bag",
                             RECORDER, tail(workdir / f"{RECORDER}.log"))
     _check_counts(expected, counts)

@@ -69,11 +69,21 @@ def start(commands: list[tuple[str, list[str]]], env: dict[str, str], workdir: P
     return procs
 
 
+def recorder_error(workdir: Path) -> GraphError | None:
+    """The recorder's own reason for stopping (its status file: e.g. the device is full, the
+    bag closed with what was written), as a one-line error; None if it gave none."""
+    error = read_status(workdir / "recorder_status.json", {}).get("error")
+    return GraphError(f"recording stopped: {error}") if error else None
+
+
 def died(name: str, rc: int, workdir: Path, members: dict[str, tuple[str, ...]]
-         ) -> NodeDiedError:
+         ) -> GraphError:
     """The error of process ``name`` that exited with ``rc``; a container names the node
-    that failed in it (its status file) or, killed, every node it ran."""
+    that failed in it (its status file) or, killed, every node it ran; a recorder that
+    stopped for a reason it gave (:func:`recorder_error`) says that reason in one line."""
     why = f"signal {-rc}" if rc < 0 else f"status {rc}"
+    if name == RECORDER and (err := recorder_error(workdir)) is not None:
+        return err
     if name not in members:
         return NodeDiedError(f"node {name!r} died ({why}); the other nodes were stopped",
                              name, tail(workdir / f"{name}.log"))

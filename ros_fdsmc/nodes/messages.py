@@ -375,6 +375,17 @@ class RawAppliedReader:
         return k, v[:2]
 
 
+def stamp_checker(kind: str, columns: tuple[str, ...], h_ns: int) -> Callable[[bytes], int]:
+    """``raw -> k h_ns`` with the graph consumers' reader of a ``joint_state`` or an
+    ``array`` of ``columns`` (the recorder's ``validate``); raises :class:`RejectedMessage`."""
+    read = RawJointStateReader(h_ns) if kind == "joint_state" else RawArrayReader(columns)
+
+    def check(raw: bytes) -> int:
+        return read(raw)[0] * h_ns
+
+    return check
+
+
 def raw_clock(ns: int) -> bytes:
     """Serialised ``rosgraph_msgs/Clock`` at ``ns`` nanoseconds."""
     return clock_layout().encode(divmod(ns, _NS))

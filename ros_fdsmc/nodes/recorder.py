@@ -65,16 +65,11 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ros_fdsmc.bag.stamps import StampFunction, auto_stamp_function, parse_stamp_policies
 from ros_fdsmc.bag.writer import BagWriter, TopicHandle, write_run_config
-from ros_fdsmc.errors import FdsmcError, ParameterError
+from ros_fdsmc.errors import DiskFullError, FdsmcError, ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 from ros_fdsmc.nodes.dds_profile import dds_defaults
 from ros_fdsmc.nodes.lockstep import AckTracker
-from ros_fdsmc.nodes.messages import (
-    RawArrayReader,
-    RawJointStateReader,
-    RejectedMessage,
-    import_message,
-)
+from ros_fdsmc.nodes.messages import RejectedMessage, import_message, stamp_checker
 from ros_fdsmc.nodes.qos import latest_qos, qos_to_dict, subscription_qos
 from ros_fdsmc.nodes.recorder_params import PROGRESS_TOPIC, RecorderParams
 from ros_fdsmc.nodes.rejections import MALFORMED, OUT_OF_SEQUENCE, RejectionLog
@@ -168,6 +163,10 @@ class Recorder(Node):
                                                    QoSProfile(depth=10))
         self._progress_msg = Float64MultiArray()
         self._ack = AckTracker(prm.ack_topics)
+        #: Why recording stopped early (the device is full), or None.
+        self.error: str | None = None
+        #: Set by :meth:`fail` (``main`` passes its own, so that the process exits).
+        self.stop_flag: StopFlag | None = None
         # what the clock node's ``ack_topics`` subscriptions request
         self._ack_pub = (self.create_publisher(Clock, prm.ack_topic, latest_qos())
                          if prm.ack_topic else None)
@@ -224,7 +223,7 @@ class Recorder(Node):
         write: Callable[[int, bytes], None] | None = None  # the topic's writer_for
 
         step = self._strict.get(name)
-        check = _checker(*self._validators[name]) if name in self._validators else None
+        check = stamp_checker(*self._validators[name]) if name in self._validators else None
         rejected = self.rejected
         log = self.rejections.add
         ack = self._ack
@@ -266,7 +265,11 @@ class Recorder(Node):
             if write is None:  # the topic's first message
                 write = writer.writer_for(self._handles.get(name) or self._add_topic(name))
                 first.setdefault(name, stamp)
-            write(stamp, raw)
+            try:
+                write(stamp, raw)
+            except DiskFullError as exc:  # written up to here, the bag closed
+                self.fail(exc)
+                return
             counts[name] += 1
             if stamp > newest[name]:
                 newest[name] = stamp
@@ -344,6 +347,7 @@ class Recorder(Node):
     def write_status(self) -> None:
         """Write ``status_path`` (counts, newest stamps, acknowledged stamps, rejections)."""
         write_status(self._status_path, {"counts": self.counts, "newest_ns": self.newest,
+                                         "error": self.error,
                                          "acked_ns": self._ack.acked,
                                          "rejected": self.rejected,
                                          "rejections": self.rejections.as_dict()})
@@ -356,8 +360,23 @@ class Recorder(Node):
 
     def _on_flush_timer(self) -> None:
         if self.writer.is_open:
-            self.writer.flush()
+            try:
+                self.writer.flush()
+            except DiskFullError as exc:
+                self.fail(exc)
+                return
             self.publish_progress()
+
+    def fail(self, exc: Exception) -> None:
+        """Stop recording for good (the bag is closed): note the reason in the status file and
+        set :attr:`stop_flag`, so that the process exits 1 with that one line."""
+        if self.error is None:
+            self.error = str(exc)
+            self.get_logger().error(self.error)
+            if self._status_path:
+                self.write_status()
+            if self.stop_flag is not None:
+                self.stop_flag.set()
 
     # -- shutdown ------------------------------------------------------------------------
     def close(self) -> None:
@@ -382,16 +401,6 @@ class Recorder(Node):
             super().destroy_node()
 
 
-def _checker(kind: str, columns: tuple[str, ...], h_ns: int) -> Callable[[bytes], int]:
-    """``raw -> k h_ns`` with the consumers' reader (``validate``); raises RejectedMessage."""
-    read = RawJointStateReader(h_ns) if kind == "joint_state" else RawArrayReader(columns)
-
-    def check(raw: bytes) -> int:
-        return read(raw)[0] * h_ns
-
-    return check
-
-
 def main(args: list[str] | None = None) -> int:
     """Run the recorder until SIGINT/SIGTERM or shutdown; the bag is closed in any case.
 
@@ -404,9 +413,13 @@ def main(args: list[str] | None = None) -> int:
     status = 0
     try:
         node = Recorder()
+        node.stop_flag = stop
         executor = make_executor("events")
         executor.add_node(node)
         spin_until_stopped(executor, stop)
+        if node.error is not None:
+            print(f"recorder: error: {node.error}", file=sys.stderr)
+            status = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except FdsmcError as exc:
