@@ -75,7 +75,9 @@ def test_plan_part_and_environment():
     assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
     assert env["ROS_STATIC_PEERS"] == "10.0.0.2;hostb" and env["ROS_DOMAIN_ID"] == "31"
     default = dds_env(GraphOptions(), 5, base={"ROS_STATIC_PEERS": "10.0.0.9"})
-    assert default["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "LOCALHOST"
+    # LOCALHOST without static peers: the loopback-only profile, under SYSTEM_DEFAULT
+    assert default["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"
+    assert default["FASTRTPS_DEFAULT_PROFILES_FILE"].endswith("fastdds_localhost.xml")
     assert "ROS_STATIC_PEERS" not in default
     whole = plan_part(GraphOptions(bag="b"), GraphOptions().build_scenario())
     assert not whole.split and whole.recorder and len(whole.local) == 7

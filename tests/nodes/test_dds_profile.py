@@ -39,9 +39,10 @@ def _probe(profile: str, domain_id: int) -> subprocess.CompletedProcess:
                           text=True, timeout=60)
 
 
-def test_profile_parses_without_errors(domain_id):
-    """Fast DDS reads the shipped profile without a single XMLPARSER error."""
-    out = _probe(str(profile_path()), domain_id)
+@pytest.mark.parametrize("localhost", [False, True])
+def test_profile_parses_without_errors(domain_id, localhost):
+    """Fast DDS reads both shipped profiles without a single XMLPARSER error."""
+    out = _probe(str(profile_path(localhost)), domain_id)
     assert out.returncode == 0 and out.stdout.splitlines()[-1:] == ["ok"], out.stderr
     assert "XMLPARSER" not in out.stdout + out.stderr, out.stdout
 
@@ -59,9 +60,29 @@ def test_every_child_process_gets_the_profile():
     """The launcher's environment (every node, container, recorder) names the profile and
     publishes synchronously."""
     env = dds_env(GraphOptions(), 7, base={"PATH": "/usr/bin"})
-    assert env[PROFILE_ENV] == str(profile_path())
+    assert env[PROFILE_ENV] == str(profile_path(localhost=True))
+    assert env["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SYSTEM_DEFAULT"  # the profile decides
     assert env["RMW_FASTRTPS_PUBLICATION_MODE"] == "SYNCHRONOUS"
     assert profile_path().is_file()
+    subnet = dds_env(GraphOptions(discovery="subnet"), 7, base=env)  # not carried over
+    assert subnet[PROFILE_ENV] == str(profile_path())
+    assert subnet["ROS_AUTOMATIC_DISCOVERY_RANGE"] == "SUBNET"
+    assert dds_defaults(dict(env)) == env  # idempotent
+
+
+def test_localhost_profile_has_the_same_writer_settings():
+    """The loopback-only profile differs from fastdds.xml only by its transports and
+    discovery: the writer profile is the same, element for element."""
+    import xml.etree.ElementTree as ET
+
+    def writer(path):
+        root = ET.parse(path).getroot()
+        found = [e for e in root if e.tag.endswith("data_writer")]
+        for e in found:
+            e.tail = None
+        return [ET.tostring(e) for e in found]
+
+    assert writer(profile_path(True)) == writer(profile_path(False)) != []
 
 
 @pytest.mark.parametrize("key, value", [(PROFILE_ENV, "/home/me/my_profile.xml"),
