@@ -5,3 +5,11 @@ scipy; ``bag`` adds rosbags/mcap; only ``nodes`` imports rclpy.
 """
 
 __version__ = "0.1.0"
+
+# a worker process of an atlas dies with the atlas (ros_fdsmc/lifeline.py); first thing
+import os as _os
+
+if _os.environ.get("ROS_FDSMC_DIE_WITH"):
+    from ros_fdsmc.lifeline import die_with_parent as _die_with_parent
+
+    _die_with_parent()

@@ -30,6 +30,7 @@ import numpy as np
 from ros_fdsmc.atlas.spec import AtlasSpec, row_member
 from ros_fdsmc.atlas.table import chunk_path, missing_chunks, write_chunk
 from ros_fdsmc.errors import FdsmcError, ParameterError
+from ros_fdsmc.lifeline import PARENT_ENV, parent_env
 
 #: Seconds to wait for a scheduler before giving up (the error comes within 15 s).
 CONNECT_TIMEOUT = 8.0
@@ -115,11 +116,24 @@ def run_atlas(spec: AtlasSpec, out: Path, *, scheduler: str = "local",
 
 
 def _local(text: str, todo: list[int], nw: int, done: Callable[[int, list], None]) -> None:
+
+    os.environ.update(SINGLE_THREAD)  # inherited by the spawned workers
+    before = os.environ.get(PARENT_ENV)
+    os.environ.update(parent_env())  # and they die with this process (lifeline.py)
+    try:
+        _pool_run(text, todo, nw, done)
+    finally:
+        if before is None:
+            os.environ.pop(PARENT_ENV, None)
+        else:
+            os.environ[PARENT_ENV] = before
+
+
+def _pool_run(text: str, todo: list[int], nw: int, done: Callable[[int, list], None]) -> None:
     import multiprocessing as mp
     from concurrent.futures import ProcessPoolExecutor, as_completed
     from concurrent.futures.process import BrokenProcessPool
 
-    os.environ.update(SINGLE_THREAD)  # inherited by the spawned workers
     left = list(todo)
     for _attempt in range(3):
         pool = ProcessPoolExecutor(min(nw, len(left)), mp_context=mp.get_context("spawn"))

@@ -184,12 +184,10 @@ def test_misbehaving_external_node_stalls_the_graph_uncorrupted(tmp_path):
         got = load_run(run["bag"])
     valid = [c for c in cmds if c[0] < BAD_AT]
     assert [c[0] for c in valid] == [float(k) for k in range(BAD_AT)]
-    # the recorder writes only each stream's next sample (strict stamps): the command that
-    # skipped ahead to BAD_AT + 1 is dropped and counted there; the NaN one for BAD_AT is
-    # the stream's next sample, so the bag keeps it (the relay rejected it)
-    bad = [c for c in cmds if c[0] >= BAD_AT]
-    assert [c[0] for c in bad] == [BAD_AT]
-    assert np.isnan(bad[0][1])
+    # the recorder writes only each stream's next sample, and only what the graph's
+    # consumers accept (strict stamps, validate): the command that skipped ahead to
+    # BAD_AT + 1 and the NaN one for BAD_AT are both dropped and counted, as by the relay
+    assert [c for c in cmds if c[0] >= BAD_AT] == []
     assert np.isfinite(np.asarray(valid)).all() and np.isfinite(np.asarray(applied)).all()
     assert [a[0] for a in applied] == [float(k) for k in range(len(applied))]
     assert d <= len(applied) <= BAD_AT + d
