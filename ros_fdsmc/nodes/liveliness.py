@@ -9,7 +9,9 @@ node (hidden name ``_fdsmc_watch_<pid>``) per part of a split run (``docs/multih
     ...]}`` once at start (a part that starts later still gets it from the history);
     ``{"kind": "abort", "part", "node", "why"}`` when a node of the part died;
     ``{"kind": "bye", "part"}`` when the part's launcher stops it (the run is over for that
-    part).
+    part); ``{"kind": "vanished", "part", "why"}`` instead when the launcher itself died
+    (SIGKILL: the watch, stopped by the kernel's parent-death signal or finding itself
+    reparented, tells the peers at once rather than leaving them to the heartbeat loss).
 :data:`HEARTBEAT_TOPIC` (BEST_EFFORT, VOLATILE, depth 1)
     ``{"part": LABEL}`` every :data:`HEARTBEAT_PERIOD_S` s.
 
@@ -128,6 +130,9 @@ class PartWatch:
                 "stops too"), node)
         elif kind == "bye":
             self.left.add(peer)
+        elif kind == "vanished":
+            return Verdict(EXIT_PEER_FAILED, (
+                f"part {peer} vanished ({msg.get('why', '?')}); this part stops"), peer)
         return None
 
     @property
@@ -168,6 +173,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     ap.add_argument("--agreed", help="JSON file written once the peers' fingerprints agree")
     ap.add_argument("--loss", type=float, default=HEARTBEAT_LOSS_S,
                     help="seconds without a heartbeat before a peer is lost")
+    ap.add_argument("--launcher-pid", type=int, default=None,
+                    help="pid of the launcher (default: the parent); its death is this "
+                         "part vanishing")
     return ap.parse_args(argv)
 
 
@@ -227,6 +235,11 @@ class _Wire:
         self.node.destroy_node()
 
 
+def orphaned(a: argparse.Namespace) -> bool:
+    """Whether the launcher that started this watch is gone (the watch was reparented)."""
+    return a.launcher is not None and os.getppid() != a.launcher
+
+
 def _tell_abort(a: argparse.Namespace, watch: PartWatch, wire: _Wire) -> Verdict | None:
     """If the launcher asked (``--abort`` written), send the ``abort`` message to the peers
     and return ``Verdict(0, ...)``."""
@@ -246,7 +259,7 @@ def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, sto
 
     next_beat, told = 0.0, None
     own = wire.node.get_name()
-    while not stop:
+    while not stop and not orphaned(a):
         wire.executor.spin_once(timeout_sec=0.05)
         now = time.monotonic()
         while inbox:
@@ -285,6 +298,7 @@ def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, sto
 def main(argv: list[str] | None = None) -> int:
     """Run the watch; the exit status as documented in the module docstring."""
     a = parse_args(argv)
+    a.launcher = os.getppid() if a.launcher_pid is None else a.launcher_pid
     config = _read_json(a.config) or {}
     watch = PartWatch(str(config.get("label", os.getpid())), config.get("fingerprint", []),
                       loss_s=a.loss, remote=tuple(config.get("remote", ())))
@@ -305,7 +319,11 @@ def main(argv: list[str] | None = None) -> int:
         wire.send(kind="announce", part=watch.label, nodes=list(config.get("nodes", [])),
                   fingerprint=watch.fingerprint)
         verdict = _loop(a, watch, wire, inbox, stop)
-        if verdict is None:  # stopped by the launcher: this part is done
+        if verdict is None and orphaned(a):  # the launcher died: the part is gone
+            wire.send(kind="vanished", part=watch.label,
+                      why="its launcher died, e.g. killed with SIGKILL")
+            wire.flush(1.0, readers=1 + len(watch.announced))
+        elif verdict is None:  # stopped by the launcher: this part is done
             wire.send(kind="bye", part=watch.label)
             wire.flush(0.5)
         elif verdict.status == 0:

@@ -78,6 +78,8 @@ def test_part_watch_rules():
     assert v.status == EXIT_MISMATCH and "--duration = 5.0" in v.message and "2.0" in v.message
     v = w.on_part({"kind": "abort", "part": "c", "node": "controller", "why": "signal 9"}, 0.0)
     assert v.status == 1 and v.node == "controller" and "'controller'" in v.message
+    v = w.on_part({"kind": "vanished", "part": "d", "why": "its launcher died"}, 0.0)
+    assert v.status == 1 and v.node == "d" and "part d vanished (its launcher died)" in v.message
 
 
 def test_part_watch_agreement_needs_every_remote_node():
@@ -101,6 +103,44 @@ def test_part_watch_agreement_needs_every_remote_node():
 def test_whole_graph_has_no_watch():
     opts = GraphOptions(duration=1.0)
     assert not plan_part(opts, opts.build_scenario()).split
+
+
+# -- on this host (no namespaces) -----------------------------------------------------------
+@pytest.mark.graph
+def test_part_whose_launcher_is_killed_is_lost_at_once(tmp_path, domain_id):
+    """Both parts on this host, same domain, 120 s: SIGKILL of part b's launcher 12 s after
+    the start (or once both watches agreed, if later). Part a exits 1 within 10 s
+    (``HEARTBEAT_LOSS_S``, the documented bound; part b's watch tells it at once, so it is
+    well inside), naming part b (its nodes) as vanished, long before the 30 s stall
+    timeout."""
+    common = [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", "120",
+              "--no-bag", "--domain-id", str(domain_id), "--peer-timeout", "60"]
+    a = subprocess.Popen([*common, "--only", "master,relay-master,master-pd,clock",
+                          "--log-dir", str(tmp_path / "a")], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    b = subprocess.Popen([*common, "--only", PART_B, "--log-dir", str(tmp_path / "b")],
+                         stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        end = time.monotonic() + 120
+        time.sleep(12.0)
+        # at least 12 s, and part b's watch announced (a loaded machine may take longer
+        # to start; a part that never announced is a missing peer, not a vanished one)
+        while not (_agreed(tmp_path / "a") and _agreed(tmp_path / "b")):
+            assert time.monotonic() < end, "the parts never agreed"
+            assert a.poll() is None and b.poll() is None, "a part exited early"
+            time.sleep(0.05)
+        t_kill = time.monotonic()
+        b.send_signal(signal.SIGKILL)
+        rc, err, t_exit = _wait_exit(a, 60)
+    finally:
+        for p in (a, b):
+            if p.poll() is None:
+                p.kill()
+    print(f"part a exited {t_exit - t_kill:.2f} s after the kill: {err.strip()}")
+    assert rc == 1, err
+    assert t_exit - t_kill < HEARTBEAT_LOSS_S, (t_exit - t_kill, err)
+    assert "vanished" in err and "[slave,relay-slave,controller]" in err, err
+    assert "no progress" not in err
 
 
 # -- on the test hosts ---------------------------------------------------------------------
