@@ -30,7 +30,7 @@ PURE = ["ros_fdsmc.core.robot", "ros_fdsmc.core.integrator", "ros_fdsmc.core.del
 
 ROOT = Path(__file__).resolve().parents[1] / "ros_fdsmc"
 LAYERS: dict[str, float] = {
-    "errors": 0, "": 0, "lifeline": 0,
+    "errors": 0, "": 0, "lifeline": -1,
     "core": 1, "fractional": 2, "control": 3, "sim": 4,
     "bag": 5, "analysis": 5.5, "atlas": 5.5,
     "nodes": 6, "launch": 7, "testhosts": 7,
