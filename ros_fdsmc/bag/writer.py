@@ -91,9 +91,13 @@ class TopicHandle:
 
 
 def _looks_like_bag(path: Path) -> bool:
-    """True if ``path`` is a directory holding only rosbag2 files (or nothing)."""
+    """True if ``path`` is a directory holding only rosbag2 files (or nothing; a killed
+    writer's space reserve counts as one)."""
+    from ros_fdsmc.bag.diskspace import RESERVE_NAME
+
     return all(
-        child.is_file() and child.name.endswith(_BAG_FILE_SUFFIXES) for child in path.iterdir()
+        child.is_file() and (child.name.endswith(_BAG_FILE_SUFFIXES)
+                             or child.name == RESERVE_NAME) for child in path.iterdir()
     )
 
 
