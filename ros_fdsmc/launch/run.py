@@ -21,6 +21,7 @@ from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
+from ros_fdsmc.errors import GraphError
 from ros_fdsmc.launch.commands import (
     check_bag_path,
     dds_env,
@@ -44,6 +45,7 @@ from ros_fdsmc.launch.options import GraphOptions, Part, plan_part
 from ros_fdsmc.launch.recording import finish_recording
 from ros_fdsmc.launch.records import GraphRun, collect
 from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
+from ros_fdsmc.nodes.rejections import untrusted
 from ros_fdsmc.nodes.status import read_status
 from ros_fdsmc.nodes.topology import RECORDER, nodes_for
 
@@ -66,7 +68,8 @@ def run_graph(opts: GraphOptions, progress: Callable[[int, int], None] | None = 
     NodeDiedError
         A node exited non-zero (the others are stopped first).
     GraphError
-        The graph made no progress for ``opts.stall_timeout`` s.
+        The graph made no progress for ``opts.stall_timeout`` s, or a node received two
+        different samples of one index (a forged sample may have been used).
     """
     return run_description(graph_description(opts), opts, progress)
 
@@ -136,6 +139,8 @@ def run_description(desc: LaunchDescription, opts: GraphOptions,
             status = read_status(workdir / "recorder_status.json", {})
             if isinstance(status, dict) and status.get("rejections"):
                 run.rejections[RECORDER] = status["rejections"]
+        if (why := untrusted(run.rejections)) is not None:
+            raise GraphError(why)
         ok = True
         return run
     finally:

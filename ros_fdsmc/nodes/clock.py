@@ -61,7 +61,7 @@ class ClockNode(GraphNode):
         robots = ["master"] + (["slave"] if self.scenario.slave is not None else [])
         acks = list(self._param("ack_topics") or [])
         self.merger = ClockMerger(self.n, self.stride, robots + acks)
-        self.expect = {r: NextIndex() for r in robots}
+        self.expect = {r: NextIndex(keep=self.depth) for r in robots}
         for r in robots:
             self.subscribe(JointState, f"{r}/joint_states",
                            lambda msg, r=r: self.on_state(r, msg))
@@ -78,8 +78,8 @@ class ClockNode(GraphNode):
     def on_state(self, robot: str, msg: bytes) -> None:
         """A robot's (serialised) sample: it must be the next one of that robot."""
         try:
-            k, _ = self.read_state(msg)
-            self.expect[robot].take(k)
+            k, sample = self.read_state(msg)
+            self.expect[robot].take(k, sample)
         except RejectedMessage as exc:
             self.reject(f"{robot}/joint_states", exc)
             return

@@ -50,7 +50,7 @@ class SlaveControllerNode(GraphNode):
         self.ctrl = make_controller(self.scenario, keep_history=bool(history))
         self.labels = tuple(self.ctrl.diagnostic_labels)
         self.inbox = {"master": deque(), "slave": deque()}
-        self.expect = {"master": NextIndex(), "slave": NextIndex()}
+        self.expect = {r: NextIndex(keep=self.depth) for r in ("master", "slave")}
         self.k = 0
         self.cmds = RowLog(2)  # constant memory (nodes/rowlog.py)
         self.diag = RowLog(len(self.labels))
@@ -76,7 +76,7 @@ class SlaveControllerNode(GraphNode):
     def _receive(self, robot: str, msg: bytes) -> None:
         try:
             k, sample = self.read_state(msg)
-            self.expect[robot].take(k)
+            self.expect[robot].take(k, sample)
         except RejectedMessage as exc:
             self.reject(f"{robot}/joint_states", exc)
             return

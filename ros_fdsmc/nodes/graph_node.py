@@ -27,10 +27,10 @@ from std_msgs.msg import UInt64
 
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
-from ros_fdsmc.nodes.lockstep import OutOfSequence, history_depth
+from ros_fdsmc.nodes.lockstep import ConflictingSample, OutOfSequence, history_depth
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
 from ros_fdsmc.nodes.qos import input_qos, latest_qos
-from ros_fdsmc.nodes.rejections import MALFORMED, OUT_OF_SEQUENCE, RejectionLog
+from ros_fdsmc.nodes.rejections import CONFLICTING, MALFORMED, OUT_OF_SEQUENCE, RejectionLog
 from ros_fdsmc.nodes.topology import DEFAULT_WINDOW
 from ros_fdsmc.sim.controllers import controller_config
 from ros_fdsmc.sim.scenario import Scenario, build_scenario, slave_delay_steps
@@ -193,8 +193,9 @@ class GraphNode(Node):
     def reject(self, topic: str, exc: RejectedMessage) -> None:
         """Count and log (rate-limited) a rejected message; publish the running total."""
         self.rejected[topic] = self.rejected.get(topic, 0) + 1
-        self.rejections.add(self._input_names.get(topic, topic),
-                            OUT_OF_SEQUENCE if isinstance(exc, OutOfSequence) else MALFORMED)
+        why = (CONFLICTING if isinstance(exc, ConflictingSample) else
+               OUT_OF_SEQUENCE if isinstance(exc, OutOfSequence) else MALFORMED)
+        self.rejections.add(self._input_names.get(topic, topic), why)
         total = sum(self.rejected.values())
         self.get_logger().warning(f"rejected a message on {topic}: {exc} ({total} rejected so "
                                   "far; waiting for a valid one)", throttle_duration_sec=1.0)

@@ -37,6 +37,11 @@ class OutOfSequence(RejectedMessage):
     sample from the future, an acknowledgement older than the newest)."""
 
 
+class ConflictingSample(OutOfSequence):
+    """A repeat of a recent index with other values than the accepted one: two publishers
+    send the stream, and the one accepted may have been the forged one."""
+
+
 def period_ns(h: float) -> int:
     """The control period ``h`` (s) as integer nanoseconds; ``h`` must be a whole number of ns."""
     h_ns = round(h * 1e9)
@@ -56,23 +61,37 @@ class NextIndex:
         The first expected index.
     """
 
-    __slots__ = ("next", "what")
+    __slots__ = ("_recent", "next", "what")
 
-    def __init__(self, what: str = "sample", start: int = 0) -> None:
+    def __init__(self, what: str = "sample", start: int = 0, keep: int = 0) -> None:
         self.what = what
         self.next = start
+        #: the values of the last ``keep`` accepted indices (to tell a replay from a conflict)
+        self._recent: deque | None = deque(maxlen=keep) if keep > 0 else None
 
-    def take(self, k: int) -> None:
-        """Accept ``k`` if it is the next index (then expect ``k + 1``).
+    def take(self, k: int, values: tuple | None = None) -> None:
+        """Accept ``k`` if it is the next index (then expect ``k + 1``); ``values`` (what the
+        message carries) are kept for the last ``keep`` indices.
 
         Raises
         ------
-        RejectedMessage
-            ``k`` is not the expected index; the expectation is unchanged.
+        ConflictingSample
+            ``k`` is one of the last ``keep`` accepted indices and ``values`` differ from the
+            accepted ones.
+        OutOfSequence
+            Any other ``k`` than the expected index; the expectation is unchanged.
         """
+        recent = self._recent
         if k != self.next:
+            if recent is not None and values is not None and (
+                    self.next - len(recent) <= k < self.next
+                    and recent[k - self.next + len(recent)] != values):
+                raise ConflictingSample(f"{self.what} {k} again, with other values than the "
+                                        "accepted one: two publishers send this stream")
             raise OutOfSequence(f"{self.what} {k}, expected {self.next}")
         self.next = k + 1
+        if recent is not None:
+            recent.append(values)
 
 
 def relay_lookahead(d: int, n: int) -> range:

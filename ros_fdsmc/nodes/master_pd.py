@@ -35,7 +35,7 @@ class MasterPDNode(GraphNode):
         sc = self.scenario
         self.ref, self.gains = sc.reference, sc.master_pd
         self.mirror_parameters({"K_p": self.gains.K_p, "K_d": self.gains.K_d})
-        self.expect = NextIndex()
+        self.expect = NextIndex(keep=self.depth)
         self.cmds = RowLog(2)  # constant memory (nodes/rowlog.py)
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.read_state = RawJointStateReader(self.h_ns)
@@ -46,7 +46,7 @@ class MasterPDNode(GraphNode):
         """Command of the sample the (serialised) state belongs to."""
         try:
             k, x = self.read_state(msg)
-            self.expect.take(k)
+            self.expect.take(k, x)
         except RejectedMessage as exc:
             self.reject("master/joint_states", exc)
             return

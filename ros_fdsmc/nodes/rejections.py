@@ -5,7 +5,8 @@ so a rejection cannot be pinned on one writer; what can be told is the set of pu
 topic had when the node rejected something on it. :class:`RejectionLog` keeps, per resolved
 topic, the count of each reason (``malformed``: bad CDR, shape, names, non-finite values, off
 the time grid; ``out of sequence``: a well-formed sample other than the next expected one)
-and, at the first rejection and then at most once per :data:`SNAPSHOT_PERIOD_S`, the
+(``conflicting``: a repeat of an accepted index with other values) and, at the first
+rejection and then at most once per :data:`SNAPSHOT_PERIOD_S`, the
 topic's publishers (``/namespace/name`` of their nodes). Those that are not the graph's own
 publisher of the topic (:data:`ros_fdsmc.nodes.topology.TOPICS`) are *foreign*.
 
@@ -20,8 +21,9 @@ from collections.abc import Callable, Iterable, Mapping
 
 from ros_fdsmc.nodes.topology import TOPICS
 
-#: The two reasons.
-MALFORMED, OUT_OF_SEQUENCE = "malformed", "out of sequence"
+#: The reasons; ``conflicting``: a repeat of an accepted index with other values (two
+#: publishers send the stream: the accepted sample may have been a forged one).
+MALFORMED, OUT_OF_SEQUENCE, CONFLICTING = "malformed", "out of sequence", "conflicting"
 #: Wall seconds between two snapshots of a topic's publishers.
 SNAPSHOT_PERIOD_S = 1.0
 
@@ -90,3 +92,18 @@ def summary_lines(logs: Mapping[str, Mapping[str, Mapping]]) -> list[str]:
                    + " (no foreign publisher seen)")
             lines.append(f"  {node}: {total} on {topic} ({why}); {who}")
     return lines
+
+
+def untrusted(logs: Mapping[str, Mapping[str, Mapping]]) -> str | None:
+    """The one-line reason a run's result cannot be trusted, or None: a node received two
+    different samples of one index on a stream (it computed with the first; whichever was
+    forged, it cannot tell)."""
+    for node, topics in sorted(logs.items()):
+        for topic, entry in sorted(topics.items()):
+            n = entry.get("counts", {}).get(CONFLICTING, 0)
+            if n:
+                who = ", ".join(entry.get("publishers", [])) or "unknown publishers"
+                return (f"node {node!r} received {n} sample(s) on {topic} that repeat an index "
+                        f"it had accepted with other values (publishers: {who}): a forged "
+                        "sample may have been computed with; the result is not trusted")
+    return None

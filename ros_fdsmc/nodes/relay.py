@@ -66,7 +66,7 @@ class DelayRelayNode(GraphNode):
         #: The newest-arrival rule of an uncertain delay (None: the fixed FIFO of depth d).
         self.rule = (None if model is None or model.is_fixed else
                      NewestArrival(*model.realize(self.n), model.d_min, self.n))
-        self.expect = NextIndex("command of sample")
+        self.expect = NextIndex("command of sample", keep=self.depth)
         #: whether the messages carry the applied command's index (the slave's)
         self.with_j = robot == "slave"
         self.writer = RawArrayWriter(APPLIED_COLUMNS if self.with_j else TORQUE_COLUMNS)
@@ -86,7 +86,7 @@ class DelayRelayNode(GraphNode):
         publish the sample the newest-arrival rule decides with it, ``k + d_min``)."""
         try:
             k, tau = self.read_cmd(msg)
-            self.expect.take(k)
+            self.expect.take(k, tau)
         except RejectedMessage as exc:
             self.reject(f"{self._param('robot')}/tau_cmd", exc)
             return

@@ -50,7 +50,7 @@ class RobotSimNode(GraphNode):
         self.coeffs = setup.params.coeffs
         self.x: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         self.gate = AdvanceGate(self.n, self.window)
-        self.expect = NextIndex("applied torque of sample")
+        self.expect = NextIndex("applied torque of sample", keep=self.depth)
         self.rows = RowLog(6)  # constant memory (nodes/rowlog.py)
         self.writer = RawJointStateWriter(self.h_ns)
         self.read_applied = RawAppliedReader()
@@ -63,7 +63,7 @@ class RobotSimNode(GraphNode):
         """Buffer the applied torque of the next sample (serialised); advance as far as possible."""
         try:
             k, tau = self.read_applied(msg)
-            self.expect.take(k)
+            self.expect.take(k, tau)
         except RejectedMessage as exc:
             self.reject("~/tau_applied", exc)
             return

@@ -121,3 +121,30 @@ def test_history_depth_is_the_documented_formula():
     """window + 2 d + 9 (msgs_config/topics.yaml: 64 + 2*15 + 9 = 103)."""
     assert history_depth(64, 15) == 103
     assert history_depth(1, 0) == 10
+
+
+def test_next_index_tells_a_conflicting_repeat_from_a_replay():
+    """Reference: the index rules of docs/protocol.md. A repeat of one of the last ``keep``
+    accepted indices with the same values is out of sequence (a replay, harmless); with other
+    values it is a conflict (two publishers: the accepted one may be forged); the
+    expectation is unchanged by either."""
+    from ros_fdsmc.nodes.lockstep import ConflictingSample, NextIndex, OutOfSequence
+    from ros_fdsmc.nodes.rejections import untrusted
+
+    s = NextIndex(keep=3)
+    for k in range(5):
+        s.take(k, (float(k), -float(k)))
+    with pytest.raises(OutOfSequence) as replay:
+        s.take(3, (3.0, -3.0))
+    assert not isinstance(replay.value, ConflictingSample)
+    with pytest.raises(ConflictingSample):
+        s.take(4, (1e3, -1e3))
+    with pytest.raises(OutOfSequence) as old:  # beyond the kept values: only out of sequence
+        s.take(1, (1e3, -1e3))
+    assert not isinstance(old.value, ConflictingSample)
+    assert s.next == 5
+    logs = {"relay_slave": {"/slave/tau_cmd": {"counts": {"conflicting": 1},
+                                                "publishers": ["/controller", "/flood"]}}}
+    why = untrusted(logs)
+    assert "'relay_slave'" in why and "/slave/tau_cmd" in why and "/flood" in why
+    assert untrusted({"relay_slave": {"/slave/tau_cmd": {"counts": {"malformed": 9}}}}) is None
