@@ -29,7 +29,9 @@ def run_summary(graph: Any, sc: Any, what: str) -> dict[str, Any]:
     dict
         ``what``, ``scenario``, ``controller``, ``duration_s``, ``step_wall_s``, ``rtf``,
         ``messages``, ``rejected``, ``domain_id``, ``bag`` (str or None), ``recorded_messages``,
-        ``recorded_topics``; for a sync scenario whose trajectories are here also ``rmse``
+        ``recorded_topics``, ``rejections`` (per node, per topic: counts by reason and the
+        topic's publishers; :mod:`ros_fdsmc.nodes.rejections`); for a sync scenario whose
+        trajectories are here also ``rmse``
         (per window, link1/link2 in rad), ``link2_rmse_5_end`` (rad), ``torque_tv_per_s``
         (N*m/s, the slave's applied torque) and ``diverged`` / ``diverged_at_s``.
     """
@@ -45,6 +47,7 @@ def run_summary(graph: Any, sc: Any, what: str) -> dict[str, Any]:
         "bag": None if graph.bag is None else str(graph.bag),
         "recorded_messages": int(sum(graph.bag_counts.values())),
         "recorded_topics": len(graph.bag_counts),
+        "rejections": dict(getattr(graph, "rejections", {}) or {}),
     }
     if graph.result is not None and sc.slave is not None:
         from ros_fdsmc.analysis.sync_metrics import sync_metrics
@@ -68,6 +71,10 @@ def format_summary(s: dict[str, Any]) -> str:
     lines = [f"{s['what']}: {s['duration_s']:g} s simulated in {s['step_wall_s']:.2f} s of "
              f"stepping (real-time factor {rtf}), {s['messages']} messages, "
              f"{s['rejected']} rejected, ROS domain {s['domain_id']}"]
+    if s.get("rejections"):
+        from ros_fdsmc.nodes.rejections import summary_lines
+
+        lines += ["rejected messages, per node:", *summary_lines(s["rejections"])]
     if s["bag"] is not None:
         lines.append(f"recorded {s['recorded_messages']} messages on {s['recorded_topics']} "
                      f"topics (all published) into {s['bag']}")

@@ -65,13 +65,14 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ros_fdsmc.bag.stamps import StampFunction, auto_stamp_function, parse_stamp_policies
 from ros_fdsmc.bag.writer import BagWriter, TopicHandle, write_run_config
-from ros_fdsmc.errors import FdsmcError, ParameterError
+from ros_fdsmc.errors import DiskFullError, FdsmcError, ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 from ros_fdsmc.nodes.dds_profile import dds_defaults
 from ros_fdsmc.nodes.lockstep import AckTracker
-from ros_fdsmc.nodes.messages import import_message
+from ros_fdsmc.nodes.messages import RejectedMessage, import_message, stamp_checker
 from ros_fdsmc.nodes.qos import latest_qos, qos_to_dict, subscription_qos
 from ros_fdsmc.nodes.recorder_params import PROGRESS_TOPIC, RecorderParams
+from ros_fdsmc.nodes.rejections import MALFORMED, OUT_OF_SEQUENCE, RejectionLog
 from ros_fdsmc.nodes.spin import StopFlag, make_executor, spin_until_stopped
 from ros_fdsmc.nodes.status import write_status
 
@@ -133,8 +134,13 @@ class Recorder(Node):
         self._status_path = prm.status_path
         self._exclude = set(prm.exclude)
         self._strict = prm.strict()
+        self._validators = prm.validators()
         #: Messages dropped per topic by ``strict_stamps`` (garbage, stale, out of sequence).
         self.rejected: dict[str, int] = {}
+        #: The same per reason, with the topic's publishers at the time.
+        self.rejections = RejectionLog(lambda t: [
+            f"{i.node_namespace.rstrip('/')}/{i.node_name}"
+            for i in self.get_publishers_info_by_topic(t)])
         self._policies = parse_stamp_policies(prm.stamp_policy)
         self._policies.update(stamp_functions or {})
         explicit = parse_topics(prm.topics)
@@ -157,6 +163,10 @@ class Recorder(Node):
                                                    QoSProfile(depth=10))
         self._progress_msg = Float64MultiArray()
         self._ack = AckTracker(prm.ack_topics)
+        #: Why recording stopped early (the device is full), or None.
+        self.error: str | None = None
+        #: Set by :meth:`fail` (``main`` passes its own, so that the process exits).
+        self.stop_flag: StopFlag | None = None
         # what the clock node's ``ack_topics`` subscriptions request
         self._ack_pub = (self.create_publisher(Clock, prm.ack_topic, latest_qos())
                          if prm.ack_topic else None)
@@ -213,17 +223,26 @@ class Recorder(Node):
         write: Callable[[int, bytes], None] | None = None  # the topic's writer_for
 
         step = self._strict.get(name)
+        check = stamp_checker(*self._validators[name]) if name in self._validators else None
         rejected = self.rejected
+        log = self.rejections.add
         ack = self._ack
 
         def on_message(raw: bytes) -> None:
             nonlocal write
-            try:
-                stamp = stamp_fn(raw) if stamp_fn is not None else None
-            except (struct.error, IndexError):  # malformed CDR: no stamp in it
-                stamp = None
+            if check is not None:  # what the graph's consumers accept, or nothing
+                try:
+                    stamp = check(raw)
+                except RejectedMessage:
+                    stamp = None
+            else:
+                try:
+                    stamp = stamp_fn(raw) if stamp_fn is not None else None
+                except (struct.error, IndexError):  # malformed CDR: no stamp in it
+                    stamp = None
             if stamp is not None and not 0 <= stamp < 2**63 or not writer.is_open:
                 rejected[name] = rejected.get(name, 0) + 1  # no bag time / bag closed
+                log(name, MALFORMED)
                 return
             if step is not None:  # strict: only the stream's next stamp is data
                 t = newest[name]
@@ -239,13 +258,18 @@ class Recorder(Node):
                     bad = not t < stamp <= ack.acked
                 if bad:
                     rejected[name] = rejected.get(name, 0) + 1
+                    log(name, MALFORMED if stamp is None else OUT_OF_SEQUENCE)
                     return
             if stamp is None:
                 stamp = max(clock.now().nanoseconds, 0)
             if write is None:  # the topic's first message
                 write = writer.writer_for(self._handles.get(name) or self._add_topic(name))
                 first.setdefault(name, stamp)
-            write(stamp, raw)
+            try:
+                write(stamp, raw)
+            except DiskFullError as exc:  # written up to here, the bag closed
+                self.fail(exc)
+                return
             counts[name] += 1
             if stamp > newest[name]:
                 newest[name] = stamp
@@ -323,8 +347,10 @@ class Recorder(Node):
     def write_status(self) -> None:
         """Write ``status_path`` (counts, newest stamps, acknowledged stamps, rejections)."""
         write_status(self._status_path, {"counts": self.counts, "newest_ns": self.newest,
+                                         "error": self.error,
                                          "acked_ns": self._ack.acked,
-                                         "rejected": self.rejected})
+                                         "rejected": self.rejected,
+                                         "rejections": self.rejections.as_dict()})
 
     def _on_progress_timer(self) -> None:
         if self.writer.is_open and (
@@ -334,8 +360,23 @@ class Recorder(Node):
 
     def _on_flush_timer(self) -> None:
         if self.writer.is_open:
-            self.writer.flush()
+            try:
+                self.writer.flush()
+            except DiskFullError as exc:
+                self.fail(exc)
+                return
             self.publish_progress()
+
+    def fail(self, exc: Exception) -> None:
+        """Stop recording for good (the bag is closed): note the reason in the status file and
+        set :attr:`stop_flag`, so that the process exits 1 with that one line."""
+        if self.error is None:
+            self.error = str(exc)
+            self.get_logger().error(self.error)
+            if self._status_path:
+                self.write_status()
+            if self.stop_flag is not None:
+                self.stop_flag.set()
 
     # -- shutdown ------------------------------------------------------------------------
     def close(self) -> None:
@@ -372,9 +413,13 @@ def main(args: list[str] | None = None) -> int:
     status = 0
     try:
         node = Recorder()
+        node.stop_flag = stop
         executor = make_executor("events")
         executor.add_node(node)
         spin_until_stopped(executor, stop)
+        if node.error is not None:
+            print(f"recorder: error: {node.error}", file=sys.stderr)
+            status = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except FdsmcError as exc:

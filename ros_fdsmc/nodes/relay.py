@@ -66,15 +66,14 @@ class DelayRelayNode(GraphNode):
         #: The newest-arrival rule of an uncertain delay (None: the fixed FIFO of depth d).
         self.rule = (None if model is None or model.is_fixed else
                      NewestArrival(*model.realize(self.n), model.d_min, self.n))
-        self.expect = NextIndex("command of sample")
+        self.expect = NextIndex("command of sample", keep=self.depth)
         #: whether the messages carry the applied command's index (the slave's)
         self.with_j = robot == "slave"
         self.writer = RawArrayWriter(APPLIED_COLUMNS if self.with_j else TORQUE_COLUMNS)
         self.read_cmd = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(Float64MultiArray, f"{robot}/tau_applied",
                                   stream_qos(self.depth))
-        self.create_subscription(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd,
-                                 stream_qos(self.depth), raw=True)
+        self.subscribe(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd)
         if self.rule is not None:
             for k, tau, j in self.rule.initial():
                 self._send(k, tau, j)
@@ -87,7 +86,7 @@ class DelayRelayNode(GraphNode):
         publish the sample the newest-arrival rule decides with it, ``k + d_min``)."""
         try:
             k, tau = self.read_cmd(msg)
-            self.expect.take(k)
+            self.expect.take(k, tau)
         except RejectedMessage as exc:
             self.reject(f"{self._param('robot')}/tau_cmd", exc)
             return
