@@ -26,6 +26,14 @@ def _files(directory: str, pattern: str = "*") -> list[str]:
                   if p.is_file() and "__pycache__" not in p.parts)
 
 
+def _tree(directory: str, target: str) -> list[tuple[str, list[str]]]:
+    """``data_files`` entries for ``directory`` and every sub-directory under ``target``."""
+    dirs = [Path(directory), *sorted(p for p in Path(directory).rglob("*")
+                                    if p.is_dir() and "__pycache__" not in p.parts)]
+    return [(str(Path(target) / d.relative_to(directory)).rstrip("/."), _files(str(d)))
+            for d in dirs if _files(str(d))]
+
+
 class BuildPyWithData(build_py):
     """``build_py`` that also copies :data:`DATA_DIRS` into the built package."""
 
@@ -45,8 +53,7 @@ setup(
     data_files=[
         ("share/ament_index/resource_index/packages", ["resource/ros_fdsmc"]),
         (f"share/{PACKAGE}", ["package.xml"]),
-        (f"share/{PACKAGE}/config", _files("msgs_config")),
-        (f"share/{PACKAGE}/config/params", _files("msgs_config/params")),
+        *_tree("msgs_config", f"share/{PACKAGE}/config"),
         (f"share/{PACKAGE}/launch", _files("launch_scripts")),
         (f"lib/{PACKAGE}", _files("resource/lib")),
     ],

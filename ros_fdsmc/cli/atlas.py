@@ -17,15 +17,14 @@ from pathlib import Path
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``atlas`` and its ``show`` / ``replay`` actions."""
-    from ros_fdsmc.atlas.axes import AXES
-    from ros_fdsmc.atlas.spec import ATLAS_CONTROLLERS
+    from ros_fdsmc.cli.choices import ATLAS_AXES, ATLAS_CONTROLLERS
 
     p = sub.add_parser("atlas", help="robustness atlas: maps of RMSE and divergence over "
                        "uncertainty, delay, noise and gains (batched; local or Dask)",
                        description=__doc__.split("\n\n")[1])
     p.add_argument("--axis", action="append", default=[], metavar="NAME=START:STOP:N",
                    help="a grid axis (repeatable), also NAME=v1,v2,...; names: "
-                        + ", ".join(AXES))
+                        + ", ".join(ATLAS_AXES))
     p.add_argument("--samples", type=int, default=4, metavar="S",
                    help="Monte-Carlo draws per cell (seeds SEED..SEED+S-1; default %(default)s)")
     p.add_argument("--controllers", default="fdsmc", metavar="LIST",

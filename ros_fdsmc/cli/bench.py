@@ -27,12 +27,14 @@ def collect() -> dict:
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
-    """Register ``bench``."""
-    figures = ", ".join(collect())
+    """Register ``bench`` (its figures are listed by ``--list``, which imports the bench
+    modules; ``--help`` does not)."""
     p = sub.add_parser(
         "bench", help="measure the speed figures (one JSON object with --json)",
         description="Measure every speed figure now, each the median of --repeats repetitions "
-                    f"(machines are shared and noisy). Figures: {figures}.")
+                    "(machines are shared and noisy). `ros-fdsmc bench --list` names the "
+                    f"figures (modules ros_fdsmc.bench.{{{','.join(BENCH_MODULES)}}}).")
+    p.add_argument("--list", action="store_true", help="print the figures' keys and exit")
     p.add_argument("--json", action="store_true", help="print one JSON object to stdout")
     p.add_argument("--repeats", type=int, default=5, help="repetitions per figure (median)")
     p.add_argument("--only", nargs="+", metavar="KEY", help="measure only these figures")
@@ -47,6 +49,9 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.errors import ParameterError
 
     figures = collect()
+    if getattr(args, "list", False):
+        print("\n".join(figures))
+        return 0
     keys = args.only or list(figures)
     unknown = [k for k in keys if k not in figures]
     if unknown:

@@ -85,7 +85,8 @@ def test_closed_stdout_is_no_traceback(argv):
     assert out.returncode in ((0, 141) if "--help" in argv else (141,))
 
 
-@pytest.mark.parametrize("command", ["simulate", "run", "bag", "param", "play", "record"])
+@pytest.mark.parametrize("command", ["simulate", "run", "bag", "param", "play", "record",
+                                     "atlas", "bench"])
 def test_help_loads_no_numpy(command):
     """``ros-fdsmc COMMAND --help`` for these commands loads neither numpy nor the simulation
     (their choices are literals, checked against the cores below)."""
@@ -106,6 +107,10 @@ def test_literal_choices_are_the_cores():
 
     assert (choices.SCENARIOS, choices.CONTROLLERS, choices.DELAY_PLACEMENTS,
             choices.DELAY_MODELS) == (SCENARIOS, CONTROLLERS, DELAY_PLACEMENTS, DELAY_MODELS)
+    from ros_fdsmc.atlas.axes import AXES
+    from ros_fdsmc.atlas.spec import ATLAS_CONTROLLERS
+
+    assert (choices.ATLAS_CONTROLLERS, choices.ATLAS_AXES) == (ATLAS_CONTROLLERS, tuple(AXES))
     assert (choices.DEFAULT_COMPOSE, choices.DEFAULT_WINDOW, choices.DEFAULT_CLOCK_STRIDE,
             choices.RECORDER) == (DEFAULT_COMPOSE, DEFAULT_WINDOW, DEFAULT_CLOCK_STRIDE,
                                   RECORDER)
