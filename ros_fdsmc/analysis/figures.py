@@ -96,22 +96,28 @@ def workspace_path(theta1: object, theta2: object, path: str | Path, *,
     with figure_style():
         fig, ax = _figure(size=(5.0, 5.0))
         ax.plot(x, y, lw=0.5)
-        ax.add_patch(_circle(reach))
-        ax.plot([0.0], [0.0], "ko", ms=4, label="base")
-        ax.set_aspect("equal")
-        ax.set_xlim(-1.05 * reach, 1.05 * reach)
-        ax.set_ylim(-1.05 * reach, 1.05 * reach)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_title(title)
-        ax.legend(loc="lower left")
-        return _save(fig, path)
+        return _workspace_axes(fig, ax, reach, title, path)
 
 
 def _circle(r: float) -> Any:
     from matplotlib.patches import Circle
 
     return Circle((0.0, 0.0), r, fill=False, ls=":", color="0.5", label="reach")
+
+
+def _workspace_axes(fig, ax, reach: float, title: str, path: str | Path) -> Path:
+    """Finish a workspace plot (the reach circle, the base, equal metres on both axes) and
+    save it."""
+    ax.add_patch(_circle(reach))
+    ax.plot([0.0], [0.0], "ko", ms=4, label="base")
+    ax.set_aspect("equal")
+    ax.set_xlim(-1.05 * reach, 1.05 * reach)
+    ax.set_ylim(-1.05 * reach, 1.05 * reach)
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_title(title)
+    ax.legend(loc="lower left")
+    return _save(fig, path)
 
 
 def mark_changes(axes: Sequence[Any], marks: Sequence[tuple[float, str]]) -> None:
@@ -305,16 +311,7 @@ def workspace_overlay(master: tuple[object, object], slave: tuple[object, object
         fig, ax = _figure(size=(5.4, 5.4))
         ax.plot(xm, ym, lw=2.2, color="0.7", label="master")
         ax.plot(xs, ys, lw=0.7, color="C3", ls="--", label="slave")
-        ax.add_patch(_circle(reach))
-        ax.plot([0.0], [0.0], "ko", ms=4, label="base")
-        ax.set_aspect("equal")
-        ax.set_xlim(-1.05 * reach, 1.05 * reach)
-        ax.set_ylim(-1.05 * reach, 1.05 * reach)
-        ax.set_xlabel("x (m)")
-        ax.set_ylabel("y (m)")
-        ax.set_title(title)
-        ax.legend(loc="lower left")
-        return _save(fig, path)
+        return _workspace_axes(fig, ax, reach, title, path)
 
 
 def control_inputs(t: object, tau: object, path: str | Path, *,

@@ -258,14 +258,19 @@ class AFDSMCController(FDSMCController):
             self._sent.appendleft((float(out[0]), float(out[1])))
         return out
 
-    def _step(self, k, t, m, s):
-        if self._dt_id is not None:
-            return self._step_identifying(k, t, m, s)
+    def _measured(self, s):
+        """The slave sample as the controller sees it: seeded noise on theta and dtheta."""
         c = self.cfg
         if c.noise_theta > 0.0 or c.noise_dtheta > 0.0:
             n = self._rng.standard_normal(4)
             s = (s[0] + c.noise_theta * n[0], s[1] + c.noise_theta * n[1],
                  s[2] + c.noise_dtheta * n[2], s[3] + c.noise_dtheta * n[3], s[4], s[5])
+        return s
+
+    def _step(self, k, t, m, s):
+        if self._dt_id is not None:
+            return self._step_identifying(k, t, m, s)
+        s = self._measured(s)
         x = (s[0], s[1], s[2], s[3])
         if self._x_prev is not None:
             self._identify(self._x_prev, x, self._u_applied)
@@ -277,11 +282,7 @@ class AFDSMCController(FDSMCController):
         return out
 
     def _step_identifying(self, k, t, m, s):
-        c = self.cfg
-        if c.noise_theta > 0.0 or c.noise_dtheta > 0.0:
-            n = self._rng.standard_normal(4)
-            s = (s[0] + c.noise_theta * n[0], s[1] + c.noise_theta * n[1],
-                 s[2] + c.noise_dtheta * n[2], s[3] + c.noise_dtheta * n[3], s[4], s[5])
+        s = self._measured(s)
         x = (s[0], s[1], s[2], s[3])
         if self._x_prev is not None:
             self._identify_bank(self._x_prev, x)
