@@ -47,8 +47,14 @@ def power_spectrum(
     if win == "hann":
         w = np.hanning(n).reshape((n,) + (1,) * (arr.ndim - 1))
         y = y * w / np.sqrt(np.mean(w**2))
-    X = np.fft.rfft(y, axis=0)
-    P = (np.abs(X) ** 2) * (dt / n)
+    # One column at a time: the same doubles as one call along axis 0 (each column is its own
+    # transform), but a record of awkward length (e.g. 600001 = 19·23·1373 samples) needs
+    # Bluestein work arrays of several times its size, and per column they are held once.
+    cols = y.reshape(n, -1)
+    P = np.empty((n // 2 + 1, cols.shape[1]))
+    for j in range(cols.shape[1]):
+        P[:, j] = np.abs(np.fft.rfft(cols[:, j])) ** 2
+    P = P.reshape((n // 2 + 1,) + arr.shape[1:]) * (dt / n)
     # Double every bin except DC and (for even n) Nyquist: one-sided energy.
     last = -1 if n % 2 == 0 else None
     P[1:last] *= 2.0
