@@ -19,3 +19,20 @@ def test_mean_period_of_sine():
     """The power-weighted mean frequency of a sine over whole periods is its frequency."""
     t = np.arange(5000) * 0.01
     assert mean_period(np.sin(2 * np.pi * 0.5 * t), 0.01) == pytest.approx(2.0, rel=1e-9)
+
+
+def test_columns_one_at_a_time_equal_one_transform_along_axis_0():
+    """Reference: numpy's rfft along axis 0 of the whole (n, k) array (each column is its own
+    transform). The column-by-column periodogram is the same doubles, for an awkward length
+    (n = 19·23·31, Bluestein territory) and an even one."""
+    from scipy.signal import detrend
+
+    rng = np.random.default_rng(3)
+    for n in (19 * 23 * 31, 1000):
+        x = rng.standard_normal((n, 3))
+        _, P = power_spectrum(x, 1e-3)
+        w = np.hanning(n)[:, None]
+        y = detrend(x, axis=0, type="linear") * w / np.sqrt(np.mean(w**2))
+        Q = np.abs(np.fft.rfft(y, axis=0)) ** 2 * (1e-3 / n)
+        Q[1:-1 if n % 2 == 0 else None] *= 2.0
+        assert np.array_equal(P, Q)
