@@ -32,7 +32,6 @@ __all__ = [
     "BagInfo",
     "BagRecoveryWarning",
     "TopicInfo",
-    "check_intact",
     "info",
     "open_bag",
     "read_messages",
@@ -189,53 +188,3 @@ def _deserialize(store: Typestore, raw: bytes, msgtype: str, topic: str, stamp: 
         raise BagError(
             f"cannot deserialize a {msgtype} message of {topic} at {stamp} ns: {exc}"
         ) from None
-
-
-def _is_corruption(problem: str) -> bool:
-    """A problem of :func:`~ros_fdsmc.bag.verify.verify` that means damaged bytes (not a cut
-    file or a count, which the reader recovers or reports itself)."""
-    return "CRC mismatch" in problem or " is corrupt" in problem or "corrupt record" in problem
-
-
-def check_intact(path: str | Path | Bag, allow_corrupt: bool = False) -> list[str]:
-    """Refuse a bag whose bytes fail their CRCs (:func:`~ros_fdsmc.bag.verify.verify`).
-
-    Parameters
-    ----------
-    path : str, Path or Bag
-        The bag.
-    allow_corrupt : bool
-        Go on anyway: read with ``skip_corrupt=True`` (corrupt chunks skipped, the summary
-        ignored).
-
-    Returns
-    -------
-    list of str
-        What will be skipped (one line each), empty for an intact bag.
-
-    Raises
-    ------
-    BagError
-        A corrupt chunk, data section or summary and not ``allow_corrupt``: one line naming
-        the first.
-    """
-    from ros_fdsmc.bag.verify import verify
-
-    report = verify(path)
-    bad = [p for p in report.problems if _is_corruption(p)]
-    if not bad:
-        return []
-    if not allow_corrupt:
-        more = f" (and {len(bad) - 1} more problem{'s' * (len(bad) > 2)})" if len(bad) > 1 else ""
-        raise BagError(f"bag {report.path} fails its CRC check: {bad[0]}{more}; refusing "
-                       "corrupt data (`ros-fdsmc bag info --verify` lists every problem; "
-                       "--allow-corrupt reads the intact chunks only)")
-    chunks = [p for p in bad if " chunk #" in p]
-    out = [f"skipped {p.replace(' is corrupt (', ' (corrupt: ')}" for p in chunks]
-    if any("summary CRC" in p for p in bad):
-        out.append(f"skipped the summary of {report.path} (index, statistics; corrupt): "
-                   "messages read by streaming the chunks")
-    if not out:
-        out.append(f"{bad[0]}: read the chunks that pass their CRC only")
-    out.append(f"{report.message_count} messages in intact chunks are read")
-    return out

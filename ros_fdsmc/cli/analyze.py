@@ -29,7 +29,7 @@ def run(args: argparse.Namespace) -> int:
     """Analyse the bag and write the results."""
     from ros_fdsmc.analysis.run_analysis import analyze_result
     from ros_fdsmc.analysis.run_data import load_run
-    from ros_fdsmc.bag.reader import check_intact
+    from ros_fdsmc.bag.verify import check_intact
 
     t0 = time.perf_counter()
     bag = Path(args.bag)

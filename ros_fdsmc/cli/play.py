@@ -88,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
 
     dds_defaults()
 
-    from ros_fdsmc.bag.reader import check_intact, open_bag
+    from ros_fdsmc.bag.reader import open_bag
+    from ros_fdsmc.bag.verify import check_intact
 
     open_bag(args.bag)  # a BagError before rclpy starts, for the plainest failures
     skipped = check_intact(args.bag, getattr(args, "allow_corrupt", False))

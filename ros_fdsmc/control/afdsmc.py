@@ -258,14 +258,13 @@ class AFDSMCController(FDSMCController):
             self._sent.appendleft((float(out[0]), float(out[1])))
         return out
 
-    def _measured(self, s):
-        """The slave sample as the controller sees it: seeded noise on theta and dtheta."""
+    def _measured(self, s):  # the slave sample as the controller sees it (seeded noise)
         c = self.cfg
-        if c.noise_theta > 0.0 or c.noise_dtheta > 0.0:
-            n = self._rng.standard_normal(4)
-            s = (s[0] + c.noise_theta * n[0], s[1] + c.noise_theta * n[1],
-                 s[2] + c.noise_dtheta * n[2], s[3] + c.noise_dtheta * n[3], s[4], s[5])
-        return s
+        if c.noise_theta <= 0.0 and c.noise_dtheta <= 0.0:
+            return s
+        n = self._rng.standard_normal(4)
+        return (s[0] + c.noise_theta * n[0], s[1] + c.noise_theta * n[1],
+                s[2] + c.noise_dtheta * n[2], s[3] + c.noise_dtheta * n[3], s[4], s[5])
 
     def _step(self, k, t, m, s):
         if self._dt_id is not None:

@@ -99,7 +99,10 @@ def test_param_set_changes_a_running_graph(domain_id, tmp_path):
     sample inside the run. That the reference with this schedule equals the run bit for bit
     is ``tests/nodes/test_live_tuning.py``'s reference check."""
     bag, csv = tmp_path / "bag", tmp_path / "changes.csv"
-    duration = 8.0  # the client joins a free-running graph: long enough on a loaded machine
+    # The client joins a free-running graph (RTF ~3 on a quiet machine): 30 s of sim time
+    # leave it seconds of wall time to discover the controller and be answered before the
+    # graph ends (8 s did not always, in a full test session).
+    duration = 30.0
     run = subprocess.Popen([sys.executable, "-m", "ros_fdsmc", "run", "--duration",
                             str(duration), "--quiet", "--domain-id", str(domain_id), "--bag",
                             str(bag)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
