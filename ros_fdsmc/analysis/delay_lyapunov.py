@@ -52,8 +52,8 @@ from ros_fdsmc.core.validate import (
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.continuous import WIDTH, make_dde_step
 
-#: Sampling interval (s) at which the per-sample value λ·Δt is reported (the paper's 0.041
-#: would be λ ≈ 0.82 /s at this Δt; docs/analysis.md has the measured λ).
+#: Sampling interval (s) at which the per-sample value λ·Δt is reported beside the paper's
+#: unit-less 0.041 (λ ≈ 0.82 /s at this Δt; the measured λ give 0.027-0.029, docs/analysis.md).
 SAMPLE_INTERVAL = 0.05
 #: Default control periods between renormalisations (0.1 s at h = 1 ms).
 RENORM_EVERY = 100

@@ -20,8 +20,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                     "no perturbation size); --method twin is the two-trajectory diagnostic, "
                     "whose value depends on --d0 on this system (docs/analysis.md). Prints "
                     "the exponent in 1/s +- its standard error over seeds x blocks and the "
-                    "per-sample value lambda*dt at dt = 0.05 s, the unit-less form the paper's "
-                    "0.041 appears to use. --plot draws lambda(L) with 2-SE error bars.")
+                    "per-sample value lambda*dt at dt = 0.05 s, shown beside the paper's "
+                    "unit-less 0.041 (which no measured lambda matches). --plot draws "
+                    "lambda(L) with 2-SE error bars.")
     p.add_argument("--L", type=float, nargs="+", default=None, metavar="S",
                    help="dead time(s) in s, whole control periods (default 0.015)")
     p.add_argument("--L-range", type=float, nargs=3, default=None,
