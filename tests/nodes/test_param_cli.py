@@ -122,4 +122,6 @@ def test_param_set_changes_a_running_graph(domain_id, tmp_path):
     header, *rows = csv.read_text().split()
     assert header == "k,param,value" and len(rows) == 1
     k, name, value = rows[0].split(",")
-    assert (name, float(value)) == ("lam", 0.3) and 0 < int(k) < duration * 1000
+    # k = 0: the client was answered before the first step (the controller serves its
+    # parameters from start-up on); the change then applies from sample 0.
+    assert (name, float(value)) == ("lam", 0.3) and 0 <= int(k) < duration * 1000

@@ -24,12 +24,14 @@ from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # n
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
-DURATION = 4.0
+#: Long enough (≈ 5 s of wall time at RTF 3) that discovery completes even when the first
+#: initial announcements are missed: the next come a Fast DDS announcement period (3 s) later.
+DURATION = 15.0
 
 
 def test_user_node_on_sim_time_follows_the_graph_clock(domain_id):
-    """A plain rclpy node with use_sim_time:=true beside a 4 s graph: its clock readings (taken
-    on every slave sample it gets) are graph /clock stamps, and after the run it reads 4 s
+    """A plain rclpy node with use_sim_time:=true beside a 15 s graph: its clock readings (taken
+    on every slave sample it gets) are graph /clock stamps, and after the run it reads 15 s
     exactly (the graph does not wait for this node: it misses the first samples, up to about
     1 s under load, while discovery matches it)."""
     context = rclpy.Context()
