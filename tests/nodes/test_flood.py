@@ -76,7 +76,11 @@ def test_flood_is_summarised_per_node_and_kept_out_of_the_bag(flooded):
     assert relay, run.stdout
     assert f"{MALFORMED + FORGED} on /slave/tau_cmd" in relay[0], relay
     assert f"{MALFORMED} malformed" in relay[0] and f"{FORGED} out of sequence" in relay[0]
-    assert "/flood" in relay[0]
+    # A foreign publisher is named; its node name can still be unknown to the relay when it
+    # takes the snapshot (node names are discovered after the endpoint): /flood or rmw's
+    # placeholder.
+    assert "foreign publishers: " in relay[0] and (
+        "/flood" in relay[0] or "_NODE_NAME_UNKNOWN_" in relay[0]), relay
     # The recorder counts the flood only if it had matched the injector's publisher before the
     # burst (discovery is per subscriber; seen both ways in full sessions). Either way the bag
     # holds no forged command: the protocol check below.
