@@ -2,8 +2,11 @@
 
 References: the graph's ``/clock`` carries ``t = k h`` (lockstep, docs/protocol.md) and ends at
 ``t = duration``; rclpy's ``TimeSource`` sets a sim-time node's clock to the last ``/clock``
-received. So every clock reading of the node is one of the ``/clock`` stamps the graph
-published (exact nanoseconds) and, once the graph has ended, the clock reads ``duration``.
+received. So every clock reading of the node is a sample instant ``k h`` (exact nanoseconds,
+``h = control_period`` = 1 ms in msgs_config/params/default.yaml) and, once this node's own
+``/clock`` subscription has matched, one of the stamps it received; after the graph has ended
+the clock reads ``duration``. (rclpy's TimeSource has its own reader, matched by discovery
+independently of the test's: it may hear a stamp or two before the test's reader does.)
 """
 
 from __future__ import annotations
@@ -20,13 +23,20 @@ pytestmark = [pytest.mark.graph, pytest.mark.slow]
 rclpy = pytest.importorskip("rclpy")
 from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from rclpy.parameter import Parameter  # noqa: E402
-from rclpy.qos import QoSDurabilityPolicy, QoSProfile, QoSReliabilityPolicy  # noqa: E402
+from rclpy.qos import (  # noqa: E402
+    QoSDurabilityPolicy,
+    QoSHistoryPolicy,
+    QoSProfile,
+    QoSReliabilityPolicy,
+)
 from rosgraph_msgs.msg import Clock  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 #: Long enough (≈ 5 s of wall time at RTF 3) that discovery completes even when the first
 #: initial announcements are missed: the next come a Fast DDS announcement period (3 s) later.
 DURATION = 15.0
+#: The graph's sample period (``control_period`` in default.yaml), ns.
+H_NS = 1_000_000
 
 
 def test_user_node_on_sim_time_follows_the_graph_clock(domain_id):
@@ -40,7 +50,8 @@ def test_user_node_on_sim_time_follows_the_graph_clock(domain_id):
         Parameter("use_sim_time", value=True)])
     stamps: set[int] = set()
     readings: list[int] = []
-    qos = QoSProfile(depth=100, reliability=QoSReliabilityPolicy.RELIABLE,
+    qos = QoSProfile(depth=100, history=QoSHistoryPolicy.KEEP_ALL,
+                     reliability=QoSReliabilityPolicy.RELIABLE,
                      durability=QoSDurabilityPolicy.VOLATILE)
     node.create_subscription(Clock, "/clock", lambda m: stamps.add(
         m.clock.sec * 10**9 + m.clock.nanosec), qos)
@@ -65,6 +76,8 @@ def test_user_node_on_sim_time_follows_the_graph_clock(domain_id):
         thread.join(timeout=5)
     assert final == round(DURATION * 1e9) == max(stamps)
     assert readings, "no slave sample seen"
-    # each reading is the last /clock received: a graph stamp (or 0 before the first one)
-    assert set(readings) - {0} <= stamps
+    # each reading is the last /clock received: a sample instant k h (or 0 before the first),
+    # and a stamp this node's reader got once that reader had matched
+    assert all(r % H_NS == 0 and 0 <= r <= final for r in readings)
+    assert {r for r in readings if r >= min(stamps)} <= stamps
     assert readings == sorted(readings)
