@@ -57,6 +57,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="FILE.csv|FILE.npz",
                    help="write the graph's trajectories in the format of `simulate --out`")
     _add_process_options(p)
+    p.add_argument("--clock", choices=("lockstep", "wall"), default="lockstep",
+                   help="lockstep (default): every node waits for its inputs, so the run is "
+                        "a function of its parameters and equals `simulate` bit for bit. "
+                        "wall: every node ticks on the wall clock at the control period and "
+                        "nothing waits; the relays add their configured delay to the real "
+                        "transport delay, late ticks are counted as deadline misses, and the "
+                        "bag records each node's schedule, which `simulate --replay BAG` "
+                        "re-runs bit for bit (docs/wallclock.md)")
     p.add_argument("--window", type=int, default=DEFAULT_WINDOW, metavar="N",
                    help="back-pressure window: samples a simulator may run ahead of /clock "
                         "(default %(default)s)")
@@ -204,7 +212,8 @@ def options_from_args(args: argparse.Namespace):
                         remote_recorder=remote_recorder, external=external,
                         controller_module=args.controller_module or "", compose=args.compose,
                         recorder_in_container=args.recorder_in_container,
-                        delay=tuple((k, getattr(args, k)) for k in DELAY_FLAGS))
+                        delay=tuple((k, getattr(args, k)) for k in DELAY_FLAGS),
+                        clock=args.clock)
     return opts
 
 

@@ -37,6 +37,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                    help="gain changes (k or t, param, value) applied at those samples, as a "
                         "live `ros2 param set /controller ...` is in the graph (docs/protocol.md, "
                         "Live tuning; `ros-fdsmc bag schedule BAG` writes one from a bag)")
+    p.add_argument("--replay", metavar="BAG",
+                   help="re-run a wall-clock recording (`run --clock wall`) from the schedule "
+                        "in its bag (which sample each controller step used, which command "
+                        "each simulator step applied) and check that the recorded joint "
+                        "states come out bit for bit (exit 1 if not); the scenario is the "
+                        "bag's, the scenario options are ignored")
     p.add_argument("--json", action="store_true", help="print a metrics object to stdout")
     p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
     p.set_defaults(func=run)
@@ -47,6 +53,9 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.analysis.sync_metrics import chaos_metrics, sync_metrics
     from ros_fdsmc.sim.reference import simulate
 
+    if getattr(args, "replay", None):
+        from ros_fdsmc.cli.replay import run_replay
+        return run_replay(args)
     sc = scenario_from_args(args)
     check_before_run(sc, args)
     schedule = None

@@ -23,6 +23,7 @@ from ros_fdsmc.nodes.topology import (
     NodeSpec,
     event_topics,
     published_topics,
+    schedule_topics,
     tau_applied,
 )
 from ros_fdsmc.sim.scenario import Scenario
@@ -85,7 +86,7 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
          "executor": opts.executor, "record_path": str(workdir / f"{spec.name}.npz"),
          # no graph node reads its clock (every stamp is k h): no TimeSource /clock
          # subscription, one delivery less per node and /clock
-         "use_sim_time": "false"}
+         "use_sim_time": "false", "clock_mode": opts.clock}
     if opts.controller_module:
         p["controller_module"] = sc.controller["module"]  # absolute, validated
     if user:
@@ -126,6 +127,9 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
     """
     topics = [t for ts in published_topics(sc).values() for t in ts]
     events = event_topics(sc)  # e.g. the live gain changes: recorded, not lockstep
+    wall = opts.clock == "wall"
+    if wall:  # what each node took when: the schedule `simulate --replay` re-runs
+        events = events + schedule_topics(sc)
     h_ns = period_ns(sc.control_period)
     arrays = [n for n, t in topics + events if t.endswith("Float64MultiArray")]
     return {
@@ -138,7 +142,7 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
         # some): anything else on them (a foreign publisher's garbage, stale or future
         # samples) is dropped and counted
         "strict_stamps": [f"{n}=acked" if n == "/clock" else f"{n}={h_ns}"
-                          for n, _ in topics],
+                          for n, _ in topics if not wall or _consecutive_in_wall_mode(n)],
         # and only what the graph's consumers accept (shape, finite values, whole indices)
         "validate": [_validator(n, t, sc, h_ns) for n, t in topics if n != "/clock"],
         "durability": "transient_local", "queue_depth": 0,
@@ -148,6 +152,13 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
         "run_config": json.dumps(run_config(opts, sc), sort_keys=True, default=str),
         "status_path": status_path,
     }
+
+
+def _consecutive_in_wall_mode(topic: str) -> bool:
+    """Whether a stream is still ``0, h, 2h, ...`` in the wall-clock mode: the samples and
+    commands are (one per tick); the applied torques (a relay releases what arrived, lost or
+    reordered ones too) and ``/clock`` (not acknowledged by the recorder) are not."""
+    return topic != "/clock" and not topic.endswith("/tau_applied")
 
 
 def _validator(name: str, msgtype: str, sc: Scenario, h_ns: int) -> str:

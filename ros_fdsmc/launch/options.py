@@ -17,6 +17,7 @@ from ros_fdsmc.core.validate import choice
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.lockstep import validate_stride
 from ros_fdsmc.nodes.topology import (
+    CLOCK_MODES,
     DEFAULT_CLOCK_STRIDE,
     DEFAULT_WINDOW,
     PART_NODES,
@@ -98,6 +99,11 @@ class GraphOptions:
     external : tuple of str
         Graph nodes the user starts (``--external``, :mod:`ros_fdsmc.launch.external`): the
         launcher starts the others and waits for these by name.
+    clock : {'lockstep', 'wall'}
+        ``lockstep`` (default): every node waits for its inputs, the run is a function of its
+        parameters. ``wall``: every node ticks on the wall clock at the control period, nothing
+        waits (docs/wallclock.md); the bag records the schedule that ``simulate --replay``
+        re-runs exactly.
     delay : tuple of (str, value)
         Overrides of the slave relay's delay model (the ``--delay-*`` flags: ``delay_model``,
         ``delay_min``, ``delay_max`` (s), ``delay_loss``, ``delay_trace``, ``delay_seed``);
@@ -129,6 +135,7 @@ class GraphOptions:
     external: tuple[str, ...] = ()
     controller_module: str = ""
     delay: tuple[tuple[str, Any], ...] = ()
+    clock: str = "lockstep"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "external", check_external(self.external, self.only))
@@ -137,6 +144,10 @@ class GraphOptions:
                       for k, v in delay)
         object.__setattr__(self, "delay", delay)
         choice("compression", self.compression, ("", "zstd"))
+        choice("clock", self.clock, CLOCK_MODES)
+        if self.clock == "wall" and self.recorder_in_container:
+            raise ParameterError("`--clock wall` runs the recorder in its own process (no "
+                                 "`--recorder-in-container`: it would share the graph's ticks)")
         choice("discovery", self.discovery, tuple(DISCOVERY_RANGES))
         only = tuple(dict.fromkeys(n.strip().replace("-", "_") for n in self.only))
         bad = [n for n in only if n not in PART_NODES]

@@ -19,18 +19,21 @@ from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
+from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.lockstep import ClockMerger, NextIndex, OutOfSequence, validate_stride
 from ros_fdsmc.nodes.messages import (
     RawJointStateReader,
     RejectedMessage,
+    clock_msg,
     raw_clock,
     raw_clock_ns,
 )
-from ros_fdsmc.nodes.qos import stream_qos
+from ros_fdsmc.nodes.qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.spin import run_node
 from ros_fdsmc.nodes.status import write_status
-from ros_fdsmc.nodes.topology import CLOCK, DEFAULT_CLOCK_STRIDE
+from ros_fdsmc.nodes.topology import CLOCK, DEFAULT_CLOCK_STRIDE, WALL_START, nodes_for
+from ros_fdsmc.nodes.wall_ticker import WallTicker
 
 #: Wall seconds between two writes of the progress file.
 PROGRESS_EVERY = 0.25
@@ -55,11 +58,20 @@ class ClockNode(GraphNode):
             description="publish /clock every stride samples (and at the last); whole number "
                         ">= 1. Larger strides mean fewer /clock deliveries (every node "
                         "subscribes to /clock for sim time) and a coarser acknowledgement"))
+        self.declare_parameter("start_margin", 1.0, ParameterDescriptor(
+            description="wall clock only: seconds from the moment every graph node (and the "
+                        "recorder) is discovered to tick 0, for the data topics to match"))
         self.stride = self._int_param("stride", 1)
         validate_stride(self.stride, self.window)
         self.mirror_parameters({})
         robots = ["master"] + (["slave"] if self.scenario.slave is not None else [])
         acks = list(self._param("ack_topics") or [])
+        self.wall_first = self.wall_last = float("nan")
+        self._progress_path = self._param("progress_path")
+        self._progress_t = 0.0
+        if self.wall:
+            self._wall_setup(bool(acks))
+            return
         self.merger = ClockMerger(self.n, self.stride, robots + acks)
         self.expect = {r: NextIndex(keep=self.depth) for r in robots}
         for r in robots:
@@ -71,9 +83,39 @@ class ClockNode(GraphNode):
         # multiples of the stride, and the last sample), at most window/stride + 1 in flight
         self.pub = self.publisher(Clock, CLOCK, stream_qos(self.depth))
         self.read_state = RawJointStateReader(self.h_ns)
-        self.wall_first = self.wall_last = float("nan")
-        self._progress_path = self._param("progress_path")
-        self._progress_t = 0.0
+
+    # -- wall clock ----------------------------------------------------------------------------
+    def _wall_setup(self, recorded: bool) -> None:
+        margin = self._param("start_margin")
+        if isinstance(margin, bool) or not isinstance(margin, float | int) or not (
+                0 <= margin <= 60):
+            raise ParameterError(f"`start_margin` = {margin!r} must lie in [0, 60] (s)")
+        self.start_margin = float(margin)
+        self.recorded = recorded
+        self.expected_nodes = len(nodes_for(self.scenario))
+        self.pub = self.publisher(Clock, CLOCK, stream_qos(self.depth))
+        self.start_pub = self.publisher(Clock, WALL_START, latest_qos())
+        self.ticker = WallTicker(self, "clock", self.wall_tick)
+        self._ready_timer = self.create_timer(0.05, self._check_ready)
+
+    def _check_ready(self) -> None:
+        """Every graph node subscribes to the start (and the recorder to /clock): announce the
+        epoch, ``start_margin`` seconds from now."""
+        if self.start_pub.get_subscription_count() < self.expected_nodes:
+            return
+        if self.recorded and self.count_subscribers(CLOCK) < 1:
+            return
+        self.destroy_timer(self._ready_timer)
+        epoch = time.time_ns() + round(self.start_margin * 1e9)
+        self.get_logger().info(f"wall clock: all {self.expected_nodes} nodes discovered; tick 0 "
+                               f"in {self.start_margin:g} s")
+        self.start_pub.publish(clock_msg(epoch))  # not a data topic: not counted
+
+    def wall_tick(self, k: int, late_ns: int) -> None:
+        """Tick ``k``: ``/clock = t_k`` every ``stride`` ticks and at the last."""
+        self.ticker.log((k, late_ns))
+        if k % self.stride == 0 or k == self.n:
+            self._emit(k)
 
     def on_state(self, robot: str, msg: bytes) -> None:
         """A robot's (serialised) sample: it must be the next one of that robot."""
@@ -114,12 +156,14 @@ class ClockNode(GraphNode):
             write_status(self._progress_path, k)
         if k >= self.n:
             self.wall_last = now
-            self.mark_done()
+            if not self.wall:  # the wall ticker marks it done after its last tick
+                self.mark_done()
 
     def record(self) -> dict[str, np.ndarray]:
         """Wall time (s, ``perf_counter``) at which ``/clock`` reached ``t_0`` and ``t_n``."""
+        extra = self.ticker.record() if self.wall else {}
         return {"wall_first": np.asarray(self.wall_first),
-                "wall_last": np.asarray(self.wall_last)}
+                "wall_last": np.asarray(self.wall_last), **extra}
 
 
 def main(args: list[str] | None = None) -> None:

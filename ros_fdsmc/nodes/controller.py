@@ -18,6 +18,7 @@ from rcl_interfaces.msg import ParameterDescriptor
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from ros_fdsmc.core.wall_clock import ZERO_SAMPLE, Newest
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.lockstep import NextIndex
@@ -31,6 +32,7 @@ from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
 from ros_fdsmc.nodes.tuning import LiveTuning
+from ros_fdsmc.nodes.wall_ticker import WallTicker
 from ros_fdsmc.sim.controllers import make_controller
 
 
@@ -61,9 +63,43 @@ class SlaveControllerNode(GraphNode):
         self.pub = self.publisher(Float64MultiArray, "slave/tau_cmd", q)
         self.diag_pub = (self.publisher(Float64MultiArray, "~/diagnostics", q)
                          if self.labels else None)
-        self.subscribe(JointState, "master/joint_states", self.on_master)
-        self.subscribe(JointState, "slave/joint_states", self.on_slave)
+        if self.wall:
+            self.newest = {"master": Newest(), "slave": Newest()}
+            self.ticker = WallTicker(self, "controller", self.wall_tick)
+            for robot in ("master", "slave"):
+                self.subscribe(JointState, f"{robot}/joint_states",
+                               lambda msg, r=robot: self._receive_wall(r, msg))
+        else:
+            self.subscribe(JointState, "master/joint_states", self.on_master)
+            self.subscribe(JointState, "slave/joint_states", self.on_slave)
         self.tuning = LiveTuning(self, self.ctrl)  # last: after every parameter is declared
+
+    def _receive_wall(self, robot: str, msg: bytes) -> None:
+        try:
+            k, sample = self.read_state(msg)
+        except RejectedMessage as exc:
+            self.reject(f"{robot}/joint_states", exc)
+            return
+        self.newest[robot].offer(k, sample, self.ticker.now_ns())
+
+    def wall_tick(self, i: int, late_ns: int) -> None:
+        """Tick ``i``: ``u_s[i] = step(i, t_i, master, slave)`` on the newest samples (none
+        yet: the initial state)."""
+        km, m, m_recv = self.newest["master"].cur
+        ks, s, s_recv = self.newest["slave"].cur
+        self._command(i, m if km >= 0 else ZERO_SAMPLE, s if ks >= 0 else ZERO_SAMPLE)
+        self.ticker.log((i, late_ns, km, m_recv, ks, s_recv))
+
+    def _command(self, k: int, master: tuple, slave: tuple) -> None:
+        """Compute and publish the command (and diagnostics) of sample ``k``."""
+        self.tuning.before_step(k)
+        u = self.ctrl.step(k, k * self.h, master, slave)
+        self.cmds.append(u)
+        self.publish(self.pub, self.writer.fill(k, u))
+        if self.diag_pub is not None:
+            d = tuple(self.ctrl.diagnostics)
+            self.diag.append(d)
+            self.publish(self.diag_pub, self.diag_writer.fill(k, d))
 
     def on_master(self, msg: bytes) -> None:
         """A master sample (serialised)."""
@@ -84,14 +120,7 @@ class SlaveControllerNode(GraphNode):
         m, s = self.inbox["master"], self.inbox["slave"]
         while m and s and not self.done:
             k = self.k
-            self.tuning.before_step(k)
-            u = self.ctrl.step(k, k * self.h, m.popleft(), s.popleft())
-            self.cmds.append(u)
-            self.publish(self.pub, self.writer.fill(k, u))
-            if self.diag_pub is not None:
-                d = tuple(self.ctrl.diagnostics)
-                self.diag.append(d)
-                self.publish(self.diag_pub, self.diag_writer.fill(k, d))
+            self._command(k, m.popleft(), s.popleft())
             self.k += 1
             if k == self.n:
                 self.mark_done()
@@ -107,7 +136,8 @@ class SlaveControllerNode(GraphNode):
         """``tau_cmd``, ``diagnostics``, ``diagnostic_labels``, ``events`` (JSON),
         ``param_changes`` (rows ``[k, param_id, value]``)."""
         import json
-        return {"tau_cmd": self.cmds.array(),
+        extra = self.ticker.record() if self.wall else {}
+        return {**extra, "tau_cmd": self.cmds.array(),
                 "diagnostics": (self.diag.array() if self.labels
                                 else np.zeros((len(self.cmds), 0))),
                 "diagnostic_labels": np.asarray(self.labels, dtype=str),

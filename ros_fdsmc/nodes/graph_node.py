@@ -31,11 +31,14 @@ from ros_fdsmc.nodes.lockstep import ConflictingSample, OutOfSequence, history_d
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
 from ros_fdsmc.nodes.qos import input_qos, latest_qos
 from ros_fdsmc.nodes.rejections import CONFLICTING, MALFORMED, OUT_OF_SEQUENCE, RejectionLog
-from ros_fdsmc.nodes.topology import DEFAULT_WINDOW
+from ros_fdsmc.nodes.topology import CLOCK_MODES, DEFAULT_WINDOW
 from ros_fdsmc.sim.controllers import controller_config
 from ros_fdsmc.sim.scenario import Scenario, build_scenario, slave_delay_steps
 
 EXECUTORS = ("events", "single")
+#: Publishers' history (samples) in the wall-clock mode: 10 s at h = 1 ms that a reliable
+#: subscriber (the recorder) may fall behind before a sample is lost (the run then says so).
+WALL_HISTORY = 10_000
 
 #: (name, default, description) of the scenario parameters every node declares.
 SCENARIO_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
@@ -52,6 +55,8 @@ SCENARIO_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
                    "/clock >= t_(k - window); whole number >= 1"),
     ("executor", "events", "events (rclpy.experimental.EventsExecutor) | single"),
     ("record_path", "", "write this node's trajectory (.npz) here when done; '' = off"),
+    ("clock_mode", "lockstep", "lockstep (each node waits for its inputs; the default) | wall "
+                               "(each node ticks on the wall clock, docs/wallclock.md)"),
 )
 
 
@@ -110,6 +115,13 @@ class GraphNode(Node):
         d_max = max(sc.master.delay_steps, sc.slave.delay_steps if sc.slave else 0,
                     sc.slave_delay.d_max if sc.slave else 0)
         self.depth = history_depth(self.window, d_max)
+        mode = self._param("clock_mode")
+        if mode not in CLOCK_MODES:
+            raise ParameterError(f"`clock_mode` = {mode!r} must be one of {', '.join(CLOCK_MODES)}")
+        #: Whether the node ticks on the wall clock (:mod:`ros_fdsmc.nodes.wall_ticker`).
+        self.wall = mode == "wall"
+        if self.wall:  # no back-pressure: a slow recorder may lag by seconds, not lose data
+            self.depth = max(self.depth, WALL_HISTORY)
         self.executor_kind = self._param("executor")
         if self.executor_kind not in EXECUTORS:
             raise ParameterError(f"`executor` = {self.executor_kind!r} must be one of "

@@ -14,6 +14,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.core.wall_clock import ZERO_SAMPLE, Newest
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.lockstep import NextIndex
 from ros_fdsmc.nodes.messages import (
@@ -25,6 +26,7 @@ from ros_fdsmc.nodes.messages import (
 from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.nodes.wall_ticker import WallTicker
 
 
 class MasterPDNode(GraphNode):
@@ -40,7 +42,30 @@ class MasterPDNode(GraphNode):
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.read_state = RawJointStateReader(self.h_ns)
         self.pub = self.publisher(Float64MultiArray, "master/tau_cmd", stream_qos(self.depth))
+        if self.wall:
+            self.newest = Newest()
+            self.ticker = WallTicker(self, "master_pd", self.wall_tick)
+            self.subscribe(JointState, "master/joint_states", self.on_state_wall)
+            return
         self.subscribe(JointState, "master/joint_states", self.on_state)
+
+    def on_state_wall(self, msg: bytes) -> None:
+        """A master sample: kept if it is the newest."""
+        try:
+            k, x = self.read_state(msg)
+        except RejectedMessage as exc:
+            self.reject("master/joint_states", exc)
+            return
+        self.newest.offer(k, x, self.ticker.now_ns())
+
+    def wall_tick(self, i: int, late_ns: int) -> None:
+        """Tick ``i``: the command ``u_m[i] = pd_torque(t_i, x)`` on the newest sample ``x``
+        (none yet: the initial state, zero)."""
+        km, x, recv = self.newest.cur
+        u = pd_torque(i * self.h, x if km >= 0 else ZERO_SAMPLE, self.ref, self.gains)
+        self.cmds.append(u)
+        self.publish(self.pub, self.writer.fill(i, u))
+        self.ticker.log((i, late_ns, km, recv))
 
     def on_state(self, msg: bytes) -> None:
         """Command of the sample the (serialised) state belongs to."""
@@ -59,8 +84,9 @@ class MasterPDNode(GraphNode):
             self.mark_done()
 
     def record(self) -> dict[str, np.ndarray]:
-        """``tau_cmd``: the master's command per sample (N*m)."""
-        return {"tau_cmd": self.cmds.array()}
+        """``tau_cmd``: the master's command per sample (N*m) (and the wall-clock schedule)."""
+        extra = self.ticker.record() if self.wall else {}
+        return {"tau_cmd": self.cmds.array(), **extra}
 
 
 def main(args: list[str] | None = None) -> None:

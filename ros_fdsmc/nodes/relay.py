@@ -23,6 +23,7 @@ never applied). The master's keep ``[k, tau1, tau2]`` (its delay is fixed: ``j =
 from __future__ import annotations
 
 import sys
+import threading
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -40,6 +41,7 @@ from ros_fdsmc.nodes.messages import (
 )
 from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.nodes.wall_ticker import WallTicker
 
 
 class DelayRelayNode(GraphNode):
@@ -73,6 +75,10 @@ class DelayRelayNode(GraphNode):
         self.read_cmd = RawArrayReader(TORQUE_COLUMNS)
         self.pub = self.publisher(Float64MultiArray, f"{robot}/tau_applied",
                                   stream_qos(self.depth))
+        if self.wall:
+            self._wall_setup(model)
+            self.subscribe(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd_wall)
+            return
         self.subscribe(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd)
         if self.rule is not None:
             for k, tau, j in self.rule.initial():
@@ -97,6 +103,69 @@ class DelayRelayNode(GraphNode):
             self._send(target, tau, k)
         if k == self.n:
             self.mark_done()
+
+    # -- wall clock ----------------------------------------------------------------------------
+    def _wall_setup(self, model) -> None:
+        """The configured delay of each command (ns): ``d h``, or the uncertain model's draw
+        for command ``j`` (a lost one is never released)."""
+        self.held: list[tuple[int, int, tuple[float, ...], int]] = []  # heap (due, j, tau, recv)
+        self.held_lock = threading.Lock()
+        self.lost_count = self.dropped_at_end = 0
+        if model is None or model.is_fixed:
+            self.extra_ns = None
+        else:
+            delays, lost = model.realize(self.n)
+            self.extra_ns, self.lost = delays * self.h_ns, lost
+        self.ticker = WallTicker(self, "relay", self.wall_tick)
+
+    def on_cmd_wall(self, msg: bytes) -> None:
+        """Hold command ``j`` until its arrival plus the configured delay."""
+        import heapq
+
+        try:
+            j, tau = self.read_cmd(msg)
+            if j > self.n:
+                raise RejectedMessage(f"command index {j} beyond the run's last sample {self.n}")
+        except RejectedMessage as exc:
+            self.reject(f"{self._param('robot')}/tau_cmd", exc)
+            return
+        recv = self.ticker.now_ns()
+        if self.extra_ns is None:
+            extra = self.d * self.h_ns
+        elif self.lost[j]:
+            self.lost_count += 1
+            return
+        else:
+            extra = int(self.extra_ns[j])
+        with self.held_lock:  # the tick thread pops
+            heapq.heappush(self.held, (recv + extra, j, tau, recv))
+
+    def wall_tick(self, k: int, late_ns: int) -> None:
+        """Release every held command whose time has come (its schedule row: arrival,
+        release); after the last tick the rest is dropped (the robots have stopped)."""
+        import heapq
+
+        now = self.ticker.now_ns()
+        with self.held_lock:
+            out = []
+            while self.held and self.held[0][0] <= now:
+                out.append(heapq.heappop(self.held))
+        for due, j, tau, recv in out:
+            self._send(j, tau, j)
+            self.ticker.log((j, now - due, recv, now))
+        if k == self.n:
+            self.dropped_at_end = len(self.held)
+
+    def report(self) -> None:
+        """Rejections, and in the wall-clock mode the commands lost and left held at the end."""
+        super().report()
+        if self.wall:
+            self.get_logger().info(f"wall clock: {self.lost_count} commands lost (delay model), "
+                                   f"{self.dropped_at_end} still held at the end")
+
+    def record(self) -> dict:
+        """The wall-clock schedule (release rows per command)."""
+        return self.ticker.record() if self.wall else {}
 
     def _send(self, k: int, tau: tuple[float, ...], j: int) -> None:
         """Publish the applied torque ``tau`` of sample ``k`` (command ``j``, -1 = none)."""

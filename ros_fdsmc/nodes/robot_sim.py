@@ -19,6 +19,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from ros_fdsmc.core.integrator import rk4_period
+from ros_fdsmc.core.wall_clock import Newest
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.lockstep import AdvanceGate, NextIndex, OutOfSequence
 from ros_fdsmc.nodes.messages import (
@@ -30,6 +31,7 @@ from ros_fdsmc.nodes.messages import (
 from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.nodes.wall_ticker import WallTicker
 
 
 class RobotSimNode(GraphNode):
@@ -55,9 +57,39 @@ class RobotSimNode(GraphNode):
         self.writer = RawJointStateWriter(self.h_ns)
         self.read_applied = RawAppliedReader()
         self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))
+        if self.wall:
+            self.effort: tuple[float, ...] = (0.0, 0.0)
+            self.newest = Newest()
+            self.ticker = WallTicker(self, "robot", self.wall_tick)
+            self.subscribe(Float64MultiArray, "~/tau_applied", self.on_applied_wall)
+            return
         self.subscribe(Float64MultiArray, "~/tau_applied", self.on_applied)
         self.subscribe(Clock, "/clock", self.on_clock)
         self.publish(self.pub, self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
+
+    # -- wall clock ----------------------------------------------------------------------------
+    def on_applied_wall(self, msg: bytes) -> None:
+        """An applied command (its index ``j`` is the message's index): kept if newest."""
+        try:
+            j, tau = self.read_applied(msg)
+        except RejectedMessage as exc:
+            self.reject("~/tau_applied", exc)
+            return
+        self.newest.offer(j, tau, self.ticker.now_ns())
+
+    def wall_tick(self, k: int, late_ns: int) -> None:
+        """Tick ``k``: publish sample ``k``, then hold the newest command over ``[t_k,
+        t_(k+1))`` (none yet: zero) and integrate to sample ``k + 1``."""
+        self.publish(self.pub, self.writer.fill(k, self.x, self.effort))
+        j, tau, recv = self.newest.cur
+        if j < 0:
+            tau = (0.0, 0.0)
+        self.rows.append((*self.x, *tau))
+        self.ticker.log((k, late_ns, j, recv))
+        if k < self.n:
+            self.x = rk4_period(self.x, tau[0], tau[1], self.coeffs, self.h,
+                                self.setup.substeps, math)
+            self.effort = tau
 
     def on_applied(self, msg: bytes) -> None:
         """Buffer the applied torque of the next sample (serialised); advance as far as possible."""
@@ -105,8 +137,10 @@ class RobotSimNode(GraphNode):
             self.publish(self.pub, self.writer.fill(k + 1, self.x, tau))
 
     def record(self) -> dict[str, np.ndarray]:
-        """``rows``: (theta1, theta2, dtheta1, dtheta2, tau_app1, tau_app2) per sample."""
-        return {"rows": self.rows.array()}
+        """``rows``: (theta1, theta2, dtheta1, dtheta2, tau_app1, tau_app2) per sample (and
+        the wall-clock schedule)."""
+        extra = self.ticker.record() if self.wall else {}
+        return {"rows": self.rows.array(), **extra}
 
 
 def main(args: list[str] | None = None) -> None:

@@ -29,6 +29,11 @@ RECORDER = "recorder"
 RECORDER_ACK = "/recorder/ack"
 #: The sim clock and progress acknowledgement.
 CLOCK = "/clock"
+#: The wall-clock mode's start: a ``rosgraph_msgs/Clock`` carrying the epoch (wall time, ns
+#: since 1970, ``time.time_ns``) of tick 0, latched; published once by the clock node.
+WALL_START = "/wall_start"
+#: Lockstep (the default: every node waits for its inputs) or the wall clock.
+CLOCK_MODES = ("lockstep", "wall")
 #: The controller's diagnostics (only when the controller has diagnostic labels).
 DIAGNOSTICS = "/controller/diagnostics"
 #: The controller's live gain changes (``nodes/tuning.py``): not a lockstep stream.
@@ -123,6 +128,13 @@ def event_topics(sc: Scenario) -> list[tuple[str, str]]:
     if sc.slave is None or not tunable(make_controller(sc, keep_history=True)):
         return []
     return [(PARAM_CHANGES, ARRAY)]
+
+
+def schedule_topics(sc: Scenario) -> list[tuple[str, str]]:
+    """The wall-clock mode's ``/<node>/schedule`` topics, as ``(name, type)``: per tick of each
+    graph node, when it ran and which inputs it took (:mod:`ros_fdsmc.core.wall_clock`);
+    chunks of rows, stamped by their first row's index; what ``simulate --replay`` reads."""
+    return [(f"/{spec.name}/schedule", ARRAY) for spec in nodes_for(sc)]
 
 
 _RECORD_ORDER = ("clock", "master", "relay_master", "slave", "relay_slave", "master_pd",

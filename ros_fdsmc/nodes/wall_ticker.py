@@ -1,0 +1,124 @@
+"""A graph node's ticks on the wall clock (the ``clock_mode:=wall`` side of a node).
+
+:class:`WallTicker` waits for the epoch on :data:`~ros_fdsmc.nodes.topology.WALL_START`,
+then the process's tick thread (:mod:`ros_fdsmc.nodes.wall_scheduler`) calls the node's
+tick function for every tick ``0 .. n`` as it falls due
+(:class:`~ros_fdsmc.core.wall_clock.TickClock`), late ticks at once; the rows it logs are
+published on ``~/schedule`` in chunks. The node is done after tick ``n``.
+
+Threads: the executor's thread delivers the inputs (each node keeps the newest as one
+tuple, replaced whole, so a tick reads a consistent one); the tick thread computes and
+publishes. rclpy's timers are not used: at 1 kHz the ``EventsExecutor`` skips about one call
+in nine on this machine, while a thread sleeping to each due time does not.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from typing import TYPE_CHECKING
+
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from ros_fdsmc.core.wall_clock import PHASES, SCHEDULE_COLUMNS, TickClock
+from ros_fdsmc.nodes.messages import clock_ns
+from ros_fdsmc.nodes.qos import latest_qos, stream_qos
+from ros_fdsmc.nodes.rowlog import RowLog
+from ros_fdsmc.nodes.topology import WALL_START
+from ros_fdsmc.nodes.wall_scheduler import scheduler
+
+if TYPE_CHECKING:
+    from ros_fdsmc.nodes.graph_node import GraphNode
+
+#: Period (s) at which the executor's thread looks whether the last tick was taken.
+END_POLL_S = 0.02
+#: Schedule rows per ``~/schedule`` message (50 ms of ticks at h = 1 ms).
+CHUNK_ROWS = 50
+
+
+class WallTicker:
+    """Wall-clock ticks of ``node``.
+
+    Parameters
+    ----------
+    node : GraphNode
+        The node; its ``h_ns``, ``n`` and ``depth`` are used.
+    kind : str
+        Key of :data:`~ros_fdsmc.core.wall_clock.SCHEDULE_COLUMNS` (``robot``, ``relay``, ...).
+    tick : callable
+        ``tick(k, late_ns)``, called for tick ``k`` (0 .. n), in order; it logs its schedule
+        row with :meth:`log`.
+    """
+
+    def __init__(self, node: GraphNode, kind: str, tick: Callable[[int, int], None]) -> None:
+        self.node = node
+        self.columns = ("k", "late_ns", *SCHEDULE_COLUMNS[kind])
+        self.rows = RowLog(len(self.columns))
+        self._chunk: list[float] = []
+        self._tick = tick
+        self._poll = None
+        self.phase = PHASES.get(node.get_name(), PHASES.get(kind, 0.0))
+        self.clock: TickClock | None = None
+        self.pub = node.publisher(Float64MultiArray, "~/schedule", stream_qos(node.depth))
+        node.create_subscription(Clock, WALL_START, self._on_start, latest_qos())
+
+    @property
+    def epoch_ns(self) -> int:
+        """The run's epoch (ns since 1970); ``-1`` before the start."""
+        return self.clock.epoch_ns if self.clock is not None else -1
+
+    def now_ns(self) -> int:
+        """Wall time relative to the epoch (ns)."""
+        return time.time_ns() - self.epoch_ns
+
+    def _on_start(self, msg: Clock) -> None:
+        if self.clock is not None:
+            return
+        self.clock = TickClock(clock_ns(msg), self.node.h_ns, self.phase, self.node.n)
+        # the end is handled on the executor's thread (the node's future is not thread-safe
+        # and the EventsExecutor has no guard conditions): a 50 Hz poll
+        self._poll = self.node.create_timer(END_POLL_S, self._check_end)
+        scheduler().add(self)
+
+    def run_due(self) -> None:
+        """Take every tick due now (on the scheduler's thread)."""
+        c = self.clock
+        for k in c.due(time.time_ns()):
+            self._tick(k, c.start(k, time.time_ns()))
+        if c.finished:
+            self.flush()
+
+    def _check_end(self) -> None:
+        if self.clock.finished and not self.node.done:
+            self.node.destroy_timer(self._poll)
+            self.node.mark_done()
+
+    def log(self, row: tuple[float, ...]) -> None:
+        """One schedule row (``k``, ``late_ns``, then the kind's columns)."""
+        self.rows.append(row)
+        self._chunk.extend(row)
+        if len(self._chunk) >= CHUNK_ROWS * len(self.columns):
+            self.flush()
+
+    def flush(self) -> None:
+        """Publish the rows not published yet (one ``~/schedule`` message)."""
+        if not self._chunk:
+            return
+        w = len(self.columns)
+        rows = len(self._chunk) // w
+        msg = Float64MultiArray(data=[float(v) for v in self._chunk])
+        msg.layout.dim = [MultiArrayDimension(label="row", size=rows, stride=rows * w),
+                          MultiArrayDimension(label=",".join(self.columns), size=w, stride=w)]
+        self.pub.publish(msg)  # not a lockstep stream: not in n_published (an event topic)
+        self._chunk = []
+
+    def record(self) -> dict:
+        """``schedule`` rows and the tick statistics, for the node's ``.npz``."""
+        import numpy as np
+
+        c = self.clock
+        return {"schedule": self.rows.array(),
+                "schedule_columns": np.asarray(self.columns, dtype=str),
+                "epoch_ns": np.asarray(self.epoch_ns),
+                "misses": np.asarray(c.misses if c is not None else 0)}
