@@ -80,8 +80,8 @@ class RobotSimNode(GraphNode):
     def wall_tick(self, k: int, late_ns: int) -> None:
         """Tick ``k``: publish sample ``k``, then hold the newest command over ``[t_k,
         t_(k+1))`` (none yet: zero) and integrate to sample ``k + 1``."""
+        j, tau, recv = self.newest.cur  # what has arrived by the tick's start
         self.publish(self.pub, self.writer.fill(k, self.x, self.effort))
-        j, tau, recv = self.newest.cur
         if j < 0:
             tau = (0.0, 0.0)
         self.rows.append((*self.x, *tau))
