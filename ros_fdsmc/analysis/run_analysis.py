@@ -39,8 +39,12 @@ def data_lyapunov(t: np.ndarray, x: np.ndarray) -> dict[str, Any]:
 
 
 def analyze_result(res: SimResult, out: str | Path, *, source: str = "",
-                   figures: bool = True) -> dict[str, Any]:
+                   figures: bool = True, schedules: dict | None = None) -> dict[str, Any]:
     """Write ``metrics.json``, figures and ``report.md`` for one run under ``out``.
+
+    ``schedules`` (node -> schedule rows) of a wall-clock run add its timing
+    (:mod:`ros_fdsmc.analysis.wall_timing`): metrics ``wall_clock``, a report section compared
+    with the lockstep reference of the same scenario, and ``wall_timing.png``.
 
     Returns
     -------
@@ -92,6 +96,8 @@ def analyze_result(res: SimResult, out: str | Path, *, source: str = "",
 
         figs = run_figures(res, out, lyap=lyap_s.get("result") if res.slave is not None
                            else lyap_m.get("result"))
+    if schedules:
+        _wall_clock(res, schedules, metrics, sections, figs, out, figures)
     if res.param_changes:  # live gain changes (k, name, value), marked on the figures
         metrics["param_changes"] = [list(c) for c in res.param_changes]
     metrics["figures"] = [p for _, p in figs]
@@ -100,3 +106,28 @@ def analyze_result(res: SimResult, out: str | Path, *, source: str = "",
         f"Analysis of {name}", "Numbers and figures regenerated from one recorded run. "
         "Units: rad, rad/s, N·m, s; exponents in 1/s unless stated.", ours, sections, figs))
     return metrics
+
+
+def _wall_clock(res: SimResult, schedules: dict, metrics: dict, sections: list, figs: list,
+                out: Path, figures: bool) -> None:
+    """The timing of a wall-clock run, and its RMSE against the lockstep reference."""
+    from ros_fdsmc.analysis import wall_timing
+    from ros_fdsmc.sim.reference import simulate
+    from ros_fdsmc.sim.wall_replay import scenario_of_run_config
+
+    h_ns = round(float(res.t[1] - res.t[0]) * 1e9)
+    t = wall_timing.timing_metrics(schedules, h_ns)
+    rmse_lock = None
+    if res.slave is not None:
+        try:
+            rmse_lock = sync_metrics(simulate(scenario_of_run_config(res.scenario)))["rmse"]
+        except Exception as exc:  # noqa: BLE001 - the comparison is optional: say why not
+            t["lockstep_reference"] = f"not computed: {exc}"
+        else:
+            t["lockstep_rmse"] = rmse_lock
+    metrics["wall_clock"] = t
+    sections.append(("Wall-clock timing", wall_timing.timing_section(
+        t, rmse_lock, metrics.get("rmse"))))
+    if figures:
+        figs.append(("Wall-clock timing: tick lateness, realised delay, transport",
+                     str(wall_timing.timing_figure(schedules, h_ns, out))))

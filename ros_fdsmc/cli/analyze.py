@@ -40,8 +40,18 @@ def run(args: argparse.Namespace) -> int:
     res = load_run(bag, skip_corrupt=bool(skipped))
     print(f"analyze: read {len(res.t)} samples from {bag} in {time.perf_counter() - t0:.1f} s",
           file=sys.stderr)
-    metrics = analyze_result(res, out, source=str(bag), figures=not args.no_figures)
-    print(json.dumps({k: metrics[k] for k in ("rmse", "chattering") if k in metrics}, indent=2))
+    from ros_fdsmc.bag.schedules import read_schedules
+
+    schedules = {node: rows for node, (_c, rows) in read_schedules(bag).items()}
+    metrics = analyze_result(res, out, source=str(bag), figures=not args.no_figures,
+                             schedules=schedules or None)
+    shown = {k: metrics[k] for k in ("rmse", "chattering") if k in metrics}
+    if "wall_clock" in metrics:
+        w = metrics["wall_clock"]
+        shown["wall_clock"] = {"miss_fraction": w["miss_fraction"],
+                               "period_jitter_p99_us": w["period_jitter_p99_us"],
+                               "delay_ms": {r: v["delay_ms"] for r, v in w["robots"].items()}}
+    print(json.dumps(shown, indent=2))
     print(f"analyze: wrote {out}/metrics.json, {out}/report.md and figures "
           f"({time.perf_counter() - t0:.1f} s)", file=sys.stderr)
     return 0

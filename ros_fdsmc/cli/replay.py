@@ -15,36 +15,6 @@ import time
 
 import numpy as np
 
-from ros_fdsmc.errors import DataError
-
-#: Keys of the run configuration that are not the scenario's (``launch.commands.run_config``).
-_NOT_SCENARIO = ("protocol_version", "graph")
-
-
-def scenario_of_bag(cfg: dict):
-    """The scenario a wall-clock bag was recorded with, rebuilt from its ``graph`` options;
-    checked against the stored scenario (parameter files changed since: refused)."""
-    from ros_fdsmc.sim.controllers import controller_config
-    from ros_fdsmc.sim.scenario import build_scenario
-
-    graph = cfg.get("graph") or {}
-    if graph.get("clock", "lockstep") != "wall":
-        raise DataError("the bag is not a wall-clock recording (clock "
-                        f"{graph.get('clock', 'lockstep')!r}): a lockstep run is a function of "
-                        "its parameters; `simulate` with them reproduces it")
-    ctrl = controller_config(graph["controller"], graph["delay_placement"],
-                             graph.get("controller_module") or "")
-    sc = build_scenario(graph["scenario"], param_files=list(graph.get("params") or ()),
-                        duration=graph["duration"], L=graph.get("L"), controller=ctrl,
-                        delay=dict(graph.get("delay") or ()))
-    stored = {k: v for k, v in cfg.items() if k not in _NOT_SCENARIO}
-    rebuilt = json.loads(json.dumps(sc.to_dict(), sort_keys=True, default=str))
-    if rebuilt != stored:
-        diff = sorted(k for k in set(stored) | set(rebuilt) if stored.get(k) != rebuilt.get(k))
-        raise DataError(f"the scenario rebuilt from the bag's options differs from the one "
-                        f"recorded in {', '.join(diff)} (a parameter file changed since?)")
-    return sc
-
 
 def compare(recorded, replayed) -> dict:
     """Per robot: whether theta and dtheta are equal bit for bit, and the first sample (and
@@ -73,11 +43,11 @@ def run_replay(args: argparse.Namespace) -> int:
     from ros_fdsmc.analysis.sync_metrics import sync_metrics
     from ros_fdsmc.bag.schedules import read_schedules
     from ros_fdsmc.sim.schedule import Change, Schedule
-    from ros_fdsmc.sim.wall_replay import replay
+    from ros_fdsmc.sim.wall_replay import replay, scenario_of_run_config
 
     t0 = time.perf_counter()
     recorded = load_run(args.replay)
-    sc = scenario_of_bag(recorded.scenario)
+    sc = scenario_of_run_config(recorded.scenario)
     schedules = {node: rows for node, (_cols, rows) in read_schedules(args.replay).items()}
     changes = Schedule(tuple(Change(int(k), str(p), float(v))
                              for k, p, v in recorded.param_changes))

@@ -178,3 +178,34 @@ def _result(scenario, samples, cmds, robots, diag, labels, gain_changes) -> SimR
                      slave=traces.get("slave"), diagnostics=d, diagnostic_labels=labels,
                      scenario=scenario.to_dict(),
                      param_changes=gain_changes.rows() if gain_changes else ())
+
+
+#: Keys of the run configuration that are not the scenario's (``launch.commands.run_config``).
+_NOT_SCENARIO = ("protocol_version", "graph")
+
+
+def scenario_of_run_config(cfg: dict) -> Scenario:
+    """The scenario a wall-clock bag was recorded with, rebuilt from its ``graph`` options;
+    checked against the stored scenario (parameter files changed since: refused)."""
+    import json
+
+    from ros_fdsmc.sim.controllers import controller_config
+    from ros_fdsmc.sim.scenario import build_scenario
+
+    graph = cfg.get("graph") or {}
+    if graph.get("clock", "lockstep") != "wall":
+        raise DataError("the bag is not a wall-clock recording (clock "
+                        f"{graph.get('clock', 'lockstep')!r}): a lockstep run is a function of "
+                        "its parameters; `simulate` with them reproduces it")
+    ctrl = controller_config(graph["controller"], graph["delay_placement"],
+                             graph.get("controller_module") or "")
+    sc = build_scenario(graph["scenario"], param_files=list(graph.get("params") or ()),
+                        duration=graph["duration"], L=graph.get("L"), controller=ctrl,
+                        delay=dict(graph.get("delay") or ()))
+    stored = {k: v for k, v in cfg.items() if k not in _NOT_SCENARIO}
+    rebuilt = json.loads(json.dumps(sc.to_dict(), sort_keys=True, default=str))
+    if rebuilt != stored:
+        diff = sorted(k for k in set(stored) | set(rebuilt) if stored.get(k) != rebuilt.get(k))
+        raise DataError(f"the scenario rebuilt from the bag's options differs from the one "
+                        f"recorded in {', '.join(diff)} (a parameter file changed since?)")
+    return sc
