@@ -5,4 +5,4 @@ Each module here defines ``FIGURES``: a mapping from a figure's JSON key to a fu
 """
 
 BENCH_MODULES = ("reference", "fractional", "control", "graph", "recording", "bag", "analysis",
-                 "chaos", "multihost", "atlas", "soak")
+                 "chaos", "multihost", "atlas", "wallclock", "soak")
