@@ -80,6 +80,29 @@ def can_make_namespaces() -> tuple[bool, str]:
     return True, ""
 
 
+def can_netem() -> tuple[bool, str]:
+    """Whether ``tc qdisc ... netem`` works here (test hosts possible and the kernel has
+    ``sch_netem``), and why not."""
+    ok, why = can_make_namespaces()
+    if not ok:
+        return ok, why
+    if shutil.which("tc") is None:
+        return False, "needs iproute2's `tc`"
+    probe = f"fdsmc_netem_{os.getpid()}"
+    subprocess.run(["ip", "netns", "add", probe], capture_output=True)
+    try:
+        subprocess.run(["ip", "netns", "exec", probe, "ip", "link", "add", "pa", "type",
+                        "veth", "peer", "name", "pb"], capture_output=True)
+        r = subprocess.run(["ip", "netns", "exec", probe, "tc", "qdisc", "add", "dev", "pa",
+                            "root", "netem", "delay", "1ms"], capture_output=True, text=True)
+    finally:
+        subprocess.run(["ip", "netns", "del", probe], capture_output=True)
+    if r.returncode != 0:
+        return False, ("the kernel has no netem qdisc (CONFIG_NET_SCH_NETEM): "
+                       f"{r.stderr.strip()}")
+    return True, ""
+
+
 def _ip(*args: str, ns: str | None = None) -> None:
     cmd = (["ip", "netns", "exec", ns] if ns else []) + ["ip", *args]
     subprocess.run(cmd, check=True, capture_output=True, text=True)
@@ -125,6 +148,13 @@ class TestHosts:
             for ns, dev in zip(self.names, self._veth, strict=True):
                 subprocess.run(["ip", "netns", "exec", ns, "ip", "route", "replace",
                                 "224.0.0.0/4", "dev", dev], capture_output=True)
+
+    def netem(self, *spec: str) -> None:
+        """Shape both ends of the link with ``tc qdisc ... root netem SPEC`` (e.g. ``delay
+        10ms 5ms loss 5% reorder 10%``): each direction gets the delay, jitter and loss."""
+        for ns, dev in zip(self.names, self._veth, strict=True):
+            subprocess.run(["ip", "netns", "exec", ns, "tc", "qdisc", "replace", "dev", dev,
+                            "root", "netem", *spec], check=True, capture_output=True, text=True)
 
     def run(self, host: int, cmd: list[str], **kw) -> subprocess.Popen:
         """Start ``cmd`` inside host ``host`` (0 or 1)."""

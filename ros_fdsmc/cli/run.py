@@ -65,6 +65,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
                         "transport delay, late ticks are counted as deadline misses, and the "
                         "bag records each node's schedule, which `simulate --replay BAG` "
                         "re-runs bit for bit (docs/wallclock.md)")
+    p.add_argument("--wall-inputs", choices=("reliable", "best-effort"), default="reliable",
+                   help="with --clock wall: the nodes' inputs reliable (default: every sample, "
+                        "in order) or best-effort (what arrives, as it arrives; use it on a "
+                        "lossy link, where a reliable reader waits for every repair; the "
+                        "recorder stays reliable)")
     p.add_argument("--window", type=int, default=DEFAULT_WINDOW, metavar="N",
                    help="back-pressure window: samples a simulator may run ahead of /clock "
                         "(default %(default)s)")
@@ -213,7 +218,7 @@ def options_from_args(args: argparse.Namespace):
                         controller_module=args.controller_module or "", compose=args.compose,
                         recorder_in_container=args.recorder_in_container,
                         delay=tuple((k, getattr(args, k)) for k in DELAY_FLAGS),
-                        clock=args.clock)
+                        clock=args.clock, wall_inputs=args.wall_inputs)
     return opts
 
 

@@ -86,7 +86,8 @@ def node_command(spec: NodeSpec, opts: GraphOptions, sc: Scenario, workdir: Path
          "executor": opts.executor, "record_path": str(workdir / f"{spec.name}.npz"),
          # no graph node reads its clock (every stamp is k h): no TimeSource /clock
          # subscription, one delivery less per node and /clock
-         "use_sim_time": "false", "clock_mode": opts.clock}
+         "use_sim_time": "false", "clock_mode": opts.clock,
+         "wall_inputs": opts.wall_inputs}
     if opts.controller_module:
         p["controller_module"] = sc.controller["module"]  # absolute, validated
     if user:

@@ -104,6 +104,10 @@ class GraphOptions:
         parameters. ``wall``: every node ticks on the wall clock at the control period, nothing
         waits (docs/wallclock.md); the bag records the schedule that ``simulate --replay``
         re-runs exactly.
+    wall_inputs : {'reliable', 'best-effort'}
+        Reliability of the graph nodes' inputs in the wall-clock mode: ``reliable`` (every
+        sample, in order; on a lossy link a reader waits for each repair) or ``best-effort``
+        (what arrives, as it arrives; the recorder stays reliable).
     delay : tuple of (str, value)
         Overrides of the slave relay's delay model (the ``--delay-*`` flags: ``delay_model``,
         ``delay_min``, ``delay_max`` (s), ``delay_loss``, ``delay_trace``, ``delay_seed``);
@@ -136,6 +140,7 @@ class GraphOptions:
     controller_module: str = ""
     delay: tuple[tuple[str, Any], ...] = ()
     clock: str = "lockstep"
+    wall_inputs: str = "reliable"
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "external", check_external(self.external, self.only))
@@ -145,6 +150,9 @@ class GraphOptions:
         object.__setattr__(self, "delay", delay)
         choice("compression", self.compression, ("", "zstd"))
         choice("clock", self.clock, CLOCK_MODES)
+        choice("wall_inputs", self.wall_inputs, ("reliable", "best-effort"))
+        if self.wall_inputs != "reliable" and self.clock != "wall":
+            raise ParameterError("`--wall-inputs` applies to `--clock wall` only")
         if self.clock == "wall" and self.recorder_in_container:
             raise ParameterError("`--clock wall` runs the recorder in its own process (no "
                                  "`--recorder-in-container`: it would share the graph's ticks)")

@@ -32,15 +32,20 @@ from ros_fdsmc.sim.scenario import Scenario
 RECORDER_CLOSE_S = 30.0
 
 
-def _expected_counts(sc: Scenario, workdir: Path, local: tuple[str, ...]
+def _expected_counts(sc: Scenario, workdir: Path, local: tuple[str, ...], wall: bool = False
                      ) -> dict[str, tuple[int, list[str]]]:
     """Messages per node that the bag must hold: a local node's own count (its record); a
     node of another part publishes ``n + 1`` samples on each of its streams (every stream
     carries each ``k = 0 .. n`` once, the relays' zeros included), and ``/clock``, whose
-    count depends on wall timing, is complete when its newest stamp is ``t_n`` (``-1``)."""
+    count depends on wall timing, is complete when its newest stamp is ``t_n`` (``-1``).
+    In the wall-clock mode a relay of another part releases as many commands as arrived in
+    time (lost, late or held at the end: not ``n + 1``); its count cannot be known here and
+    is not checked (its schedule in the bag lists each command it released)."""
     expected = {}
     for node, topics in published_topics(sc).items():
         names = [t for t, _ in topics]
+        if wall and node not in local and node.startswith("relay_"):
+            continue
         if node in local:
             with np.load(workdir / f"{node}.npz") as z:
                 expected[node] = (int(z["n_published"]), names)
@@ -54,7 +59,8 @@ def _expected_counts(sc: Scenario, workdir: Path, local: tuple[str, ...]
 
 
 def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: Path,
-                      stall_timeout: float, part: Part | None = None) -> dict[str, int]:
+                      stall_timeout: float, part: Part | None = None,
+                      wall: bool = False) -> dict[str, int]:
     """Every node has finished: wait until the recorder has written all they published,
     then SIGINT it (it closes the bag); returns the recorded counts per topic.
 
@@ -65,7 +71,7 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
         close the bag cleanly.
     """
     local = part.local if part is not None else tuple(published_topics(sc))
-    expected = _expected_counts(sc, workdir, local)
+    expected = _expected_counts(sc, workdir, local, wall)
     t_n = sc.n_steps * period_ns(sc.control_period)
     rec, status_path = procs.get(RECORDER), workdir / "recorder_status.json"
     last, last_change, counts = -1, time.monotonic(), {}

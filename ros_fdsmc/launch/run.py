@@ -135,7 +135,8 @@ def run_description(desc: LaunchDescription, opts: GraphOptions,
         run = collect(sc, workdir, list(part.local), lock.domain_id)
         if part.recorder:
             run.bag = Path(opts.bag)
-            run.bag_counts = finish_recording(procs, sc, workdir, opts.stall_timeout, part)
+            run.bag_counts = finish_recording(procs, sc, workdir, opts.stall_timeout, part,
+                                             wall=opts.clock == "wall")
             status = read_status(workdir / "recorder_status.json", {})
             if isinstance(status, dict) and status.get("rejections"):
                 run.rejections[RECORDER] = status["rejections"]

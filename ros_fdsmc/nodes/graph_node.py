@@ -29,13 +29,15 @@ from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 from ros_fdsmc.nodes.lockstep import ConflictingSample, OutOfSequence, history_depth
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
-from ros_fdsmc.nodes.qos import input_qos, latest_qos
+from ros_fdsmc.nodes.qos import input_qos, latest_qos, wall_input_qos
 from ros_fdsmc.nodes.rejections import CONFLICTING, MALFORMED, OUT_OF_SEQUENCE, RejectionLog
 from ros_fdsmc.nodes.topology import CLOCK_MODES, DEFAULT_WINDOW
 from ros_fdsmc.sim.controllers import controller_config
 from ros_fdsmc.sim.scenario import Scenario, build_scenario, slave_delay_steps
 
 EXECUTORS = ("events", "single")
+#: ``wall_inputs`` values: the wall-clock mode's input reliability.
+WALL_INPUTS = ("reliable", "best-effort")
 #: Publishers' history (samples) in the wall-clock mode: 10 s at h = 1 ms that a reliable
 #: subscriber (the recorder) may fall behind before a sample is lost (the run then says so).
 WALL_HISTORY = 10_000
@@ -57,6 +59,9 @@ SCENARIO_PARAMETERS: tuple[tuple[str, Any, str], ...] = (
     ("record_path", "", "write this node's trajectory (.npz) here when done; '' = off"),
     ("clock_mode", "lockstep", "lockstep (each node waits for its inputs; the default) | wall "
                                "(each node ticks on the wall clock, docs/wallclock.md)"),
+    ("wall_inputs", "reliable", "wall clock only: reliable (every input sample, in order; the "
+                                "default) | best-effort (what arrives, as it arrives: for lossy "
+                                "links, where a reliable reader waits for each repair)"),
 )
 
 
@@ -122,6 +127,10 @@ class GraphNode(Node):
         self.wall = mode == "wall"
         if self.wall:  # no back-pressure: a slow recorder may lag by seconds, not lose data
             self.depth = max(self.depth, WALL_HISTORY)
+        self.wall_inputs = self._param("wall_inputs")
+        if self.wall_inputs not in WALL_INPUTS:
+            raise ParameterError(f"`wall_inputs` = {self.wall_inputs!r} must be one of "
+                                 f"{', '.join(WALL_INPUTS)}")
         self.executor_kind = self._param("executor")
         if self.executor_kind not in EXECUTORS:
             raise ParameterError(f"`executor` = {self.executor_kind!r} must be one of "
@@ -187,9 +196,12 @@ class GraphNode(Node):
 
     def subscribe(self, msg_type, topic: str, callback: Callable[[bytes], None]):
         """Subscribe to an input ``topic`` (raw bytes, :func:`~ros_fdsmc.nodes.qos.input_qos`:
-        KEEP_ALL, so that no burst evicts the expected samples); :meth:`reject` names it by
-        its resolved name."""
-        sub = self.create_subscription(msg_type, topic, callback, input_qos(), raw=True)
+        KEEP_ALL, so that no burst evicts the expected samples; in the wall-clock mode with
+        ``wall_inputs:=best-effort`` :func:`~ros_fdsmc.nodes.qos.wall_input_qos`);
+        :meth:`reject` names it by its resolved name."""
+        qos = (wall_input_qos() if self.wall and self.wall_inputs == "best-effort"
+               else input_qos())
+        sub = self.create_subscription(msg_type, topic, callback, qos, raw=True)
         self._input_names[topic] = sub.topic_name
         return sub
 

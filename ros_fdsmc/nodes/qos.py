@@ -41,6 +41,26 @@ def input_qos() -> QoSProfile:
                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
+def wall_input_qos() -> QoSProfile:
+    """BEST_EFFORT, KEEP_LAST(:data:`WALL_INPUT_DEPTH`), VOLATILE: an input of a graph node in
+    the wall-clock mode, which only ever uses the newest sample that has arrived.
+
+    A reliable reader delivers in order: one sample lost on a lossy link would hold every
+    later one back until it is repaired (a heartbeat period), so the node would act on
+    stale data while newer samples wait in its queue. Best effort hands over what arrives,
+    as it arrives (a newer index supersedes, :class:`~ros_fdsmc.core.wall_clock.Newest`); the
+    recorder stays reliable, so the bag still holds every sample. It matches the reliable
+    writers of :func:`stream_qos`.
+    """
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=WALL_INPUT_DEPTH,
+                      reliability=ReliabilityPolicy.BEST_EFFORT,
+                      durability=DurabilityPolicy.VOLATILE)
+
+
+#: Samples a wall-clock input may queue before the oldest is dropped (100 ms at 1 kHz).
+WALL_INPUT_DEPTH = 100
+
+
 def latest_qos(depth: int = 1) -> QoSProfile:
     """RELIABLE, KEEP_LAST(``depth``, default 1), TRANSIENT_LOCAL: monotone values where only
     the newest matters (``/clock`` as the progress acknowledgement, rejection counters).
