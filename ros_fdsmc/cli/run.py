@@ -57,19 +57,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--out", metavar="FILE.csv|FILE.npz",
                    help="write the graph's trajectories in the format of `simulate --out`")
     _add_process_options(p)
-    p.add_argument("--clock", choices=("lockstep", "wall"), default="lockstep",
-                   help="lockstep (default): every node waits for its inputs, so the run is "
-                        "a function of its parameters and equals `simulate` bit for bit. "
-                        "wall: every node ticks on the wall clock at the control period and "
-                        "nothing waits; the relays add their configured delay to the real "
-                        "transport delay, late ticks are counted as deadline misses, and the "
-                        "bag records each node's schedule, which `simulate --replay BAG` "
-                        "re-runs bit for bit (docs/wallclock.md)")
-    p.add_argument("--wall-inputs", choices=("reliable", "best-effort"), default="reliable",
-                   help="with --clock wall: the nodes' inputs reliable (default: every sample, "
-                        "in order) or best-effort (what arrives, as it arrives; use it on a "
-                        "lossy link, where a reliable reader waits for every repair; the "
-                        "recorder stays reliable)")
+    _add_wall_options(p)
     p.add_argument("--window", type=int, default=DEFAULT_WINDOW, metavar="N",
                    help="back-pressure window: samples a simulator may run ahead of /clock "
                         "(default %(default)s)")
@@ -220,6 +208,23 @@ def options_from_args(args: argparse.Namespace):
                         delay=tuple((k, getattr(args, k)) for k in DELAY_FLAGS),
                         clock=args.clock, wall_inputs=args.wall_inputs)
     return opts
+
+
+def _add_wall_options(p: argparse.ArgumentParser) -> None:
+    """``--clock`` and ``--wall-inputs`` (docs/wallclock.md)."""
+    p.add_argument("--clock", choices=("lockstep", "wall"), default="lockstep",
+                   help="lockstep (default): every node waits for its inputs, so the run is "
+                        "a function of its parameters and equals `simulate` bit for bit. "
+                        "wall: every node ticks on the wall clock at the control period and "
+                        "nothing waits; the relays add their configured delay to the real "
+                        "transport delay, late ticks are counted as deadline misses, and the "
+                        "bag records each node's schedule, which `simulate --replay BAG` "
+                        "re-runs bit for bit (docs/wallclock.md)")
+    p.add_argument("--wall-inputs", choices=("reliable", "best-effort"), default="reliable",
+                   help="with --clock wall: the nodes' inputs reliable (default: every sample, "
+                        "in order) or best-effort (what arrives, as it arrives; use it on a "
+                        "lossy link, where a reliable reader waits for every repair; the "
+                        "recorder stays reliable)")
 
 
 def _split_list(text: str | None, option: str) -> tuple[str, ...]:
