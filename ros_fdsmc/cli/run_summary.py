@@ -58,6 +58,17 @@ def run_summary(graph: Any, sc: Any, what: str) -> dict[str, Any]:
                     "link2_rmse_5_end": late[0]["link2"] if late else None,
                     "torque_tv_per_s": m["chattering"]["tv_per_s"],
                     "diverged": m["diverged"], "diverged_at_s": m["diverged_at_s"]})
+    records = getattr(graph, "records", None) or {}
+    schedules = {node: r["schedule"] for node, r in records.items()
+                 if hasattr(r, "get") and r.get("schedule") is not None}
+    if schedules:  # a wall-clock run (docs/wallclock.md)
+        from ros_fdsmc.analysis.wall_timing import timing_metrics
+
+        t = timing_metrics(schedules, round(sc.control_period * 1e9))
+        out["wall_clock"] = {"ticks": t["ticks"], "misses": t["misses"],
+                             "miss_fraction": t["miss_fraction"],
+                             "period_jitter_p99_us": t["period_jitter_p99_us"],
+                             "delay_ms": {r: v["delay_ms"] for r, v in t["robots"].items()}}
     return out
 
 
@@ -94,6 +105,13 @@ def format_summary(s: dict[str, Any]) -> str:
                      "(slave's applied torque, total variation per second)")
         lines.append("  diverged: " + (f"yes, at {s['diverged_at_s']:g} s" if s["diverged"]
                                        else "no"))
+    if "wall_clock" in s:
+        w = s["wall_clock"]
+        lines.append(f"  wall clock: {w['misses']} of {w['ticks']} ticks missed their deadline "
+                     f"({100 * w['miss_fraction']:.2f} %), period jitter p99 "
+                     f"{w['period_jitter_p99_us']:.0f} µs; realised delay p50 / p99 (ms): "
+                     + ", ".join(f"{r} {v['p50']:.0f} / {v['p99']:.0f}"
+                                 for r, v in w["delay_ms"].items()))
     if s["bag"] is not None:
         lines.append(f"  more: ros-fdsmc analyze {s['bag']}   (figures, report.md)")
     return "\n".join(lines)

@@ -176,6 +176,9 @@ def _spin(nodes: dict[str, GraphNode], kind: str, recorder: Any = None) -> None:
         while not all_done.done() and context.ok():
             try:
                 executor.spin_until_future_complete(all_done, timeout_sec=1.0)
+                for node in nodes.values():  # a wall-clock tick failed (wall_scheduler.py)
+                    if (err := getattr(node, "wall_error", None)) is not None:
+                        raise err
             except (KeyboardInterrupt, SystemExit):
                 raise
             except Exception as exc:  # a node's callback raised: name it, stop the run

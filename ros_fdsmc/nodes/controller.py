@@ -67,20 +67,20 @@ class SlaveControllerNode(GraphNode):
             self.newest = {"master": Newest(), "slave": Newest()}
             self.ticker = WallTicker(self, "controller", self.wall_tick)
             for robot in ("master", "slave"):
-                self.subscribe(JointState, f"{robot}/joint_states",
-                               lambda msg, r=robot: self._receive_wall(r, msg))
+                self.ticker.input(JointState, f"{robot}/joint_states",
+                                  lambda msg, t, r=robot: self._receive_wall(r, msg, t))
         else:
             self.subscribe(JointState, "master/joint_states", self.on_master)
             self.subscribe(JointState, "slave/joint_states", self.on_slave)
         self.tuning = LiveTuning(self, self.ctrl)  # last: after every parameter is declared
 
-    def _receive_wall(self, robot: str, msg: bytes) -> None:
+    def _receive_wall(self, robot: str, msg: bytes, recv_ns: int) -> None:
         try:
             k, sample = self.read_state(msg)
         except RejectedMessage as exc:
             self.reject(f"{robot}/joint_states", exc)
             return
-        self.newest[robot].offer(k, sample, self.ticker.now_ns())
+        self.newest[robot].offer(k, sample, recv_ns)
 
     def wall_tick(self, i: int, late_ns: int) -> None:
         """Tick ``i``: ``u_s[i] = step(i, t_i, master, slave)`` on the newest samples (none

@@ -194,14 +194,21 @@ class GraphNode(Node):
         self._own_pubs.append(pub)
         return pub
 
+    def input_qos(self):
+        """QoS of this node's input subscriptions (:meth:`subscribe`)."""
+        return (wall_input_qos() if self.wall and self.wall_inputs == "best-effort"
+                else input_qos())
+
+    def register_input(self, topic: str, resolved: str) -> None:
+        """Name an input created elsewhere (the wall clock's takers) for :meth:`reject`."""
+        self._input_names[topic] = resolved
+
     def subscribe(self, msg_type, topic: str, callback: Callable[[bytes], None]):
         """Subscribe to an input ``topic`` (raw bytes, :func:`~ros_fdsmc.nodes.qos.input_qos`:
         KEEP_ALL, so that no burst evicts the expected samples; in the wall-clock mode with
         ``wall_inputs:=best-effort`` :func:`~ros_fdsmc.nodes.qos.wall_input_qos`);
         :meth:`reject` names it by its resolved name."""
-        qos = (wall_input_qos() if self.wall and self.wall_inputs == "best-effort"
-               else input_qos())
-        sub = self.create_subscription(msg_type, topic, callback, qos, raw=True)
+        sub = self.create_subscription(msg_type, topic, callback, self.input_qos(), raw=True)
         self._input_names[topic] = sub.topic_name
         return sub
 

@@ -45,18 +45,18 @@ class MasterPDNode(GraphNode):
         if self.wall:
             self.newest = Newest()
             self.ticker = WallTicker(self, "master_pd", self.wall_tick)
-            self.subscribe(JointState, "master/joint_states", self.on_state_wall)
+            self.ticker.input(JointState, "master/joint_states", self.on_state_wall)
             return
         self.subscribe(JointState, "master/joint_states", self.on_state)
 
-    def on_state_wall(self, msg: bytes) -> None:
+    def on_state_wall(self, msg: bytes, recv_ns: int) -> None:
         """A master sample: kept if it is the newest."""
         try:
             k, x = self.read_state(msg)
         except RejectedMessage as exc:
             self.reject("master/joint_states", exc)
             return
-        self.newest.offer(k, x, self.ticker.now_ns())
+        self.newest.offer(k, x, recv_ns)
 
     def wall_tick(self, i: int, late_ns: int) -> None:
         """Tick ``i``: the command ``u_m[i] = pd_torque(t_i, x)`` on the newest sample ``x``

@@ -23,7 +23,6 @@ never applied). The master's keep ``[k, tau1, tau2]`` (its delay is fixed: ``j =
 from __future__ import annotations
 
 import sys
-import threading
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
@@ -77,7 +76,7 @@ class DelayRelayNode(GraphNode):
                                   stream_qos(self.depth))
         if self.wall:
             self._wall_setup(model)
-            self.subscribe(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd_wall)
+            self.ticker.input(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd_wall)
             return
         self.subscribe(Float64MultiArray, f"{robot}/tau_cmd", self.on_cmd)
         if self.rule is not None:
@@ -109,7 +108,6 @@ class DelayRelayNode(GraphNode):
         """The configured delay of each command (ns): ``d h``, or the uncertain model's draw
         for command ``j`` (a lost one is never released)."""
         self.held: list[tuple[int, int, tuple[float, ...], int]] = []  # heap (due, j, tau, recv)
-        self.held_lock = threading.Lock()
         self.lost_count = self.dropped_at_end = 0
         if model is None or model.is_fixed:
             self.extra_ns = None
@@ -118,7 +116,7 @@ class DelayRelayNode(GraphNode):
             self.extra_ns, self.lost = delays * self.h_ns, lost
         self.ticker = WallTicker(self, "relay", self.wall_tick)
 
-    def on_cmd_wall(self, msg: bytes) -> None:
+    def on_cmd_wall(self, msg: bytes, recv: int) -> None:
         """Hold command ``j`` until its arrival plus the configured delay."""
         import heapq
 
@@ -129,7 +127,6 @@ class DelayRelayNode(GraphNode):
         except RejectedMessage as exc:
             self.reject(f"{self._param('robot')}/tau_cmd", exc)
             return
-        recv = self.ticker.now_ns()
         if self.extra_ns is None:
             extra = self.d * self.h_ns
         elif self.lost[j]:
@@ -137,8 +134,7 @@ class DelayRelayNode(GraphNode):
             return
         else:
             extra = int(self.extra_ns[j])
-        with self.held_lock:  # the tick thread pops
-            heapq.heappush(self.held, (recv + extra, j, tau, recv))
+        heapq.heappush(self.held, (recv + extra, j, tau, recv))
 
     def wall_tick(self, k: int, late_ns: int) -> None:
         """Release every held command whose time has come (its schedule row: arrival,
@@ -146,10 +142,9 @@ class DelayRelayNode(GraphNode):
         import heapq
 
         now = self.ticker.now_ns()
-        with self.held_lock:
-            out = []
-            while self.held and self.held[0][0] <= now:
-                out.append(heapq.heappop(self.held))
+        out = []
+        while self.held and self.held[0][0] <= now:
+            out.append(heapq.heappop(self.held))
         for due, j, tau, recv in out:
             self._send(j, tau, j)
             self.ticker.log((j, now - due, recv, now))

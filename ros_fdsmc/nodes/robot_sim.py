@@ -61,21 +61,21 @@ class RobotSimNode(GraphNode):
             self.effort: tuple[float, ...] = (0.0, 0.0)
             self.newest = Newest()
             self.ticker = WallTicker(self, "robot", self.wall_tick)
-            self.subscribe(Float64MultiArray, "~/tau_applied", self.on_applied_wall)
+            self.ticker.input(Float64MultiArray, "~/tau_applied", self.on_applied_wall)
             return
         self.subscribe(Float64MultiArray, "~/tau_applied", self.on_applied)
         self.subscribe(Clock, "/clock", self.on_clock)
         self.publish(self.pub, self.writer.fill(0, self.x, (0.0, 0.0)))  # sample 0, effort 0
 
     # -- wall clock ----------------------------------------------------------------------------
-    def on_applied_wall(self, msg: bytes) -> None:
+    def on_applied_wall(self, msg: bytes, recv_ns: int) -> None:
         """An applied command (its index ``j`` is the message's index): kept if newest."""
         try:
             j, tau = self.read_applied(msg)
         except RejectedMessage as exc:
             self.reject("~/tau_applied", exc)
             return
-        self.newest.offer(j, tau, self.ticker.now_ns())
+        self.newest.offer(j, tau, recv_ns)
 
     def wall_tick(self, k: int, late_ns: int) -> None:
         """Tick ``k``: publish sample ``k``, then hold the newest command over ``[t_k,

@@ -107,6 +107,8 @@ def run_node(cls: type[GraphNode], args: list[str] | None = None) -> int:
         # without a timeout: spin in bounded slices instead.
         while not node.done and node.context.ok():
             executor.spin_until_future_complete(node.done_future, timeout_sec=1.0)
+            if (err := getattr(node, "wall_error", None)) is not None:
+                raise err  # a wall-clock tick failed (nodes/wall_scheduler.py)
         node.cpu_spin_s = time.process_time() - cpu0
         if node.done:
             node.finalize()

@@ -50,15 +50,13 @@ class WallScheduler:
                 self._thread.start()
 
     def _loop(self) -> None:
+        t0, cpu0 = time.perf_counter(), time.thread_time()
         while True:
             with self._lock:
                 live = [t for t in self._tickers if not t.clock.finished]
-            if not live:
-                with self._lock:
-                    if all(t.clock.finished for t in self._tickers):
-                        self._thread = None
-                        return
-                continue
+                if not live:
+                    self._thread = None
+                    break
             first = min(live, key=lambda t: t.clock.due_at(t.clock.next))
             wait = (first.clock.due_at(first.clock.next) - time.time_ns()) / 1e9
             if wait > 0:
@@ -67,7 +65,19 @@ class WallScheduler:
                     continue
             for t in sorted(live, key=lambda t: t.clock.due_at(t.clock.next)):
                 if t.clock.due_at(t.clock.next) <= time.time_ns():
-                    t.run_due()
+                    _run_guarded(t)
+        print(f"wall clock: tick thread {time.thread_time() - cpu0:.2f} s CPU in "
+              f"{time.perf_counter() - t0:.2f} s", file=sys.stderr, flush=True)
+
+
+def _run_guarded(ticker: Any) -> None:
+    """Run ``ticker``'s due ticks; an exception stops that node's ticks and is handed to its
+    executor's thread (``node.wall_error``, raised by the spin loop, which names the node)."""
+    try:
+        ticker.run_due()
+    except Exception as exc:  # noqa: BLE001 - any failure of a node's tick stops that node
+        ticker.clock.next = ticker.clock.n + 1
+        ticker.node.wall_error = exc
 
 
 def _try_realtime() -> bool:

@@ -6,17 +6,22 @@ tick function for every tick ``0 .. n`` as it falls due
 (:class:`~ros_fdsmc.core.wall_clock.TickClock`), late ticks at once; the rows it logs are
 published on ``~/schedule`` in chunks. The node is done after tick ``n``.
 
-Threads: the executor's thread delivers the inputs (each node keeps the newest as one
-tuple, replaced whole, so a tick reads a consistent one); the tick thread computes and
-publishes. rclpy's timers are not used: at 1 kHz the ``EventsExecutor`` skips about one call
-in nine on this machine, while a thread sleeping to each due time does not.
+Inputs are **taken at the tick**, not delivered by the executor: a node's wall-clock
+inputs (:meth:`WallTicker.input`) are subscriptions of a companion node
+``<name>_wall_inputs`` that no executor spins; at each tick the tick thread takes every
+sample that has arrived (``take_message``: the raw bytes and the middleware's receive time)
+and hands it to the node's handler, then runs the tick. So the executor's thread is idle in
+a run (parameters, ``/wall_start``) and never competes with the tick thread for the GIL: with
+the inputs delivered by executor callbacks the hand-overs cost ≈ 1 ms of CPU per 1 ms tick on
+this machine and the inputs fell seconds behind under load. rclpy's timers are not used either:
+at 1 kHz the ``EventsExecutor`` skips about one call in nine here.
 """
 
 from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
@@ -61,7 +66,38 @@ class WallTicker:
         self.phase = PHASES.get(node.get_name(), PHASES.get(kind, 0.0))
         self.clock: TickClock | None = None
         self.pub = node.publisher(Float64MultiArray, "~/schedule", stream_qos(node.depth))
+        self._inputs: list[tuple[str, Any, Callable[[bytes, int], None]]] = []
+        self._taker: Any = None
         node.create_subscription(Clock, WALL_START, self._on_start, latest_qos())
+
+    def input(self, msg_type: Any, topic: str, handler: Callable[[bytes, int], None]) -> None:
+        """Take ``topic`` at each tick: ``handler(raw, recv_ns)`` for every sample arrived
+        since the last tick, oldest first (``recv_ns``: the middleware's receive time, ns after
+        the epoch), before the tick runs."""
+        import rclpy
+
+        node = self.node
+        if self._taker is None:
+            self._taker = rclpy.create_node(f"{node.get_name()}_wall_inputs", context=node.context,
+                                            namespace=node.get_namespace(),
+                                            use_global_arguments=False,
+                                            start_parameter_services=False)
+        name = node.resolve_topic_name(topic)
+        sub = self._taker.create_subscription(msg_type, name, lambda _m: None,
+                                              node.input_qos(), raw=True)
+        node.register_input(topic, sub.topic_name)
+        self._inputs.append((topic, sub, handler))
+
+    def _take_inputs(self) -> None:
+        epoch = self.epoch_ns
+        for _topic, sub, handler in self._inputs:
+            while True:
+                with sub.handle:
+                    got = sub.handle.take_message(sub.msg_type, True)
+                if got is None:
+                    break
+                raw, info = got
+                handler(raw, int(info["received_timestamp"]) - epoch)
 
     @property
     def epoch_ns(self) -> int:
@@ -85,7 +121,9 @@ class WallTicker:
         """Take every tick due now (on the scheduler's thread)."""
         c = self.clock
         for k in c.due(time.time_ns()):
-            self._tick(k, c.start(k, time.time_ns()))
+            late = c.start(k, time.time_ns())
+            self._take_inputs()
+            self._tick(k, late)
         if c.finished:
             self.flush()
 
