@@ -20,6 +20,7 @@ at 1 kHz the ``EventsExecutor`` skips about one call in nine here.
 from __future__ import annotations
 
 import time
+from array import array
 from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
@@ -145,7 +146,7 @@ class WallTicker:
             return
         w = len(self.columns)
         rows = len(self._chunk) // w
-        msg = Float64MultiArray(data=[float(v) for v in self._chunk])
+        msg = Float64MultiArray(data=array("d", self._chunk))
         msg.layout.dim = [MultiArrayDimension(label="row", size=rows, stride=rows * w),
                           MultiArrayDimension(label=",".join(self.columns), size=w, stride=w)]
         self.pub.publish(msg)  # not a lockstep stream: not in n_published (an event topic)
