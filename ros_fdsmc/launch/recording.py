@@ -100,7 +100,7 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
             last, last_change = total, now
         elif now - last_change > stall_timeout:
             raise GraphError("the recorder lost messages: recorded/published per node "
-                             f"{shortfall(expected, counts)}")
+                             f"{shortfall(expected, counts)}" + _rejected_note(status_path))
         time.sleep(0.02)  # poll period of the supervisor, not a synchronisation
     rec.send_signal(signal.SIGINT)
     try:
@@ -117,6 +117,21 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
                             RECORDER, tail(workdir / f"{RECORDER}.log"))
     _check_counts(expected, counts)
     return counts
+
+
+def _rejected_note(status_path: Path) -> str:
+    """What the recorder refused, when that explains a shortfall (e.g. a robot that diverged
+    publishes non-finite samples, which the recorder's validation rejects as malformed)."""
+    from ros_fdsmc.nodes.status import read_status
+
+    status = read_status(status_path, {})
+    rej = status.get("rejections") if isinstance(status, dict) else None
+    if not rej:
+        return ""
+    parts = [f"{topic}: " + ", ".join(f"{n} {why}" for why, n in v.get("counts", {}).items())
+             for topic, v in rej.items()]
+    return ("; the recorder rejected " + "; ".join(parts)
+            + " (malformed includes non-finite values: did a robot diverge?)")
 
 
 def _check_counts(expected: dict[str, tuple[int, list[str]]], counts: dict[str, int]) -> None:
