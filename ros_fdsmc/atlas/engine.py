@@ -63,7 +63,22 @@ def run_chunk(spec_json: str, index: int) -> list[dict]:
                        "class": classify(late, float(out.max_error[b]), bool(out.diverged[b])),
                        "diverged": bool(out.diverged[b]),
                        "diverged_at_s": float(out.diverged_at_s[b])})
+        if "afdsmc" in spec.controllers:
+            result[-1].update(_estimate_errors(out, b, spec, row))
     return result
+
+
+def _estimate_errors(out, b: int, spec: AtlasSpec, row: dict) -> dict:
+    """The :data:`~ros_fdsmc.atlas.spec.ESTIMATE_COLUMNS` of batch member ``b``."""
+    from ros_fdsmc.atlas.spec import ESTIMATE_COLUMNS, row_scenario
+
+    if out.estimate is None or out.diverged[b]:
+        return dict.fromkeys(ESTIMATE_COLUMNS, float("nan"))
+    sc, _ = row_scenario(spec, row)
+    true = np.array(sc.slave.params.coeffs)
+    hat = float(out.dead_time_hat[b])
+    return {"param_error": float(np.max(np.abs(out.estimate[b] / true - 1.0))),
+            "dead_time_hat": hat, "dead_time_error": hat - sc.slave.dead_time}
 
 
 class Progress:

@@ -17,6 +17,7 @@ from functools import cached_property
 
 from ros_fdsmc.atlas.axes import AXES
 from ros_fdsmc.atlas.delay_axes import check_delay_axes, relay_params, row_delay
+from ros_fdsmc.control.afdsmc import AFDSMCConfig
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.validate import choice, positive, positive_int, whole_periods
@@ -30,19 +31,29 @@ from ros_fdsmc.sim.scenario import Scenario, build_scenario
 from ros_fdsmc.sim.uncertainty import draw_xi, scaled
 
 #: Controllers the batched simulator runs.
-ATLAS_CONTROLLERS = ("fdsmc", "dsmc", "smc-bl", "pd")
+ATLAS_CONTROLLERS = ("fdsmc", "dsmc", "smc-bl", "pd", "afdsmc")
 #: Metric columns of a 20 s atlas, in order (:func:`metric_columns` names them by the run).
 METRICS = tuple(f"rmse_link{j}_{t0:g}_{t1:g}" for t0, t1 in reversed(RMSE_WINDOWS)
                 for j in (1, 2)) + ("tv_per_s", "max_error", "class", "diverged",
                                     "diverged_at_s")
 
 
-def metric_columns(duration: float) -> tuple[str, ...]:
+#: Columns of an atlas with the adaptive FDSMC: its estimates at the end of the run (NaN for
+#: the other controllers and for diverged runs). ``param_error``: largest relative error of
+#: the model it uses, over the five base parameters ``(J1, J2, beta, D1, D2)`` of the row's
+#: slave; ``dead_time_hat``: the dead time it identified (s); ``dead_time_error``: that minus
+#: the relay's dead time (s; under jitter, the centre of the delay range).
+ESTIMATE_COLUMNS = ("param_error", "dead_time_hat", "dead_time_error")
+
+
+def metric_columns(duration: float, controllers: tuple[str, ...] = ()) -> tuple[str, ...]:
     """Metric columns of an atlas of ``duration`` s runs: the RMSE windows named by the run
-    (:func:`~ros_fdsmc.atlas.classes.window_columns`), then :data:`METRICS`' others."""
+    (:func:`~ros_fdsmc.atlas.classes.window_columns`), then :data:`METRICS`' others, then
+    :data:`ESTIMATE_COLUMNS` when ``controllers`` holds ``afdsmc``."""
     from ros_fdsmc.atlas.classes import window_columns
 
-    return window_columns(duration) + METRICS[4:]
+    extra = ESTIMATE_COLUMNS if "afdsmc" in controllers else ()
+    return window_columns(duration) + METRICS[4:] + extra
 
 
 #: Bounds of the automatic chunk size (batched runs per work unit). The batched loop's cost
@@ -108,6 +119,12 @@ class AtlasSpec:
             for v in self.axes.get(name, ()):
                 whole_periods(f"--axis {name}", v, h, minimum=0)
         check_delay_axes(self.axes, self.base.slave.dead_time, h)
+        if "afdsmc" in self.controllers:
+            for name in ("dead_time", "assumed_dead_time"):
+                if any(round(v / h) == 0 for v in self.axes.get(name, ())):
+                    raise ParameterError(f"--axis {name} = 0 with --controllers afdsmc: the "
+                                         "batched afdsmc identifies the dead time from a start "
+                                         f"guess of at least one period ({name} >= {h!r} s)")
 
     def to_json(self) -> str:
         """The spec as JSON (``from_json`` reads it back)."""
@@ -162,10 +179,10 @@ def _overrides(kind: str, row: dict) -> dict:
     """Controller-block parameters of a row (the axes that are this controller's gains)."""
     if kind == "pd":
         return {}
-    fields = (FDSMCConfig if kind in ("fdsmc", "dsmc", "paper") else SMCConfig
-              ).__dataclass_fields__
+    fields = (AFDSMCConfig if kind == "afdsmc" else FDSMCConfig
+              if kind in ("fdsmc", "dsmc", "paper") else SMCConfig).__dataclass_fields__
     return {k: row[k] for k in row if k in fields and k in AXES
-            and AXES[k].group != "uncertain-delay"}
+            and AXES[k].group not in ("uncertain-delay", "noise")}
 
 
 def row_scenario(spec: AtlasSpec, row: dict) -> tuple[Scenario, NoiseSpec]:

@@ -19,7 +19,8 @@ TABLE_FILE = "atlas.csv"
 
 def columns(spec: AtlasSpec) -> list[str]:
     """Header of the table: row, controller, sample, seed, one column per axis, metrics."""
-    return ["row", "controller", "sample", "seed", *spec.axes, *metric_columns(spec.duration)]
+    return ["row", "controller", "sample", "seed", *spec.axes, *metric_columns(spec.duration,
+                                                                             spec.controllers)]
 
 
 def chunk_path(out: Path, index: int) -> Path:

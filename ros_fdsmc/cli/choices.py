@@ -12,7 +12,7 @@ CONTROLLERS = ("fdsmc", "paper", "pd", "smc", "smc-bl", "dsmc", "afdsmc")
 DELAY_PLACEMENTS = ("through-relay", "at-actuator")
 DELAY_MODELS = ("fixed", "uniform", "trace")
 #: ``atlas --controllers`` and the ``atlas --axis`` names.
-ATLAS_CONTROLLERS = ("fdsmc", "dsmc", "smc-bl", "pd")
+ATLAS_CONTROLLERS = ("fdsmc", "dsmc", "smc-bl", "pd", "afdsmc")
 ATLAS_AXES = ("uncertainty", "dead_time", "assumed_dead_time", "noise_theta", "noise_dtheta",
               "lam", "K_s", "K_p", "K_d", "K_f", "phi", "delay_min", "delay_max", "delay_loss",
               "delay_jitter")

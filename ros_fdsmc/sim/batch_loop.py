@@ -28,7 +28,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ros_fdsmc.control.afdsmc import AFDSMCConfig
 from ros_fdsmc.control.batch import BatchedFDSMC, BatchedPD, BatchedSMC
+from ros_fdsmc.control.batch.afdsmc import BatchedAFDSMC
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.delay import DelayLine
@@ -37,6 +39,7 @@ from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.kernels import freeze_and_score, rk4_batch
 from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch_delay import BatchedSlaveLine
 from ros_fdsmc.sim.controllers import predictor_delays
 from ros_fdsmc.sim.noise import NoiseSpec
@@ -58,7 +61,7 @@ class Member:
     dead_time_steps : int
         The slave's dead time (control periods): the delay of a fixed model, the nominal one
         (the predictor's, unless told bounds) of an uncertain model.
-    config : FDSMCConfig, SMCConfig or None
+    config : FDSMCConfig, AFDSMCConfig, SMCConfig or None
         The resolved controller configuration (``None``: the slave's PD).
     noise : NoiseSpec
         Measurement noise on the slave's sample.
@@ -93,6 +96,10 @@ class BatchOutcome:
     theta : ndarray, shape (n + 1, B, 2) or None
         The slaves' joint angles (rad), when recorded.
     master_theta : ndarray, shape (n + 1, 2) or None
+    estimate : ndarray, shape (B, 5) or None
+        An adaptive controller's model ``(J1, J2, beta, D1, D2)`` at the end of the run.
+    dead_time_hat : ndarray, shape (B,) or None
+        Its identified dead time at the end (s).
     """
 
     rmse: np.ndarray
@@ -102,6 +109,8 @@ class BatchOutcome:
     max_error: np.ndarray | None = None
     theta: np.ndarray | None = None
     master_theta: np.ndarray | None = None
+    estimate: np.ndarray | None = None
+    dead_time_hat: np.ndarray | None = None
 
 
 def member_predictor(scenario: Scenario, member: Member) -> tuple[int, tuple[int, int] | None]:
@@ -122,6 +131,14 @@ def _controller(scenario: Scenario, members: list[Member]):
     if isinstance(cfgs[0], SMCConfig):
         return BatchedSMC(cfgs, NOMINAL, scenario.master.params)
     plans = [member_predictor(scenario, m) for m in members]
+    if isinstance(cfgs[0], AFDSMCConfig):
+        if any(p[1] is not None for p in plans):
+            raise ParameterError("controller 'afdsmc' assumes a fixed dead time: it takes no "
+                                 "`delay_min`/`delay_max` (use 'fdsmc' or 'dsmc' with bounds)")
+        return BatchedAFDSMC(cfgs, scenario.control_period, scenario.reference,
+                             scenario.master_pd, model=NOMINAL,
+                             master_model=scenario.master.params,
+                             delay_steps=[p[0] for p in plans])
     return BatchedFDSMC(cfgs, scenario.control_period, scenario.reference, scenario.master_pd,
                         model=NOMINAL, master_model=scenario.master.params,
                         delay_steps=[p[0] for p in plans], delay_bounds=[p[1] for p in plans])
@@ -214,5 +231,8 @@ def _run(sc: Scenario, members: list[Member], record: bool) -> BatchOutcome:
     rmse[:, short, :] = np.nan
     rmse[~alive] = np.nan
     tvs = np.where(alive, tv / (end - float(t_arr[0])), np.nan)
+    est = getattr(ctrl, "estimate", None)
     return BatchOutcome(rmse=rmse, tv_per_s=tvs, diverged=~alive, diverged_at_s=div_at,
-                        max_error=emax, theta=th, master_theta=thm)
+                        max_error=emax, theta=th, master_theta=thm,
+                        estimate=None if est is None else est.T.copy(),
+                        dead_time_hat=getattr(ctrl, "dead_time_hat", None))

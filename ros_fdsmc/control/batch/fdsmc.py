@@ -177,10 +177,13 @@ class BatchedFDSMC:
             pterm = lw[:2]  # D^-lam de
         else:
             pterm = self._op_p.update(err[:2].reshape(-1)).reshape(2, B)
-        self._T = torque_rate_step(self._T, x[:4], x[4:], pterm, err[2:], lw[2:],
-                                   self._law_gains, float(jm[0]), float(jm[1]), self.h,
-                                   self._c_hat)
+        self._T = self._torque_step(x, pterm, err[2:], lw[2:], jm)
         return self._T
+
+    def _torque_step(self, x, pterm, dde, lw, jm) -> np.ndarray:
+        """``T + h dT/dt`` of the dynamic law (the model: the nominal one, shared)."""
+        return torque_rate_step(self._T, x[:4], x[4:], pterm, dde, lw, self._law_gains,
+                                float(jm[0]), float(jm[1]), self.h, self._c_hat)
 
     def _predicted(self, k, s, a_s, xm, am, jm):
         """Predicted slave (6, B) and master ((6, B), or (6, 1) for one horizon): state and
