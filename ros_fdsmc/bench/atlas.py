@@ -4,6 +4,10 @@
 ``fdsmc_batch_steps_per_s``  batched FDSMC, B = 256 uncertain slaves, scenario-steps per second
                              (one single-threaded process, as an atlas worker runs)
 ``atlas_runs_per_s``         20 s FDSMC runs per second, local engine, all cores
+``afdsmc_loop_steps_per_s``  loop reference, one adaptive FDSMC scenario (a u = 0.6 box draw,
+                             dead time identified from a 15 ms guess), control periods per second
+``afdsmc_batch_steps_per_s`` batched afdsmc, B = 256 such slaves, scenario-steps per second
+                             (one single-threaded process; target >= 3e5 and >= 20x the loop)
 """
 
 from __future__ import annotations
@@ -29,13 +33,14 @@ def fdsmc_loop_steps_per_s(repeats: int) -> float:
     return median(rates)
 
 
-def _batch_rate(B: int, duration: float) -> float:
+def _batch_rate(B: int, duration: float, controller: str = "fdsmc") -> float:
     from dataclasses import replace
 
     from ros_fdsmc.atlas.spec import AtlasSpec, row_member
     from ros_fdsmc.sim.batch_loop import simulate_batch
 
-    spec = AtlasSpec(axes={"uncertainty": (0.6,)}, samples=B, duration=duration)
+    spec = AtlasSpec(axes={"uncertainty": (0.6,)}, samples=B, duration=duration,
+                     controllers=(controller,))
     members = [row_member(spec, spec.row(r)) for r in range(B)]
     # an atlas worker compiles (or loads) the kernels once and then runs many chunks
     simulate_batch(replace(spec.base, duration=0.02), members[:2])
@@ -55,6 +60,37 @@ def fdsmc_batch_steps_per_s(repeats: int) -> float:
     os.environ.update(SINGLE_THREAD)
     with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
         return median(pool.submit(_batch_rate, 256, 2.0).result()
+                      for _ in range(max(1, min(repeats, 3))))
+
+
+def afdsmc_loop_steps_per_s(repeats: int) -> float:
+    """Control periods per second of :func:`ros_fdsmc.sim.simulate` with the adaptive FDSMC
+    (2 s, the first slave of :func:`afdsmc_batch_steps_per_s`'s batch)."""
+    from ros_fdsmc.atlas.spec import AtlasSpec, row_scenario
+    from ros_fdsmc.sim import simulate
+
+    spec = AtlasSpec(axes={"uncertainty": (0.6,)}, samples=1, duration=2.0,
+                     controllers=("afdsmc",))
+    sc, _ = row_scenario(spec, spec.row(0))
+    rates = []
+    for _ in range(max(1, min(repeats, 3))):
+        t0 = time.perf_counter()
+        simulate(sc)
+        rates.append(sc.n_steps / (time.perf_counter() - t0))
+    return median(rates)
+
+
+def afdsmc_batch_steps_per_s(repeats: int) -> float:
+    """Scenario-steps per second of the batched adaptive FDSMC, B = 256 u = 0.6 box draws,
+    2 s, in a fresh single-threaded worker process (target >= 3e5 and >= 20x the loop)."""
+    import multiprocessing as mp
+    from concurrent.futures import ProcessPoolExecutor
+
+    from ros_fdsmc.atlas.engine import SINGLE_THREAD
+
+    os.environ.update(SINGLE_THREAD)
+    with ProcessPoolExecutor(1, mp_context=mp.get_context("spawn")) as pool:
+        return median(pool.submit(_batch_rate, 256, 2.0, "afdsmc").result()
                       for _ in range(max(1, min(repeats, 3))))
 
 
@@ -86,4 +122,6 @@ def atlas_runs_per_s(repeats: int) -> float:
 
 FIGURES = {"fdsmc_loop_steps_per_s": fdsmc_loop_steps_per_s,
            "fdsmc_batch_steps_per_s": fdsmc_batch_steps_per_s,
-           "atlas_runs_per_s": atlas_runs_per_s}
+           "atlas_runs_per_s": atlas_runs_per_s,
+           "afdsmc_loop_steps_per_s": afdsmc_loop_steps_per_s,
+           "afdsmc_batch_steps_per_s": afdsmc_batch_steps_per_s}

@@ -65,6 +65,9 @@ def run(args: argparse.Namespace) -> int:
     if out.get("fractional_update_us_1e3") and out.get("fractional_update_us_1e6"):
         out["fractional_update_ratio_1e6_1e3"] = (out["fractional_update_us_1e6"]
                                                   / out["fractional_update_us_1e3"])
+    if out.get("afdsmc_batch_steps_per_s") and out.get("afdsmc_loop_steps_per_s"):
+        out["afdsmc_batch_over_loop"] = (out["afdsmc_batch_steps_per_s"]
+                                         / out["afdsmc_loop_steps_per_s"])
     out["repeats"] = args.repeats
     out["load_average_1min_after"] = _load1()
     out["errors"] = errors

@@ -111,17 +111,22 @@ def _inverse(A: np.ndarray, out: np.ndarray, work: np.ndarray) -> None:
 def _best_candidate(P: np.ndarray, Bs: np.ndarray, Gd: np.ndarray, D: int, q: np.ndarray,
                     PB: np.ndarray) -> int:
     """``argmin_d Q_dd`` over ``d < D``, ``Q = G - B^T P B`` (``np.argmin``: the first
-    minimum, or the first NaN); ``q`` and ``PB`` are work arrays."""
+    minimum, or the first NaN); ``q`` and ``PB`` (length >= D) are work arrays. Each sum runs
+    in the order of the scalar one (``s = 0; s += ...`` over the index), the candidates side by
+    side (independent sums, so the CPU overlaps them)."""
     for d in range(D):
-        for i in range(5):
-            s = 0.0
-            for j in range(5):
-                s = s + P[i, j] * Bs[j, d]
-            PB[i] = s
-        s = 0.0
-        for i in range(5):
-            s = s + Bs[i, d] * PB[i]
-        q[d] = Gd[d] - s
+        q[d] = 0.0
+    for i in range(5):
+        for d in range(D):
+            PB[d] = 0.0
+        for j in range(5):
+            pij = P[i, j]
+            for d in range(D):
+                PB[d] = PB[d] + pij * Bs[j, d]
+        for d in range(D):
+            q[d] = q[d] + Bs[i, d] * PB[d]
+    for d in range(D):
+        q[d] = Gd[d] - q[d]
     best = 0
     for d in range(1, D):
         if q[best] != q[best]:
@@ -204,7 +209,7 @@ def estimator_update(phi: np.ndarray, ring: np.ndarray, slot: int, g: float, exc
     F = np.empty(10)
     Y = np.empty((2, n))
     q = np.empty(n)
-    PB = np.empty(5)
+    PB = np.empty(n)
     work = np.empty((5, 5))
     for b in range(B):
         for i in range(10):
@@ -297,39 +302,50 @@ def flight_rk2(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int, d: np.n
     """
     R, B = hist.shape[0], s.shape[1]
     h2 = 0.5 * h
+    x0, x1, u, v = s[0].copy(), s[1].copy(), s[2].copy(), s[3].copy()
+    row = np.empty(B, dtype=np.int64)
+    dmax = 0
+    for b in range(B):
+        row[b] = (k - d[b]) % R
+        dmax = max(dmax, d[b])
+    # flight item i of every member in turn: the members' chains of periods overlap in the CPU
+    for i in range(dmax):
+        for b in range(B):
+            if i >= d[b]:
+                continue
+            J1, J2, beta, D1, D2 = (coeffs[0, b], coeffs[1, b], coeffs[2, b], coeffs[3, b],
+                                    coeffs[4, b])
+            JJ = J1 + J2
+            r = row[b] + i
+            r = r - R if r >= R else r
+            t1, t2 = hist[r, 0, b] + dist[0, b], hist[r, 1, b] + dist[1, b]
+            ub, vb, xb = u[b], v[b], x1[b]
+            c, sn = math.cos(xb), math.sin(xb)
+            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
+            q1 = t1 + beta * (2.0 * ub * vb + vb * vb) * sn - D1 * ub
+            q2 = t2 - beta * ub * ub * sn - D2 * vb
+            det = M11 * J2 - M12 * M12
+            bm = xb + h2 * vb
+            um = ub + h2 * (J2 * q1 - M12 * q2) / det
+            vm = vb + h2 * (M11 * q2 - M12 * q1) / det
+            c, sn = math.cos(bm), math.sin(bm)
+            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
+            q1 = t1 + beta * (2.0 * um * vm + vm * vm) * sn - D1 * um
+            q2 = t2 - beta * um * um * sn - D2 * vm
+            det = M11 * J2 - M12 * M12
+            x0[b], x1[b] = x0[b] + h * um, xb + h * vm
+            u[b], v[b] = ub + h * (J2 * q1 - M12 * q2) / det, vb + h * (M11 * q2 - M12 * q1) / det
+    last = (k - 1) % R
     for b in range(B):
         if d[b] <= 0:
             for i in range(4):
                 out[i, b] = s[i, b]
             out[4, b], out[5, b] = a_s[0, b], a_s[1, b]
             continue
-        J1, J2, beta, D1, D2 = coeffs[0, b], coeffs[1, b], coeffs[2, b], coeffs[3, b], coeffs[4, b]
-        JJ = J1 + J2
-        o1, o2 = dist[0, b], dist[1, b]
-        x0, x1, u, v = s[0, b], s[1, b], s[2, b], s[3, b]
-        r = (k - d[b]) % R
-        for _ in range(d[b]):
-            t1, t2 = hist[r, 0, b] + o1, hist[r, 1, b] + o2
-            r = r + 1 if r + 1 < R else 0
-            c, sn = math.cos(x1), math.sin(x1)
-            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-            q1 = t1 + beta * (2.0 * u * v + v * v) * sn - D1 * u
-            q2 = t2 - beta * u * u * sn - D2 * v
-            det = M11 * J2 - M12 * M12
-            bm = x1 + h2 * v
-            um = u + h2 * (J2 * q1 - M12 * q2) / det
-            vm = v + h2 * (M11 * q2 - M12 * q1) / det
-            c, sn = math.cos(bm), math.sin(bm)
-            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-            q1 = t1 + beta * (2.0 * um * vm + vm * vm) * sn - D1 * um
-            q2 = t2 - beta * um * um * sn - D2 * vm
-            det = M11 * J2 - M12 * M12
-            x0, x1 = x0 + h * um, x1 + h * vm
-            u, v = u + h * (J2 * q1 - M12 * q2) / det, v + h * (M11 * q2 - M12 * q1) / det
-        last = (k - 1) % R
-        a1, a2 = _acc(x1, u, v, hist[last, 0, b] + o1, hist[last, 1, b] + o2, J1, J2, beta,
-                      D1, D2)
-        out[0, b], out[1, b], out[2, b], out[3, b] = x0, x1, u, v
+        a1, a2 = _acc(x1[b], u[b], v[b], hist[last, 0, b] + dist[0, b],
+                      hist[last, 1, b] + dist[1, b], coeffs[0, b], coeffs[1, b], coeffs[2, b],
+                      coeffs[3, b], coeffs[4, b])
+        out[0, b], out[1, b], out[2, b], out[3, b] = x0[b], x1[b], u[b], v[b]
         out[4, b], out[5, b] = a1, a2
 
 
