@@ -336,6 +336,14 @@ def robustness_atlas(ctx: ReportContext) -> None:
     _add_part(ctx, "atlas", atlas_section(ctx.out, ctx.demo, ctx.log))
 
 
+def title_maps(ctx: ReportContext) -> None:
+    """The afdsmc, fdsmc and dsmc under an unknown, jittery delay over the 60 % box (not with
+    ``--demo``: the section names the command)."""
+    from ros_fdsmc.atlas.title_maps import title_section
+
+    _add_part(ctx, "title_maps", title_section(ctx.out, ctx.demo, ctx.log))
+
+
 #: The sections of the reproduction, in order; a feature adds its section by appending a
 #: function ``section(ctx: ReportContext) -> None`` here.
 SECTIONS: list[Callable[[ReportContext], None]] = [
@@ -350,6 +358,7 @@ SECTIONS: list[Callable[[ReportContext], None]] = [
     delay_robustness,
     adaptive_fdsmc,
     robustness_atlas,
+    title_maps,
     chaos_summary,
 ]
 

@@ -22,13 +22,14 @@ TYPICAL_DEMO_S = {"chaos_one_robot": 2.0, "chaos_bifurcation": 15.0, "chaos_bene
                   "chaos_continuous": 40.0, "results_start": 0.0,
                   "results_and_ablation": 0.5, "master_slave": 28.0,
                   "controller_comparison": 5.0, "delay_robustness": 6.5, "adaptive_fdsmc": 12.5,
-                  "robustness_atlas": 9.0, "chaos_summary": 0.0}
+                  "robustness_atlas": 9.0, "title_maps": 0.0, "chaos_summary": 0.0}
 #: How much longer each section runs without ``--demo`` (rough, for the ETA only) ...
 FULL_FACTOR = 8.0
 #: ... except these, measured apart (s): the 74 results runs (partly behind the graph runs),
-#: the one-robot runs with their 2100 s Poincaré runs.
+#: the one-robot runs with their 2100 s Poincaré runs, the title maps (3 x 1,800 20 s runs,
+#: not run by --demo).
 TYPICAL_FULL_S = {"results_and_ablation": 60.0, "chaos_one_robot": 90.0,
-                  "controller_comparison": 0.5}
+                  "controller_comparison": 0.5, "title_maps": 600.0}
 
 
 def _typical(ctx: ReportContext, section: Callable) -> float:

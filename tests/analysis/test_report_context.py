@@ -15,7 +15,8 @@ def test_sections_are_functions_of_the_context_in_report_order():
     assert names == ["chaos_one_robot", "chaos_bifurcation", "chaos_benettin",
                      "chaos_continuous", "results_start", "master_slave", "results_and_ablation",
                      "controller_comparison",
-                     "delay_robustness", "adaptive_fdsmc", "robustness_atlas", "chaos_summary"]
+                     "delay_robustness", "adaptive_fdsmc", "robustness_atlas", "title_maps",
+                     "chaos_summary"]
 
 
 def test_an_appended_section_lands_in_report_and_metrics(tmp_path, monkeypatch):
