@@ -79,12 +79,9 @@ def timing_metrics(schedules: Mapping[str, np.ndarray], h_ns: int) -> dict[str, 
         entry["delay_histogram_samples"] = {int(v): int(c) for v, c in zip(values, counts,
                                                                              strict=True)}
         if ctrl in schedules and relay in schedules:
-            c = _sorted(np.asarray(schedules[ctrl], dtype=float))
-            started = (c[:, 0] + 0.5) * h_ns + c[:, 1]
-            r = np.asarray(schedules[relay], dtype=float)
+            r, to_relay = _to_relay(schedules, ctrl, relay, h_ns)
             j = r[:, 0].astype(int)
-            ok = (j >= 0) & (j < len(started))
-            entry["to_relay_us"] = _stats((r[ok, 2] - started[j[ok]]) / 1e3)
+            entry["to_relay_us"] = _stats(to_relay / 1e3)
             sent = dict(zip(j.tolist(), r[:, 3].tolist(), strict=True))
             first = {}
             for jj, recv in zip(held[:, 2].astype(int).tolist(), held[:, 3].tolist(),
@@ -95,6 +92,18 @@ def timing_metrics(schedules: Mapping[str, np.ndarray], h_ns: int) -> dict[str, 
             entry["commands_released"] = int(len(r))
         out["robots"][robot] = entry
     return out
+
+
+def _to_relay(schedules: Mapping[str, np.ndarray], ctrl: str, relay: str, h_ns: int
+              ) -> tuple[np.ndarray, np.ndarray]:
+    """The relay's rows and, per released command, controller tick start -> relay arrival
+    (ns; the controllers' phase is half a period)."""
+    c = _sorted(np.asarray(schedules[ctrl], dtype=float))
+    started = (c[:, 0] + 0.5) * h_ns + c[:, 1]
+    r = np.asarray(schedules[relay], dtype=float)
+    j = r[:, 0].astype(int)
+    ok = (j >= 0) & (j < len(started))
+    return r, r[ok, 2] - started[j[ok]]
 
 
 def timing_section(t: Mapping[str, Any], rmse_lockstep: Mapping[str, Any] | None = None,
@@ -161,12 +170,7 @@ def timing_figure(schedules: Mapping[str, np.ndarray], h_ns: int, out: str | Pat
     for _robot, ctrl, relay in (("master", "master_pd", "relay_master"),
                                ("slave", "controller", "relay_slave")):
         if ctrl in schedules and relay in schedules:
-            c = _sorted(np.asarray(schedules[ctrl], dtype=float))
-            started = (c[:, 0] + 0.5) * h_ns + c[:, 1]
-            r = np.asarray(schedules[relay], dtype=float)
-            j = r[:, 0].astype(int)
-            ok = (j >= 0) & (j < len(started))
-            ax[2].hist((r[ok, 2] - started[j[ok]]) / 1e3, bins=60, alpha=0.6,
+            ax[2].hist(_to_relay(schedules, ctrl, relay, h_ns)[1] / 1e3, bins=60, alpha=0.6,
                        label=f"{ctrl} → {relay}")
     ax[2].set(xlabel="transport (µs)", ylabel="commands", yscale="log",
               title="Controller tick → relay arrival")

@@ -21,10 +21,17 @@ from statistics import median
 
 def fdsmc_loop_steps_per_s(repeats: int) -> float:
     """Control periods per second of :func:`ros_fdsmc.sim.simulate` with the FDSMC (2 s)."""
-    from ros_fdsmc.sim import build_scenario, simulate
+    from ros_fdsmc.sim import build_scenario
     from ros_fdsmc.sim.controllers import controller_config
 
     sc = build_scenario("sync-nominal", duration=2.0, controller=controller_config("fdsmc"))
+    return _loop_rate(sc, repeats)
+
+
+def _loop_rate(sc, repeats: int) -> float:
+    """Median control periods per second of ``simulate(sc)`` over up to 3 repetitions."""
+    from ros_fdsmc.sim import simulate
+
     rates = []
     for _ in range(max(1, min(repeats, 3))):
         t0 = time.perf_counter()
@@ -67,17 +74,11 @@ def afdsmc_loop_steps_per_s(repeats: int) -> float:
     """Control periods per second of :func:`ros_fdsmc.sim.simulate` with the adaptive FDSMC
     (2 s, the first slave of :func:`afdsmc_batch_steps_per_s`'s batch)."""
     from ros_fdsmc.atlas.spec import AtlasSpec, row_scenario
-    from ros_fdsmc.sim import simulate
 
     spec = AtlasSpec(axes={"uncertainty": (0.6,)}, samples=1, duration=2.0,
                      controllers=("afdsmc",))
     sc, _ = row_scenario(spec, spec.row(0))
-    rates = []
-    for _ in range(max(1, min(repeats, 3))):
-        t0 = time.perf_counter()
-        simulate(sc)
-        rates.append(sc.n_steps / (time.perf_counter() - t0))
-    return median(rates)
+    return _loop_rate(sc, repeats)
 
 
 def afdsmc_batch_steps_per_s(repeats: int) -> float:

@@ -41,8 +41,8 @@ from ros_fdsmc.core.afdsmc_kernels import (
     regressor_filter,
     torque_rate_each,
 )
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
-from ros_fdsmc.core.robot import NOMINAL, RobotParams, acceleration
+from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
+from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.core.validate import whole_periods
 from ros_fdsmc.errors import ParameterError
 
@@ -152,22 +152,13 @@ class BatchedAFDSMC(BatchedFDSMC):
                          c.bound_high, c.adapt, c.disturbance)
 
     def _step(self, k: int, t: float, m: tuple, s: np.ndarray) -> np.ndarray:
-        h, c = self.h, self.cfg
+        h = self.h
         if self._x_prev is not None:
             self._identify(k, s)
         self._x_prev = s[:4].copy()
-        am = acceleration(m[1], m[2], m[3], m[4], m[5], self.c_m)
-        jm = ((am[0] - self._prev_acc_m[0]) / h, (am[1] - self._prev_acc_m[1]) / h
-              ) if self._prev_acc_m is not None else (0.0, 0.0)
-        self._prev_acc_m = am
-        a_s = ((s[2:4] - self._prev_dq_s) / h if self._prev_dq_s is not None
-               else np.zeros((2, self.B)))
-        self._prev_dq_s = s[2:4].copy()
-        if not self._active:
-            if t + 1e-12 < c.activation_time:
-                return np.array(pd_torque(t, s[:4], self.ref, self.pd))
-            self._active = True
-            self._T = self._out if k > 0 else np.zeros((2, self.B))
+        am, jm, a_s = self._rates(m, s, True)
+        if (pd := self._before_activation(k, t, s)) is not None:
+            return pd
         x = self._x
         now = np.array([*m[:4], *am])[:, None]
         d = self._dhat

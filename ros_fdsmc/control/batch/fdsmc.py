@@ -138,23 +138,38 @@ class BatchedFDSMC:
         self._hist[k % self._depth] = out
         return out
 
-    def _step(self, k: int, t: float, m: tuple, s: np.ndarray) -> np.ndarray:
-        h, c = self.h, self.cfg
+    def _rates(self, m: tuple, s: np.ndarray, difference: bool) -> tuple:
+        """The master's acceleration ``am`` and jerk ``jm`` (its model, a backward difference
+        of ``am``) and the slave's acceleration (backward difference of the rates, or the
+        model); updates the previous values."""
+        h = self.h
         am = acceleration(m[1], m[2], m[3], m[4], m[5], self.c_m)
         jm = ((am[0] - self._prev_acc_m[0]) / h, (am[1] - self._prev_acc_m[1]) / h
               ) if self._prev_acc_m is not None else (0.0, 0.0)
         self._prev_acc_m = am
-        if c.slave_accel == "difference":
+        if difference:
             a_s = ((s[2:4] - self._prev_dq_s) / h if self._prev_dq_s is not None
                    else np.zeros((2, self.B)))
         else:
             a_s = model_acceleration(s, self._c_hat)
         self._prev_dq_s = s[2:4].copy()
+        return am, jm, a_s
+
+    def _before_activation(self, k: int, t: float, s: np.ndarray) -> np.ndarray | None:
+        """The PD torque before the activation time (``None`` once active; the switch-over
+        seeds the law's hold ``_T``)."""
         if not self._active:
-            if t + 1e-12 < c.activation_time:
+            if t + 1e-12 < self.cfg.activation_time:
                 return np.array(pd_torque(t, s[:4], self.ref, self.pd))
             self._active = True
             self._T = self._out if k > 0 else np.zeros((2, self.B))
+        return None
+
+    def _step(self, k: int, t: float, m: tuple, s: np.ndarray) -> np.ndarray:
+        c = self.cfg
+        am, jm, a_s = self._rates(m, s, c.slave_accel == "difference")
+        if (pd := self._before_activation(k, t, s)) is not None:
+            return pd
         x = self._x
         if c.compensation != "none" and self.d.max() > 0:
             x, mp = self._predicted(k, s, a_s, m[:4], am, jm)
