@@ -270,24 +270,30 @@ def torque_rate_step(T: np.ndarray, x: np.ndarray, a: np.ndarray, P: np.ndarray,
     J1, J2, beta, D1, D2 = coeffs[0], coeffs[1], coeffs[2], coeffs[3], coeffs[4]
     out = np.empty((2, B))
     for b in range(B):
-        th2, dth1, dth2, dd1, dd2 = x[1, b], x[2, b], x[3, b], a[0, b], a[1, b]
-        kp, kd, ks = gains[0, b], gains[1, b], gains[2, b]
-        e31 = -kp * P[0, b] - kd * dde[0, b] - ks * W[0, b]
-        e32 = -kp * P[1, b] - kd * dde[1, b] - ks * W[1, b]
-        j1, j2 = jm1 + e31, jm2 + e32
-        c = math.cos(th2)
-        s = math.sin(th2)
-        M11, M12 = J1 + J2 + 2.0 * beta * c, J2 + beta * c
-        dM = -beta * s * dth2
-        q = 2.0 * dth1 * dth2 + dth2 * dth2
-        dq = 2.0 * (dd1 * dth2 + dth1 * dd2 + dth2 * dd2)
-        dh1 = -beta * (dq * s + q * c * dth2) + D1 * dd1
-        dh2 = beta * (2.0 * dth1 * dd1 * s + dth1 * dth1 * c * dth2) + D2 * dd2
-        dT1 = M11 * j1 + M12 * j2 + 2.0 * dM * dd1 + dM * dd2 + dh1
-        dT2 = M12 * j1 + J2 * j2 + dM * dd1 + dh2
-        out[0, b] = T[0, b] + h * dT1
-        out[1, b] = T[1, b] + h * dT2
+        torque_rate_member(T, x, a, P, dde, W, gains, jm1, jm2, h, J1, J2, beta, D1, D2, b, out)
     return out
+
+
+@_jit
+def torque_rate_member(T, x, a, P, dde, W, gains, jm1, jm2, h, J1, J2, beta, D1, D2, b, out):
+    """Member ``b`` of :func:`torque_rate_step` (model ``J1 .. D2``) into ``out[:, b]``."""
+    th2, dth1, dth2, dd1, dd2 = x[1, b], x[2, b], x[3, b], a[0, b], a[1, b]
+    kp, kd, ks = gains[0, b], gains[1, b], gains[2, b]
+    e31 = -kp * P[0, b] - kd * dde[0, b] - ks * W[0, b]
+    e32 = -kp * P[1, b] - kd * dde[1, b] - ks * W[1, b]
+    j1, j2 = jm1 + e31, jm2 + e32
+    c = math.cos(th2)
+    s = math.sin(th2)
+    M11, M12 = J1 + J2 + 2.0 * beta * c, J2 + beta * c
+    dM = -beta * s * dth2
+    q = 2.0 * dth1 * dth2 + dth2 * dth2
+    dq = 2.0 * (dd1 * dth2 + dth1 * dd2 + dth2 * dd2)
+    dh1 = -beta * (dq * s + q * c * dth2) + D1 * dd1
+    dh2 = beta * (2.0 * dth1 * dd1 * s + dth1 * dth1 * c * dth2) + D2 * dd2
+    dT1 = M11 * j1 + M12 * j2 + 2.0 * dM * dd1 + dM * dd2 + dh1
+    dT2 = M12 * j1 + J2 * j2 + dM * dd1 + dh2
+    out[0, b] = T[0, b] + h * dT1
+    out[1, b] = T[1, b] + h * dT2
 
 
 @_jit
