@@ -60,18 +60,18 @@ class TickClock:
     next: int = 0
     misses: int = 0
 
-    @property
-    def phase_ns(self) -> int:
-        """The phase in ns."""
-        return round(self.phase * self.h_ns)
+    def __post_init__(self) -> None:
+        #: The phase in ns, and the due time of tick 0 (ns).
+        self.phase_ns = round(self.phase * self.h_ns)
+        self._t0 = self.epoch_ns + self.phase_ns
 
     def due_at(self, k: int) -> int:
         """Wall time (ns) at which tick ``k`` is due."""
-        return self.epoch_ns + self.phase_ns + k * self.h_ns
+        return self._t0 + k * self.h_ns
 
     def due(self, now_ns: int) -> range:
         """The ticks due by ``now_ns`` and not taken yet (they are taken: :attr:`next` moves)."""
-        last = min((now_ns - self.epoch_ns - self.phase_ns) // self.h_ns, self.n)
+        last = min((now_ns - self._t0) // self.h_ns, self.n)
         out = range(self.next, last + 1)
         self.next = max(self.next, last + 1)
         return out
