@@ -76,6 +76,11 @@ def _run_guarded(ticker: Any) -> None:
     try:
         ticker.run_due()
     except Exception as exc:  # noqa: BLE001 - any failure of a node's tick stops that node
+        import traceback
+
+        print(f"wall clock: node {ticker.node.get_name()!r} failed in tick "
+              f"{ticker.clock.next - 1}:\n{traceback.format_exc()}", file=sys.stderr,
+              flush=True)
         ticker.clock.next = ticker.clock.n + 1
         ticker.node.wall_error = exc
 
