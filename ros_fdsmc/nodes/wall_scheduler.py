@@ -79,7 +79,7 @@ def _run_guarded(ticker: Any) -> None:
         import traceback
 
         print(f"wall clock: node {ticker.node.get_name()!r} failed in tick "
-              f"{ticker.clock.next - 1}:\n{traceback.format_exc()}", file=sys.stderr,
+              f"{ticker.current}:\n{traceback.format_exc()}", file=sys.stderr,
               flush=True)
         ticker.clock.next = ticker.clock.n + 1
         ticker.node.wall_error = exc

@@ -63,6 +63,8 @@ class WallTicker:
         self.rows = RowLog(len(self.columns))
         self._chunk: list[float] = []
         self._tick = tick
+        #: The tick being taken (for an error message).
+        self.current = -1
         self._poll = None
         self.phase = PHASES.get(node.get_name(), PHASES.get(kind, 0.0))
         self.clock: TickClock | None = None
@@ -122,6 +124,7 @@ class WallTicker:
         """Take every tick due now (on the scheduler's thread)."""
         c = self.clock
         for k in c.due(time.time_ns()):
+            self.current = k
             late = c.start(k, time.time_ns())
             self._take_inputs()
             self._tick(k, late)
