@@ -65,6 +65,8 @@ class WallTicker:
         self._tick = tick
         #: The tick being taken (for an error message).
         self.current = -1
+        #: Set by the tick thread once tick ``n`` has run and the last rows are published.
+        self.ended = False
         self._poll = None
         self.phase = PHASES.get(node.get_name(), PHASES.get(kind, 0.0))
         self.clock: TickClock | None = None
@@ -130,9 +132,10 @@ class WallTicker:
             self._tick(k, late)
         if c.finished:
             self.flush()
+            self.ended = True  # after the last tick *ran* (``finished`` is set when it is due)
 
     def _check_end(self) -> None:
-        if self.clock.finished and not self.node.done:
+        if self.ended and not self.node.done:
             self.node.destroy_timer(self._poll)
             self.node.mark_done()
 
