@@ -69,12 +69,15 @@ class TickClock:
         """Wall time (ns) at which tick ``k`` is due."""
         return self._t0 + k * self.h_ns
 
-    def due(self, now_ns: int) -> range:
-        """The ticks due by ``now_ns`` and not taken yet (they are taken: :attr:`next` moves)."""
-        last = min((now_ns - self._t0) // self.h_ns, self.n)
-        out = range(self.next, last + 1)
-        self.next = max(self.next, last + 1)
-        return out
+    def take_one(self, now_ns: int) -> int | None:
+        """The next tick if it is due by ``now_ns`` (it is taken: :attr:`next` moves), else
+        ``None``; a late node catching up takes its ticks one at a time, interleaved with the
+        other nodes' in due order."""
+        k = self.next
+        if k > self.n or self._t0 + k * self.h_ns > now_ns:
+            return None
+        self.next = k + 1
+        return k
 
     def start(self, k: int, now_ns: int) -> int:
         """Tick ``k`` starts at ``now_ns``: return its lateness (ns) and count a miss (it

@@ -152,6 +152,7 @@ def recorder_parameters(sc: Scenario, opts: GraphOptions, bag: str | Path, *,
         "progress_every": max(1, opts.window // 8) * len(topics),
         "run_config": json.dumps(run_config(opts, sc), sort_keys=True, default=str),
         "status_path": status_path,
+        "realtime_priority": 10 if wall else 0,
     }
 
 

@@ -130,6 +130,9 @@ class Recorder(Node):
                  **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
         self.params = prm = RecorderParams.declare(self)
+        if prm.realtime_priority > 0:
+            from ros_fdsmc.nodes.wall_scheduler import try_realtime
+            try_realtime(prm.realtime_priority)
         self.progress_every = prm.progress_every
         self._status_path = prm.status_path
         self._exclude = set(prm.exclude)

@@ -68,6 +68,10 @@ class RecorderParams:
         "doc": "topics the ack covers; [] = all"})
     flush_period: float = field(default=1.0, metadata={"doc": "flush period, wall s"})
     discovery_period: float = field(default=0.5, metadata={"doc": "scan period, wall s"})
+    realtime_priority: int = field(default=0, metadata={
+        "doc": "SCHED_FIFO priority of the recorder's threads, 0 = normal (a wall-clock run "
+               "sets 10: below its graph's 20, so the graph's ticks come first, above every "
+               "normal task, so the recorder keeps up on a busy machine)"})
 
     def __post_init__(self) -> None:
         if not self.bag:

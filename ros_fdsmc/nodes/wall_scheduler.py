@@ -43,8 +43,7 @@ class WallScheduler:
         with self._lock:
             self._tickers.append(ticker)
             if self._thread is None:
-                self.realtime = (os.environ.get(NO_REALTIME_ENV, "") != "1"
-                                 and _try_realtime())
+                self.realtime = try_realtime(RT_PRIORITY)
                 self._thread = threading.Thread(target=self._loop, name="wall-ticks",
                                                 daemon=True)
                 self._thread.start()
@@ -63,18 +62,17 @@ class WallScheduler:
                 time.sleep(min(wait, MAX_SLEEP_S))
                 if wait > MAX_SLEEP_S:
                     continue
-            for t in sorted(live, key=lambda t: t.clock.due_at(t.clock.next)):
-                if t.clock.due_at(t.clock.next) <= time.time_ns():
-                    _run_guarded(t)
+            if first.clock.due_at(first.clock.next) <= time.time_ns():
+                _run_guarded(first)  # one tick, then the earliest due again: interleaved
         print(f"wall clock: tick thread {time.thread_time() - cpu0:.2f} s CPU in "
               f"{time.perf_counter() - t0:.2f} s", file=sys.stderr, flush=True)
 
 
 def _run_guarded(ticker: Any) -> None:
-    """Run ``ticker``'s due ticks; an exception stops that node's ticks and is handed to its
+    """Run ``ticker``'s next tick; an exception stops that node's ticks and is handed to its
     executor's thread (``node.wall_error``, raised by the spin loop, which names the node)."""
     try:
-        ticker.run_due()
+        ticker.run_one()
     except Exception as exc:  # noqa: BLE001 - any failure of a node's tick stops that node
         import traceback
 
@@ -85,12 +83,15 @@ def _run_guarded(ticker: Any) -> None:
         ticker.node.wall_error = exc
 
 
-def _try_realtime() -> bool:
-    """``SCHED_FIFO`` for every thread of the process now (threads started later inherit it
-    from their creator); whether the OS allowed it."""
+def try_realtime(priority: int) -> bool:
+    """``SCHED_FIFO`` at ``priority`` for every thread of the process now (threads started
+    later inherit it from their creator), unless :data:`NO_REALTIME_ENV` is ``1``; whether it
+    is on."""
+    if os.environ.get(NO_REALTIME_ENV, "") == "1":
+        return False
     try:
         for tid in os.listdir("/proc/self/task"):
-            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(RT_PRIORITY))
+            os.sched_setscheduler(int(tid), os.SCHED_FIFO, os.sched_param(priority))
         return True
     except (PermissionError, OSError, AttributeError, ValueError):
         print("wall clock: no real-time scheduling for the tick thread (needs root or "

@@ -122,14 +122,17 @@ class WallTicker:
         self._poll = self.node.create_timer(END_POLL_S, self._check_end)
         scheduler().add(self)
 
-    def run_due(self) -> None:
-        """Take every tick due now (on the scheduler's thread)."""
+    def run_one(self) -> None:
+        """Take the next tick if it is due (on the scheduler's thread)."""
         c = self.clock
-        for k in c.due(time.time_ns()):
-            self.current = k
-            late = c.start(k, time.time_ns())
-            self._take_inputs()
-            self._tick(k, late)
+        now = time.time_ns()
+        k = c.take_one(now)
+        if k is None:
+            return
+        self.current = k
+        late = c.start(k, now)
+        self._take_inputs()
+        self._tick(k, late)
         if c.finished:
             self.flush()
             self.ended = True  # after the last tick *ran* (``finished`` is set when it is due)

@@ -89,15 +89,15 @@ def test_an_incomplete_schedule_is_refused():
 
 
 def test_tick_clock_counts_a_late_tick_as_a_miss():
-    """Ticks fall due at epoch + (k + phase) h; a tick started at or after the next one's due
-    time is a miss, the ticks skipped by a stall are all due at once."""
+    """Ticks fall due at epoch + (k + phase) h, one at a time; a tick started at or after the
+    next one's due time is a miss; the ticks a stall skipped are all due at once."""
     c = TickClock(epoch_ns=1_000, h_ns=100, phase=0.5, n=10)
-    assert list(c.due(1_049)) == []
-    assert list(c.due(1_050)) == [0]
+    assert c.take_one(1_049) is None
+    assert c.take_one(1_050) == 0 and c.take_one(1_050) is None
     assert c.start(0, 1_060) == 10 and c.misses == 0
-    assert list(c.due(1_390)) == [1, 2, 3]  # due at 1150, 1250, 1350
+    assert [c.take_one(1_390) for _ in range(4)] == [1, 2, 3, None]  # due 1150, 1250, 1350
     assert c.start(1, 1_390) == 240 and c.misses == 1
-    assert list(c.due(10**6)) == list(range(4, 11)) and c.finished
+    assert [c.take_one(10**6) for _ in range(8)] == [*range(4, 11), None] and c.finished
 
 
 def test_newest_keeps_the_largest_index():
