@@ -117,17 +117,21 @@ def _wall_clock(res: SimResult, schedules: dict, metrics: dict, sections: list, 
 
     h_ns = round(float(res.t[1] - res.t[0]) * 1e9)
     t = wall_timing.timing_metrics(schedules, h_ns)
-    rmse_lock = None
+    rmse_lock, errors = None, None
     if res.slave is not None:
         try:
-            rmse_lock = sync_metrics(simulate(scenario_of_run_config(res.scenario)))["rmse"]
+            ref = simulate(scenario_of_run_config(res.scenario))
         except Exception as exc:  # noqa: BLE001 - the comparison is optional: say why not
             t["lockstep_reference"] = f"not computed: {exc}"
         else:
-            t["lockstep_rmse"] = rmse_lock
+            rmse_lock = t["lockstep_rmse"] = sync_metrics(ref)["rmse"]
+            errors = {"this run (wall clock)": (res.t, res.master.theta[:, 1]
+                                                - res.slave.theta[:, 1]),
+                      "lockstep reference": (ref.t, ref.master.theta[:, 1]
+                                             - ref.slave.theta[:, 1])}
     metrics["wall_clock"] = t
     sections.append(("Wall-clock timing", wall_timing.timing_section(
         t, rmse_lock, metrics.get("rmse"))))
     if figures:
         figs.append(("Wall-clock timing: tick lateness, realised delay, transport",
-                     str(wall_timing.timing_figure(schedules, h_ns, out))))
+                     str(wall_timing.timing_figure(schedules, h_ns, out, errors))))

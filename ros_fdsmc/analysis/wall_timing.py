@@ -138,15 +138,18 @@ def _f(v: Any) -> str:
     return "diverged" if v is None else f"{v:.3g}"
 
 
-def timing_figure(schedules: Mapping[str, np.ndarray], h_ns: int, out: str | Path) -> Path:
+def timing_figure(schedules: Mapping[str, np.ndarray], h_ns: int, out: str | Path,
+                  errors: Mapping[str, tuple[np.ndarray, np.ndarray]] | None = None) -> Path:
     """``wall_timing.png``: tick lateness over the run per node; the realised delay of each
-    robot (histogram, ms); the transport latencies (histograms, µs)."""
+    robot (histogram, ms); the transport latencies (histograms, µs); and, given ``errors``
+    (label -> (t s, link-2 error rad), e.g. this run and its lockstep reference), the tracking
+    error over time."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(1, 3, figsize=(15, 4.2))
+    fig, ax = plt.subplots(1, 4 if errors else 3, figsize=(20 if errors else 15, 4.2))
     for node in TICK_NODES:
         if node in schedules:
             rows = _sorted(np.asarray(schedules[node], dtype=float))
@@ -175,6 +178,12 @@ def timing_figure(schedules: Mapping[str, np.ndarray], h_ns: int, out: str | Pat
     ax[2].set(xlabel="transport (µs)", ylabel="commands", yscale="log",
               title="Controller tick → relay arrival")
     ax[2].legend(fontsize=8)
+    for label, (t, e) in (errors or {}).items():
+        ax[3].plot(t, np.maximum(np.abs(e), 1e-12), lw=0.6, label=label)
+    if errors:
+        ax[3].set(yscale="log", xlabel="t (s)", ylabel="|θ2 master − θ2 slave| (rad)",
+                  title="Link-2 tracking error: the real timing vs lockstep")
+        ax[3].legend(fontsize=8)
     fig.tight_layout()
     path = Path(out) / "wall_timing.png"
     fig.savefig(path, dpi=110)

@@ -13,6 +13,7 @@ counted as a deadline miss by its ticker.
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 import threading
@@ -44,6 +45,9 @@ class WallScheduler:
             self._tickers.append(ticker)
             if self._thread is None:
                 self.realtime = try_realtime(RT_PRIORITY)
+                # everything built so far (modules, nodes, message types) is long-lived: out of
+                # the collector's sight, so that a full collection mid-run is short
+                gc.freeze()
                 self._thread = threading.Thread(target=self._loop, name="wall-ticks",
                                                 daemon=True)
                 self._thread.start()
