@@ -40,6 +40,8 @@ COMMON = {
     "window": RUN.window,                    # samples a simulator may run ahead of /clock
     "executor": RUN.executor,                # events | single
     "use_sim_time": "false",                 # no node reads its clock: every stamp is k h
+    "clock_mode": RUN.clock,                 # lockstep | wall (docs/wallclock.md)
+    "wall_inputs": RUN.wall_inputs,          # wall clock: reliable | best-effort inputs
 }
 #: msgs_config/params/default.yaml (robots, gains, delays), then your own files.
 FILES = default_param_files(RUN.scenario)

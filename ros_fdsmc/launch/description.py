@@ -162,7 +162,8 @@ def graph_description(opts, sc=None) -> LaunchDescription:
               "L": -1.0 if opts.L is None else float(opts.L), "window": opts.window,
               "executor": opts.executor,
               # no graph node reads its clock (every stamp is k h): see commands.node_command
-              "use_sim_time": "false"}
+              "use_sim_time": "false", "clock_mode": opts.clock,
+              "wall_inputs": opts.wall_inputs}
     if opts.controller_module:
         common["controller_module"] = sc.controller["module"]
     if opts.params:
