@@ -43,10 +43,12 @@ def power_spectrum(
     kind = choice("detrend", detrend, ("linear", "constant"))
     win = choice("window", window, ("hann", "boxcar"))
     n = arr.shape[0]
-    y = _detrend(arr, axis=0, type=kind)
+    y = _detrend(arr, axis=0, type=kind)  # a new array: tapered in place below
     if win == "hann":
         w = np.hanning(n).reshape((n,) + (1,) * (arr.ndim - 1))
-        y = y * w / np.sqrt(np.mean(w**2))
+        y *= w  # the doubles of ``y * w / c``, without the temporaries
+        y /= np.sqrt(np.mean(w**2))
+        del w
     # One column at a time: the same doubles as one call along axis 0 (each column is its own
     # transform), but a record of awkward length (e.g. 600001 = 19·23·1373 samples) needs
     # Bluestein work arrays of several times its size, and per column they are held once.
@@ -54,7 +56,8 @@ def power_spectrum(
     P = np.empty((n // 2 + 1, cols.shape[1]))
     for j in range(cols.shape[1]):
         P[:, j] = np.abs(np.fft.rfft(cols[:, j])) ** 2
-    P = P.reshape((n // 2 + 1,) + arr.shape[1:]) * (dt / n)
+    P = P.reshape((n // 2 + 1,) + arr.shape[1:])
+    P *= dt / n
     # Double every bin except DC and (for even n) Nyquist: one-sided energy.
     last = -1 if n % 2 == 0 else None
     P[1:last] *= 2.0

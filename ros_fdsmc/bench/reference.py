@@ -1,7 +1,20 @@
-"""Speed of the reference simulation: master + slave, and a batch of 256 robots."""
+"""Speed of the reference simulation (master + slave, and a batch of 256 robots) and the
+memory ``ros-fdsmc simulate`` needs per simulated second.
+
+``simulate_rss_mb_per_sim_s``: peak resident memory of ``ros-fdsmc simulate --duration`` 600 s
+minus that of 60 s (default scenario: sync-nominal, FDSMC), divided by the 540 s between them
+(MB = 10^6 B per simulated second). Each run is its own process (``python -m ros_fdsmc``), its
+peak read from its own ``ru_maxrss`` (``os.wait4``): the slope leaves out the fixed cost of the
+imports (about 110 MB, mostly scipy) and counts what grows with the run, its stored samples or
+the torque spectrum's work arrays, whichever is larger.
+"""
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import tempfile
 import time
 from statistics import median
 
@@ -34,7 +47,46 @@ def batch_robot_steps_per_s(repeats: int) -> float:
     return median(rates)
 
 
+#: Simulated durations (s) of the two runs whose peak RSS gives the slope.
+RSS_DURATIONS = (60.0, 600.0)
+#: Repetitions of the memory figure at most (a peak RSS varies little from run to run).
+RSS_REPEATS = 3
+
+
+def simulate_peak_rss_mb(duration: float) -> float:
+    """Peak RSS (MB) of one ``ros-fdsmc simulate --duration DURATION --quiet`` process."""
+    cmd = [sys.executable, "-m", "ros_fdsmc", "simulate", "--duration", f"{duration:g}",
+           "--quiet"]
+    with tempfile.TemporaryFile() as err:  # a file, not a pipe: no child blocks on it
+        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
+        try:
+            _, status, usage = os.wait4(proc.pid, 0)  # this child's rusage, not all children's
+        except BaseException:
+            proc.kill()
+            proc.wait()
+            raise
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        if proc.returncode != 0:
+            err.seek(0)
+            lines = err.read().decode(errors="replace").strip().splitlines()
+            raise RuntimeError(f"`{' '.join(cmd[2:])}` exited {proc.returncode}: "
+                               f"{lines[-1] if lines else 'no message'}")
+    return usage.ru_maxrss * 1024 / 1e6  # ru_maxrss is in KiB on Linux
+
+
+def simulate_rss_mb_per_sim_s(repeats: int) -> float:
+    """Peak-RSS slope of ``simulate`` (MB per simulated second) between
+    :data:`RSS_DURATIONS`: median of ``min(repeats, RSS_REPEATS)`` pairs of runs."""
+    short, long_ = RSS_DURATIONS
+    slopes = []
+    for _ in range(min(repeats, RSS_REPEATS)):
+        slopes.append((simulate_peak_rss_mb(long_) - simulate_peak_rss_mb(short))
+                      / (long_ - short))
+    return median(slopes)
+
+
 FIGURES = {
     "reference_steps_per_s": reference_steps_per_s,
     "batch_robot_steps_per_s": batch_robot_steps_per_s,
+    "simulate_rss_mb_per_sim_s": simulate_rss_mb_per_sim_s,
 }

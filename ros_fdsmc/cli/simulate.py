@@ -44,7 +44,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the scenario, write ``--out``, print metrics."""
-    from ros_fdsmc.analysis.sync_metrics import chaos_metrics, sync_metrics
+    from ros_fdsmc.analysis.sync_metrics import (
+        chaos_metrics,
+        torque_chattering,
+        tracking_metrics,
+        with_chattering,
+    )
     from ros_fdsmc.sim.reference import simulate
 
     sc = scenario_from_args(args)
@@ -70,20 +75,30 @@ def run(args: argparse.Namespace) -> int:
                      "control_period": sc.control_period, "wall_s": wall,
                      "master_dead_time": sc.master.dead_time,
                      "loop": getattr(args, "loop", "digital")}
+    path = None
+    if args.out:  # on disk before the analysis, which then needs only three of its series
+        path = res.save(args.out)
+        if not args.json:
+            print(f"wrote {path}", file=sys.stderr)
     if sc.slave is None:
         metrics.update(chaos_metrics(res, sc.reference.period))
     else:
         metrics.update({"controller": sc.controller, "slave_dead_time": sc.slave.dead_time,
                         "slave_delay": sc.slave_delay.to_dict(sc.control_period)})
-        metrics.update(sync_metrics(res))
-        metrics["events"] = res.events
-        if res.param_changes:
-            metrics["param_changes"] = [list(c) for c in res.param_changes]
-    if args.out:
-        path = res.save(args.out)
+        events, changes = res.events, res.param_changes
+        t, err, tau = res.t, res.error, res.slave.tau_app.copy()
+        # Free the run's other arrays (160 B a sample for FDSMC) before the torque's spectrum,
+        # whose transform of an awkward length (Bluestein) needs ~140 B a sample on its own:
+        # the peak is then the larger of the two, not their sum. Same doubles as sync_metrics.
+        del res
+        tracking = tracking_metrics(t, err)
+        del err
+        metrics.update(with_chattering(tracking, torque_chattering(t, tau)))
+        metrics["events"] = events
+        if changes:
+            metrics["param_changes"] = [list(c) for c in changes]
+    if path is not None:
         metrics["out"] = str(path)
-        if not args.json:
-            print(f"wrote {path}", file=sys.stderr)
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:

@@ -23,9 +23,13 @@ from ros_fdsmc.errors import ParameterError
 #: Bytes the reference simulation holds per sample and robot (8 doubles: state, commanded
 #: and applied torque).
 SIM_BYTES_PER_SAMPLE_ROBOT = 64
-#: Transient bytes per sample of the metrics (error, torque copies, the torque's spectrum:
-#: numpy's FFT of a length without small factors takes ~230 B a sample, measured at 600 s).
-METRICS_BYTES_PER_SAMPLE = 250
+#: Bytes per sample the metrics copy while the run's arrays are still held (tracking error and
+#: applied torque of the slave, 2 doubles each).
+METRICS_BYTES_PER_SAMPLE = 32
+#: Bytes per sample of the slave torque's spectrum, computed once the run's other arrays are
+#: freed (``ros-fdsmc simulate``): its inputs and numpy's FFT of a length without small factors
+#: (Bluestein work arrays alone ~140 B a sample; ~190 B in all, measured at 600 s).
+SPECTRUM_BYTES_PER_SAMPLE = 180
 #: Bytes per slot of a delay line (a pointer; a filled slot holds a tuple of 2 floats).
 LINE_BYTES_PER_SLOT = 8
 LINE_BYTES_PER_FILLED_SLOT = 110
@@ -127,6 +131,8 @@ def check_simulate(sc: Any) -> None:
     samples = sc.n_steps + 1
     robots = [sc.master] + ([sc.slave] if sc.slave is not None else [])
     per_sample = SIM_BYTES_PER_SAMPLE_ROBOT * len(robots) + METRICS_BYTES_PER_SAMPLE
+    if sc.slave is not None:  # the spectrum's peak, after the run's arrays are freed
+        per_sample = max(per_sample, SPECTRUM_BYTES_PER_SAMPLE)
     lines = sum(_line_bytes(r.delay_steps, samples) for r in robots)
     _check_memory(per_sample, lines, f"the reference run ({samples} samples)", sc)
     steps = sum(r.substeps for r in robots)
