@@ -108,7 +108,8 @@ class ChatteringIndex:
         positive("f_cut", self.f_cut)
 
 
-def chattering_index(t: object, tau: object, *, f_cut: float = 50.0) -> ChatteringIndex:
+def chattering_index(t: object, tau: object, *, f_cut: float = 50.0,
+                     overwrite_tau: bool = False) -> ChatteringIndex:
     """Total variation per second and high-frequency energy fraction of a torque.
 
     Parameters
@@ -121,6 +122,10 @@ def chattering_index(t: object, tau: object, *, f_cut: float = 50.0) -> Chatteri
         summed, and the energies above ``f_cut`` and in all are summed before the ratio.
     f_cut : float
         Cut-off frequency (Hz), below the Nyquist frequency ``1 / (2 dt)``.
+    overwrite_tau : bool
+        Let the spectrum detrend and taper a float64 ``tau`` in place (its values are lost):
+        the same figures without a copy of the torque
+        (:func:`~ros_fdsmc.analysis.spectrum.power_spectrum`'s ``overwrite_x``).
 
     Returns
     -------
@@ -148,7 +153,7 @@ def chattering_index(t: object, tau: object, *, f_cut: float = 50.0) -> Chatteri
             f"of data sampled every {dt:g} s"
         )
     tv = float(np.sum(np.abs(np.diff(tq, axis=0)))) / float(tt[-1] - tt[0])
-    f, P = power_spectrum(tq, dt, detrend="linear", window="hann")
+    f, P = power_spectrum(tq, dt, detrend="linear", window="hann", overwrite_x=overwrite_tau)
     if P.ndim == 2:
         P = P.sum(axis=1)
     total = float(P[1:].sum())

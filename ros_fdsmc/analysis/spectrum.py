@@ -10,7 +10,8 @@ from ros_fdsmc.core.validate import choice, positive
 
 
 def power_spectrum(
-    x: object, dt: float, *, detrend: str = "linear", window: str = "hann"
+    x: object, dt: float, *, detrend: str = "linear", window: str = "hann",
+    overwrite_x: bool = False,
 ) -> tuple[np.ndarray, np.ndarray]:
     """One-sided power spectrum (periodogram) of a uniformly sampled series.
 
@@ -28,6 +29,9 @@ def power_spectrum(
         signal that is not periodic over the record leaks little energy to far frequencies
         (sidelobes fall as 1/f³) at the price of spreading a line over ±2 bins. 'boxcar':
         no taper.
+    overwrite_x : bool
+        Detrend and taper a float64 ``x`` in place (its values are then lost): the same doubles
+        without a copy of the series, for a caller that no longer needs it.
 
     Returns
     -------
@@ -43,7 +47,8 @@ def power_spectrum(
     kind = choice("detrend", detrend, ("linear", "constant"))
     win = choice("window", window, ("hann", "boxcar"))
     n = arr.shape[0]
-    y = _detrend(arr, axis=0, type=kind)  # a new array: tapered in place below
+    # A new array, or ``arr`` itself (a view of the caller's) with overwrite_x: tapered in place.
+    y = _detrend(arr, axis=0, type=kind, overwrite_data=bool(overwrite_x))
     if win == "hann":
         w = np.hanning(n).reshape((n,) + (1,) * (arr.ndim - 1))
         y *= w  # the doubles of ``y * w / c``, without the temporaries

@@ -69,7 +69,8 @@ def tracking_metrics(t: np.ndarray, err: np.ndarray) -> dict[str, Any]:
     return out
 
 
-def torque_chattering(t: np.ndarray, tau: np.ndarray) -> dict[str, float | None]:
+def torque_chattering(t: np.ndarray, tau: np.ndarray, *, overwrite_tau: bool = False
+                      ) -> dict[str, float | None]:
     """Chattering index of an applied torque: ``tv_per_s`` (N*m/s) and ``hf_fraction`` (energy
     share above 50 Hz), both ``None`` for a torque that is not finite or overflows the spectrum.
 
@@ -79,10 +80,12 @@ def torque_chattering(t: np.ndarray, tau: np.ndarray) -> dict[str, float | None]
         Sample times (s).
     tau : ndarray, shape (n + 1, 2)
         Torque applied over ``[t_k, t_k + h)`` (N*m).
+    overwrite_tau : bool
+        Let the spectrum work in ``tau`` itself (its values are lost; same figures, no copy).
     """
     if np.isfinite(tau).all() and np.abs(tau).max() < 1e100:
         try:
-            ch = chattering_index(t, tau)
+            ch = chattering_index(t, tau, overwrite_tau=overwrite_tau)
             return {"tv_per_s": float(ch.tv_per_s), "hf_fraction": float(ch.hf_fraction)}
         except DataError:  # a torque that overflowed the spectrum: no index
             pass

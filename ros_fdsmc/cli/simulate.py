@@ -85,15 +85,21 @@ def run(args: argparse.Namespace) -> int:
     else:
         metrics.update({"controller": sc.controller, "slave_dead_time": sc.slave.dead_time,
                         "slave_delay": sc.slave_delay.to_dict(sc.control_period)})
-        events, changes = res.events, res.param_changes
-        t, err, tau = res.t, res.error, res.slave.tau_app.copy()
-        # Free the run's other arrays (160 B a sample for FDSMC) before the torque's spectrum,
-        # whose transform of an awkward length (Bluestein) needs ~140 B a sample on its own:
-        # the peak is then the larger of the two, not their sum. Same doubles as sync_metrics.
-        del res
+        # The analysis needs three series of the run: t, the tracking error and the slave's
+        # applied torque. The run's arrays (160 B a sample for FDSMC) are freed before the
+        # torque's spectrum, whose FFT at an awkward length (Bluestein) needs ~140 B a sample
+        # on its own: the peak is then the larger of the two, not their sum. The doubles are
+        # sync_metrics' (the same operations on the same values).
+        events, changes, t = res.events, res.param_changes, res.t
+        theta_m, theta_s, tau = res.master.theta, res.slave.theta, res.slave.tau_app
+        del res  # the diagnostics go; the views keep the master's and the slave's rows
+        err = theta_s - theta_m  # SimResult.error
+        del theta_m, theta_s  # the master's rows go
+        tau = tau.copy()  # the slave's rows go
         tracking = tracking_metrics(t, err)
         del err
-        metrics.update(with_chattering(tracking, torque_chattering(t, tau)))
+        metrics.update(with_chattering(tracking, torque_chattering(t, tau, overwrite_tau=True)))
+        del tau
         metrics["events"] = events
         if changes:
             metrics["param_changes"] = [list(c) for c in changes]
