@@ -36,3 +36,23 @@ def test_columns_one_at_a_time_equal_one_transform_along_axis_0():
         Q = np.abs(np.fft.rfft(y, axis=0)) ** 2 * (1e-3 / n)
         Q[1:-1 if n % 2 == 0 else None] *= 2.0
         assert np.array_equal(P, Q)
+
+
+def test_overwrite_x_gives_the_same_doubles():
+    """Reference: the copying call on the same series. With ``overwrite_x`` the series is
+    detrended and tapered in its own buffer: the same spectrum bit for bit (same operations on
+    the same values), for both detrends and windows, an awkward and an even length, one and
+    two columns; without it the caller's series is left as it was."""
+    rng = np.random.default_rng(5)
+    for shape in ((19 * 23 * 31, 2), (1000,)):
+        x = rng.standard_normal(shape) + np.linspace(0.0, 3.0, shape[0]).reshape(
+            (-1,) + (1,) * (len(shape) - 1))
+        for detrend in ("linear", "constant"):
+            for window in ("hann", "boxcar"):
+                keep = x.copy()
+                f, P = power_spectrum(x, 1e-3, detrend=detrend, window=window)
+                assert np.array_equal(x, keep)
+                work = x.copy()
+                g, Q = power_spectrum(work, 1e-3, detrend=detrend, window=window,
+                                      overwrite_x=True)
+                assert np.array_equal(f, g) and np.array_equal(P, Q), (shape, detrend, window)

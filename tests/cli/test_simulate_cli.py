@@ -46,6 +46,39 @@ def test_json_metrics_and_csv(tmp_path):
         assert np.array_equal(body[:, header.index(name)], values), name
 
 
+@pytest.mark.parametrize("extra", [
+    ["--duration", "3"],  # FDSMC: diagnostics and the spectrum of a smooth torque
+    ["--controller", "pd", "--scenario", "sync-uncertain", "--duration", "2",
+     "--params", "DIVERGE"],  # 60 ms slave dead time: diverges, chattering null
+])
+def test_json_metrics_equal_sync_metrics(tmp_path, extra):
+    """Reference: ``sync_metrics(simulate(sc))`` in this process for the scenario the same
+    options build. ``simulate`` frees the run's arrays before the analysis and lets the
+    spectrum work in its copy of the torque: every printed metric must still be equal (JSON
+    floats are repr(), so equal means the same doubles), diverged runs included."""
+    import argparse
+
+    from ros_fdsmc.analysis.sync_metrics import sync_metrics
+    from ros_fdsmc.cli.common import add_delay_options, add_scenario_options, scenario_from_args
+    from ros_fdsmc.sim import simulate
+
+    f = tmp_path / "diverge.yaml"
+    f.write_text("relay_slave:\n  ros__parameters:\n    dead_time: 0.06\n")
+    extra = [str(f) if a == "DIVERGE" else a for a in extra]
+    r = cli("simulate", *extra, "--json", "--quiet")
+    assert r.returncode == 0, r.stderr
+    m = json.loads(r.stdout)
+    p = argparse.ArgumentParser()
+    add_scenario_options(p)
+    add_delay_options(p)
+    want = sync_metrics(simulate(scenario_from_args(p.parse_args(extra))))
+    assert m["diverged"] == ("--params" in extra)
+    for key in ("rmse", "diverged", "diverged_at_s", "chattering", "max_abs_error"):
+        assert m[key] == want[key], key
+    keys = list(m)
+    assert keys[keys.index("rmse"):keys.index("events")] == list(want)
+
+
 @pytest.mark.parametrize("args,needle", [
     (["--duration", "-1"], "`duration` = -1.0 must be a finite number > 0"),
     (["--duration", "nan"], "`duration` = nan must be a finite number"),
