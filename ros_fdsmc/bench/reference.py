@@ -3,15 +3,14 @@ memory ``ros-fdsmc simulate`` needs per simulated second.
 
 ``simulate_rss_mb_per_sim_s``: peak resident memory of ``ros-fdsmc simulate --duration`` 600 s
 minus that of 60 s (default scenario: sync-nominal, FDSMC), divided by the 540 s between them
-(MB = 10^6 B per simulated second). Each run is its own process (``python -m ros_fdsmc``), its
-peak read from its own ``ru_maxrss`` (``os.wait4``): the slope leaves out the fixed cost of the
+(MB = 10^6 B per simulated second). Each run is its own process, its peak its own ``VmHWM``
+(what ``/usr/bin/time -f %M`` reports): the slope leaves out the fixed cost of the
 imports (about 110 MB, mostly scipy) and counts what grows with the run, its stored samples or
 the torque spectrum's work arrays, whichever is larger.
 """
 
 from __future__ import annotations
 
-import os
 import subprocess
 import sys
 import tempfile
@@ -53,25 +52,33 @@ RSS_DURATIONS = (60.0, 600.0)
 RSS_REPEATS = 3
 
 
+#: Runs ``ros-fdsmc ARGS`` in this interpreter and prints its peak RSS (``VmHWM``, KiB) last on
+#: stderr. Not the parent's ``ru_maxrss`` of the child: Linux carries the forking process's
+#: peak into the child's across fork and exec, so a child of a large bench process would
+#: report the bench's own size.
+_PEAK_SCRIPT = """
+import sys
+from ros_fdsmc.cli import main
+rc = main(sys.argv[1:])
+with open("/proc/self/status") as fh:
+    kib = next(int(line.split()[1]) for line in fh if line.startswith("VmHWM:"))
+print(f"VmHWM {kib}", file=sys.stderr)
+sys.exit(rc)
+"""
+
+
 def simulate_peak_rss_mb(duration: float) -> float:
     """Peak RSS (MB) of one ``ros-fdsmc simulate --duration DURATION --quiet`` process."""
-    cmd = [sys.executable, "-m", "ros_fdsmc", "simulate", "--duration", f"{duration:g}",
+    cmd = [sys.executable, "-c", _PEAK_SCRIPT, "simulate", "--duration", f"{duration:g}",
            "--quiet"]
     with tempfile.TemporaryFile() as err:  # a file, not a pipe: no child blocks on it
-        proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=err)
-        try:
-            _, status, usage = os.wait4(proc.pid, 0)  # this child's rusage, not all children's
-        except BaseException:
-            proc.kill()
-            proc.wait()
-            raise
-        proc.returncode = os.waitstatus_to_exitcode(status)
-        if proc.returncode != 0:
-            err.seek(0)
-            lines = err.read().decode(errors="replace").strip().splitlines()
-            raise RuntimeError(f"`{' '.join(cmd[2:])}` exited {proc.returncode}: "
-                               f"{lines[-1] if lines else 'no message'}")
-    return usage.ru_maxrss * 1024 / 1e6  # ru_maxrss is in KiB on Linux
+        rc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=err).returncode
+        err.seek(0)
+        lines = err.read().decode(errors="replace").strip().splitlines()
+    if rc != 0 or not lines or not lines[-1].startswith("VmHWM "):
+        raise RuntimeError(f"`ros-fdsmc {' '.join(cmd[3:])}` exited {rc}: "
+                           f"{lines[-1] if lines else 'no message'}")
+    return int(lines[-1].split()[1]) * 1024 / 1e6
 
 
 def simulate_rss_mb_per_sim_s(repeats: int) -> float:
