@@ -50,7 +50,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run the scenario, write ``--out``, print metrics."""
-    from ros_fdsmc.analysis.sync_metrics import chaos_metrics, sync_metrics
+    from ros_fdsmc.analysis.sync_metrics import (
+        chaos_metrics,
+        torque_chattering,
+        tracking_metrics,
+        with_chattering,
+    )
     from ros_fdsmc.sim.reference import simulate
 
     if getattr(args, "replay", None):
@@ -79,20 +84,36 @@ def run(args: argparse.Namespace) -> int:
                      "control_period": sc.control_period, "wall_s": wall,
                      "master_dead_time": sc.master.dead_time,
                      "loop": getattr(args, "loop", "digital")}
+    path = None
+    if args.out:  # on disk before the analysis, which then needs only three of its series
+        path = res.save(args.out)
+        if not args.json:
+            print(f"wrote {path}", file=sys.stderr)
     if sc.slave is None:
         metrics.update(chaos_metrics(res, sc.reference.period))
     else:
         metrics.update({"controller": sc.controller, "slave_dead_time": sc.slave.dead_time,
                         "slave_delay": sc.slave_delay.to_dict(sc.control_period)})
-        metrics.update(sync_metrics(res))
-        metrics["events"] = res.events
-        if res.param_changes:
-            metrics["param_changes"] = [list(c) for c in res.param_changes]
-    if args.out:
-        path = res.save(args.out)
+        # The analysis needs three series of the run: t, the tracking error and the slave's
+        # applied torque. The run's arrays (160 B a sample for FDSMC) are freed before the
+        # torque's spectrum, whose FFT at an awkward length (Bluestein) needs ~140 B a sample
+        # on its own: the peak is then the larger of the two, not their sum. The doubles are
+        # sync_metrics' (the same operations on the same values).
+        events, changes, t = res.events, res.param_changes, res.t
+        theta_m, theta_s, tau = res.master.theta, res.slave.theta, res.slave.tau_app
+        del res  # the diagnostics go; the views keep the master's and the slave's rows
+        err = theta_s - theta_m  # SimResult.error
+        del theta_m, theta_s  # the master's rows go
+        tau = tau.copy()  # the slave's rows go
+        tracking = tracking_metrics(t, err)
+        del err
+        metrics.update(with_chattering(tracking, torque_chattering(t, tau, overwrite_tau=True)))
+        del tau
+        metrics["events"] = events
+        if changes:
+            metrics["param_changes"] = [list(c) for c in changes]
+    if path is not None:
         metrics["out"] = str(path)
-        if not args.json:
-            print(f"wrote {path}", file=sys.stderr)
     if args.json:
         print(json.dumps(metrics, indent=2))
     else:
