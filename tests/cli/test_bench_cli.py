@@ -25,7 +25,9 @@ def test_bench_lists_every_issue_key():
               "fractional_update_us_1e6", "fdsmc_run_20s_s", "graph_rtf", "graph_msgs_per_s",
               "record_msgs_per_s", "play_msgs_per_s", "analyze_100s_bag_s",
               "rosenstein_1e5_s", "bifurcation_200x100s_s", "graph_rtf_two_hosts",
-              "soak_rss_growth_mb", "lyapunov_tangent_200s_s", "simulate_rss_mb_per_sim_s"):
+              "soak_rss_growth_mb", "lyapunov_tangent_200s_s", "simulate_rss_mb_per_sim_s",
+              "afdsmc_batch_steps_per_s", "afdsmc_loop_steps_per_s",
+              "wallclock_jitter_p99_us", "wallclock_miss_fraction"):
         assert k in keys, k
 
 
