@@ -16,8 +16,11 @@ from ros_fdsmc.errors import DataError
 SUFFIX = "/schedule"
 
 
-def read_schedules(bag: str | Path) -> dict[str, tuple[tuple[str, ...], np.ndarray]]:
-    """``{node: (columns, rows)}`` of every ``/<node>/schedule`` topic of ``bag``.
+def read_schedules(bag: str | Path, skip_corrupt: bool = False
+                   ) -> dict[str, tuple[tuple[str, ...], np.ndarray]]:
+    """``{node: (columns, rows)}`` of every ``/<node>/schedule`` topic of ``bag`` (``{}`` for
+    a lockstep bag, which has none); ``skip_corrupt`` as for
+    :func:`ros_fdsmc.bag.reader.read_messages`.
 
     Raises
     ------
@@ -29,9 +32,11 @@ def read_schedules(bag: str | Path) -> dict[str, tuple[tuple[str, ...], np.ndarr
     from ros_fdsmc.bag import info, read_messages
 
     topics = [t.name for t in info(bag).topics if t.name.endswith(SUFFIX)]
+    if not topics:  # (an empty topic list would mean every topic to the reader)
+        return {}
     parts: dict[str, list[np.ndarray]] = {}
     columns: dict[str, tuple[str, ...]] = {}
-    for topic, _typ, _stamp, msg in read_messages(bag, topics):
+    for topic, _typ, _stamp, msg in read_messages(bag, topics, skip_corrupt=skip_corrupt):
         node = topic[1:-len(SUFFIX)]
         dims = msg.layout.dim
         cols = tuple(dims[1].label.split(",")) if len(dims) == 2 else ()

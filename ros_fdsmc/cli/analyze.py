@@ -42,7 +42,8 @@ def run(args: argparse.Namespace) -> int:
           file=sys.stderr)
     from ros_fdsmc.bag.schedules import read_schedules
 
-    schedules = {node: rows for node, (_c, rows) in read_schedules(bag).items()}
+    schedules = {node: rows for node, (_c, rows)
+                 in read_schedules(bag, skip_corrupt=bool(skipped)).items()}
     metrics = analyze_result(res, out, source=str(bag), figures=not args.no_figures,
                              schedules=schedules or None)
     shown = {k: metrics[k] for k in ("rmse", "chattering") if k in metrics}

@@ -104,3 +104,18 @@ def test_a_late_controller_is_counted_and_the_run_still_replays(tmp_path, domain
     with np.load(tmp_path / "logs" / "controller.npz") as z:
         assert int(z["misses"]) == int((late >= H_NS).sum())
     assert _replay(bag)["bit_for_bit"]
+
+
+def test_analyze_reports_the_timing_of_a_wall_clock_bag(wall_bag):
+    """analyze of the wall-clock bag: metrics.json's wall_clock has every tick of the five
+    ticking nodes (5 × 2001) and the realised slave delay of at least the configured 15 ms + one
+    period (16 ms at the median: computed at t_j + h/2, held from the slave's next tick after
+    release); report.md has the section and the figure exists."""
+    out = wall_bag.parent / "analysis"
+    got = _cli("analyze", str(wall_bag), "--out", str(out), cwd=wall_bag.parent)
+    assert got.returncode == 0, got.stderr[-2000:]
+    w = json.loads((out / "metrics.json").read_text())["wall_clock"]
+    assert w["ticks"] == 5 * 2001
+    assert w["robots"]["slave"]["delay_ms"]["p50"] >= D_SLAVE + 1
+    assert "## Wall-clock timing" in (out / "report.md").read_text()
+    assert (out / "wall_timing.png").stat().st_size > 10_000
