@@ -18,6 +18,7 @@ allowed at their level.
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -228,3 +229,39 @@ def test_every_project_import_names_a_module():
                 if mod.split(".")[0] == "ros_fdsmc" and mod not in known:
                     stale.append(f"{path.relative_to(top)}:{node.lineno} {mod}")
     assert not stale, "imports of modules that do not exist:\n" + "\n".join(stale)
+
+
+#: A tracker reference: ``issue 12``, ``Issue #12``, ``issue_12``, a bare ``#12``, or a test
+#: named after an issue; an upstream project's ``owner/repo#N`` and counted things
+#: (``chunk #3``, ``message #21``) are not tracker references.
+TRACKER_REF = re.compile(r"(?<![a-z])issues?[\s_]*#?\s*\d+"
+                         r"|(?<![\w/#])(?<!chunk )(?<!message )#\d+\b"
+                         r"|\bdef test_\w*issue", re.IGNORECASE)
+
+
+def _tracker_refs(path: Path) -> list[str]:
+    return [f"{path}:{i}: {line.strip()}"
+            for i, line in enumerate(path.read_text().splitlines(), 1)
+            if TRACKER_REF.search(line)]
+
+
+def test_tracker_reference_finder(tmp_path):
+    """The checker itself: issue numbers in a docstring, a comment and a test name are found;
+    counted things and an upstream ``owner/repo#N`` are not."""
+    bad = tmp_path / "bad.py"
+    bad.write_text('"""The study (issue 14)."""\n# see #12\ndef test_issue_figure():\n'
+                   '    """Issue #10 measured it."""\n')
+    ok = tmp_path / "ok.py"
+    ok.write_text('"""bag.mcap chunk #3; message #21; ros2/rclpy#575; issued 3 times."""\n'
+                  'x = "#ff0000"\n')
+    assert len(_tracker_refs(bad)) == 4
+    assert _tracker_refs(ok) == []
+
+
+def test_no_tracker_numbers_in_code_or_tests():
+    """No module, test name, docstring or comment under ros_fdsmc/ or tests/ cites a tracker
+    number: the code says what is, not which ticket asked for it."""
+    top = ROOT.parent
+    found = [s for p in sorted([*ROOT.rglob("*.py"), *(top / "tests").rglob("*.py")])
+             if p.name != "test_layering.py" for s in _tracker_refs(p)]
+    assert not found, "tracker references:\n" + "\n".join(found)

@@ -1,4 +1,4 @@
-"""The adaptive FDSMC's study: the target cases of issue 14, each a reference simulation.
+"""The adaptive FDSMC's study: its named target cases, each a reference simulation.
 
 Cases (20 s, torque through the slave's 15 ms dead time, link-2 RMSE over [5, 20] s):
 
@@ -121,7 +121,7 @@ def box_study(n: int = 64, processes: int = 2, controller: str = "afdsmc",
             "median": float(np.median(r)), "n_diverged": int(sum(x["diverged"] for x in rows))}
 
 
-#: The named target cases of issue 14 (besides the box), as run specs.
+#: The named target cases of the adaptive study (besides the box), as run specs.
 TARGET_CASES = {
     "nominal": {"case": "nominal"},
     "eq26": {"case": "eq26"},

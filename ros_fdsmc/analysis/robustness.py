@@ -1,4 +1,4 @@
-"""Robustness to an uncertain delay: controllers x slave x delay range x loss (issue #12).
+"""Robustness to an uncertain delay: controllers x slave x delay range x loss.
 
 Every cell is one 20 s reference run with the slave's relay under ``uniform`` jitter on the
 range (``15-15`` is today's fixed 15 ms through the newest-arrival path) and seeded loss
@@ -70,7 +70,7 @@ def robustness_table(duration: float = 20.0, workers: int = 2,
     progress : callable, optional
         ``progress(i, n, row)`` after each finished run.
     controllers, scenarios, ranges, losses
-        The grid (defaults: the issue's).
+        The grid (defaults: the study's).
     """
     jobs = [(lab, kind, told, scen, rng, loss, duration) for scen in scenarios
             for lab, kind, told in controllers for rng in ranges for loss in losses]

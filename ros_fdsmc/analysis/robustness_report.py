@@ -1,4 +1,4 @@
-"""The robustness-to-delay section of ``ros-fdsmc reproduce`` (issue #12).
+"""The robustness-to-delay section of ``ros-fdsmc reproduce``.
 
 ``robustness_section(ctx)`` runs :func:`ros_fdsmc.analysis.robustness.robustness_table`,
 writes ``robustness.md`` and ``robustness.json`` under ``ctx.out`` and returns the report

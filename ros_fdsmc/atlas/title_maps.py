@@ -32,7 +32,7 @@ from ros_fdsmc.atlas.spec import AtlasSpec, auto_chunk
 JITTERS = (0.0, 0.003, 0.005)
 LOSS = 0.05
 CONTROLLERS = ("afdsmc", "fdsmc", "dsmc")
-#: The issue's bar of "tracks well" (link-2 RMSE 5-20 s, rad), beside the class threshold.
+#: The atlas's bar of "tracks well" (link-2 RMSE 5-20 s, rad), beside the class threshold.
 FINE = 1e-4
 
 

@@ -1,4 +1,4 @@
-"""Speed of the batched closed loop and of the atlas engine (issue 13).
+"""Speed of the batched closed loop and of the atlas engine.
 
 ``fdsmc_loop_steps_per_s``   loop reference, one FDSMC scenario, control periods per second
 ``fdsmc_batch_steps_per_s``  batched FDSMC, B = 256 uncertain slaves, scenario-steps per second

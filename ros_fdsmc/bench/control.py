@@ -5,7 +5,8 @@ from __future__ import annotations
 import time
 from statistics import median
 
-#: The jitter case of issue #12: uniform 10-20 ms, 5 % loss, the controller told the bounds.
+#: The jitter case of the uncertain-delay study: uniform 10-20 ms, 5 % loss, the controller
+#: told the bounds.
 JITTER = {"delay_model": "uniform", "delay_min": 0.010, "delay_max": 0.020, "delay_loss": 0.05}
 
 

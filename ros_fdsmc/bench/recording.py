@@ -16,7 +16,7 @@ client's ``/clock`` kept wall time to 1 %. Timeouts scale with the bag's length.
 ``graph_rtf_recording``: the run of ``graph_rtf`` (``ros_fdsmc.bench.graph``: 10 s
 sync-nominal, same controller, timed by the clock node) with the recorder taking part
 (``GraphOptions.bag``): the launcher fails the run unless the bag holds every published
-message. Target: >= 3 (issue 11). ``graph_rtf_recording_in_container``: the same
+message. Target: >= 3. ``graph_rtf_recording_in_container``: the same
 with ``--recorder-in-container`` (the recorder on the ``all`` container's executor).
 
 The helpers :func:`sample_stream`, :class:`StreamPublisher` and :func:`start_recorder` are

@@ -24,7 +24,7 @@ from ros_fdsmc.launch import GraphOptions, GraphRun, run_graph
 from ros_fdsmc.nodes.status import read_status
 from ros_fdsmc.sim.scenario import Scenario
 
-#: Simulated seconds of the soak (the issue's 600 s).
+#: Simulated seconds of the soak (600 s, the soak's length).
 SOAK_DURATION = 600.0
 #: Simulated seconds excluded from the growth (start-up).
 SETTLE_S = 30.0

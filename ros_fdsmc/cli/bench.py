@@ -1,4 +1,4 @@
-"""``ros-fdsmc bench``: the speed figures the issues name, measured in this run."""
+"""``ros-fdsmc bench``: the project's speed figures, measured in this run."""
 
 from __future__ import annotations
 

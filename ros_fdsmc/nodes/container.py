@@ -1,6 +1,7 @@
 """A node container: several graph nodes in one process, on one executor.
 
-rclpy has no composition API (ros2/rclpy#575); this is the Python counterpart of rclcpp's
+rclpy has no composition API (https://github.com/ros2/rclpy/issues/575);
+this is the Python counterpart of rclcpp's
 component container for this graph. The nodes stay separate :class:`rclpy.node.Node` objects,
 each with its own name, parameters and topics (an external ``get_node_names()`` lists them as
 if they ran in processes of their own); they share one context and one executor, so the

@@ -3,7 +3,7 @@
 Tolerances: the batched path computes the same expressions as the loop with numpy instead of
 ``math`` transcendental functions and with a blocked (but algebraically identical) far field of
 the fractional operators; both differ from exact arithmetic by ~1e-16 relative per step. The
-issue's bound, 1e-9 relative on every RMSE and 1e-9 rad on the trajectory, leaves room for
+required bound, 1e-9 relative on every RMSE and 1e-9 rad on the trajectory, leaves room for
 the amplification of those roundings in the closed loop (measured: <= 1e-12 relative on
 tracking runs, ~6e-10 rad on a member just before it diverges).
 """

@@ -1,4 +1,4 @@
-"""Verifiable bags (issue #15 item 2): CRCs written, checked, one flipped bit found and named."""
+"""Verifiable bags: CRCs written, checked, one flipped bit found and named."""
 
 from __future__ import annotations
 

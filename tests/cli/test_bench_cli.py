@@ -16,8 +16,8 @@ def test_bench_json_is_one_object_with_the_asked_keys():
     assert out["reference_steps_per_s"] > 0 and out["fdsmc_run_20s_s"] > 0
 
 
-def test_bench_lists_every_issue_key():
-    """Every figure the issues name is collected by the bench."""
+def test_bench_lists_every_documented_key():
+    """Every speed figure listed below is collected by the bench."""
     from ros_fdsmc.cli.bench import collect
 
     keys = set(collect())

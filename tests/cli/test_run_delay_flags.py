@@ -1,4 +1,4 @@
-"""``ros-fdsmc run --delay-*`` (issue #12): the same flags as ``simulate``, checked before any
+"""``ros-fdsmc run --delay-*``: the same flags as ``simulate``, checked before any
 process starts."""
 
 import subprocess

@@ -109,7 +109,7 @@ def test_bad_input_exits_2_with_one_line(args, needle, tmp_path):
     (["--delay-seed", "-1"], "`relay_slave.delay_seed` = -1 must be a whole number >= 0"),
 ])
 def test_bad_delay_model_exits_2_with_one_line(args, needle):
-    """Bad delay-model parameters (issue #12): exit 2, one line naming the parameter."""
+    """Bad delay-model parameters: exit 2, one line naming the parameter."""
     r = cli("simulate", "--quiet", "--duration", "0.05", *args)
     assert r.returncode == 2
     lines = r.stderr.strip().splitlines()

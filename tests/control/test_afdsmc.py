@@ -1,7 +1,7 @@
-"""The adaptive FDSMC (issue 14) against its targets and the reference simulation.
+"""The adaptive FDSMC against its targets and the reference simulation.
 
 Every number is a deterministic reference simulation (seeded noise, fixed-step RK4), so the
-measured values repeat to the last bit on one platform; the asserted bounds are the issue's
+measured values repeat to the last bit on one platform; the asserted bounds are the study's
 targets (or its goals where met with margin), the measured values quoted in each docstring.
 """
 

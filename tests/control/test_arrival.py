@@ -1,4 +1,4 @@
-"""The FDSMC's predictor over the newest-arrival rule (issue #12)."""
+"""The FDSMC's predictor over the newest-arrival rule."""
 
 import numpy as np
 import pytest
@@ -47,7 +47,7 @@ def test_bounds_reach_the_controller():
 
 @pytest.mark.slow
 def test_fdsmc_meets_the_jitter_target():
-    """Issue #12's target: FDSMC, nominal slave, uniform 10-20 ms, 5 % loss, told the bounds:
+    """The jitter target: FDSMC, nominal slave, uniform 10-20 ms, 5 % loss, told the bounds:
     link-2 RMSE [5, 20] s <= 1e-4 rad (measured 3.64e-5; 1.06e-4 with the fixed-delay
     predictor, 1.76e-5 at a fixed 15 ms)."""
     sc = build_scenario("sync-nominal", duration=20.0, controller=controller_config("fdsmc"),

@@ -1,4 +1,4 @@
-"""The uncertain-delay models and the newest-arrival rule (issue #12, docs/semantics.md)."""
+"""The uncertain-delay models and the newest-arrival rule (docs/semantics.md)."""
 
 import numpy as np
 import pytest

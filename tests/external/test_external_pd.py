@@ -9,7 +9,7 @@ controller, which the built-in graph equals bit for bit (``tests/nodes``, ``docs
 The example does the built-in PD's arithmetic in the same order on the same doubles, so the
 expected difference is exactly 0.0, not merely small: trajectories, commands and applied
 torques are compared with ``array_equal``, and the link-2 RMSE with a relative tolerance of
-1e-12 (the issue's figure; it holds with 0 difference too). For the misbehaving controller the
+1e-12 (the required figure; it holds with 0 difference too). For the misbehaving controller the
 reference is the same simulation, cut where the controller went wrong: every recorded sample
 must equal it, every recorded applied torque must be a valid command (or a zero of the dead
 time's history), and the two bad commands must be counted as rejected by the slave's relay.

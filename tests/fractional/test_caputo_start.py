@@ -1,4 +1,4 @@
-"""Caputo for 1 < q < 2: the three-point start makes the scheme second order (issue #10)."""
+"""Caputo for 1 < q < 2: the three-point start makes the scheme second order."""
 
 import numpy as np
 import pytest
@@ -30,9 +30,9 @@ def test_caputo_above_one_is_second_order(case, q):
     assert abs(slope - 2.0) < 0.1
 
 
-def test_issue_figure_t2_q15_n1000():
-    """Reference: issue #10 measured 1.8e-3 for t² at q = 1.5, N = 1000, T = 1 with the
-    two-point start (= f''(0) h/2 · t^(-1/2)/Γ(1/2) = 1e-3/√π · ... ); second order with
+def test_three_point_start_error_below_1e6_for_t2_q15_n1000():
+    """Reference: the error measured with the two-point start is 1.8e-3 for t² at
+    q = 1.5, N = 1000, T = 1 (= f''(0) h/2 · t^(-1/2)/Γ(1/2) = 1e-3/√π · ... ); second order with
     an error constant < 1 gives < 1e-6 there."""
     exact = float(power_rl(np.array([1.0]), 2.0, 1.5)[0])
     assert _error_at_1(lambda t: t**2, exact, 1.5, 1000) < 1e-6

@@ -63,8 +63,9 @@ def test_peers_that_never_appear_exit_3(tmp_path, domain_id):
 
 
 def test_plan_part_and_environment():
-    """Reference: the issue's example split. The slave side without `recorder` expects the
-    master side and a recorder as peers; LOCALHOST and no static peers stay the default."""
+    """Reference: the documented example split (docs/multihost.md). The slave side without
+    `recorder` expects the master side and a recorder as peers; LOCALHOST and no static peers
+    stay the default."""
     opts = GraphOptions(only=("slave", "relay-slave", "controller"), remote_recorder=True,
                         discovery="subnet", peers=("10.0.0.2", "hostb"))
     part = plan_part(opts, opts.build_scenario())

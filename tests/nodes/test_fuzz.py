@@ -1,4 +1,4 @@
-"""Fuzzed inputs from a foreign publisher into a running, recorded graph (issue #15 item 5).
+"""Fuzzed inputs from a foreign publisher into a running, recorded graph.
 
 A plain rclpy node in this test (outside the project's node code) publishes raw bytes on every
 input topic of every node of ``ros-fdsmc run``: garbage CDR, truncated messages, wrong

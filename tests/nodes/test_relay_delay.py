@@ -1,4 +1,4 @@
-"""The slave relay under an uncertain delay (issue #12): the graph against the reference.
+"""The slave relay under an uncertain delay: the graph against the reference.
 
 The relay applies the scenario's delay model through the same
 :class:`~ros_fdsmc.core.delay_model.NewestArrival` object the reference simulation uses, on the

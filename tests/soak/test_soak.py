@@ -5,13 +5,13 @@ graph equals it bit for bit, ``docs/graph.md``), for the nodes' records and for 
 back with ``load_run``; the launcher's recording check (every stream's ``n + 1`` samples in the
 bag, ``ros_fdsmc.launch.recording``) for the bag's completeness.
 
-Memory bound: the issue's 50 MB of RSS growth per node after the first 30 s of sim time. The
+Memory bound: the required 50 MB of RSS growth per node after the first 30 s of sim time. The
 streams are bounded by the protocol (``docs/graph.md``) and the fractional operators by their
 fixed memory, so a node that grows by more than that leaks. The short run scales the bound to
 its length (50 MB x 30 / 570 = 2.6 MB over its 30 s after the settle time): it fails a
 steady leak that the 600 s run would fail (the records kept as Python tuples grew by 0.3 MB
 per sim-second, 10 MB over those 30 s, before ``nodes/rowlog.py``). ``test_soak_600s`` is the
-issue's 600 s run (``make soak``, marker ``soak``, deselected by ``make test``: about 35 min
+full 600 s run (``make soak``, marker ``soak``, deselected by ``make test``: about 35 min
 of wall time on a loaded 2-core machine); ``test_soak_short`` is the same check over 60 s
 (marker ``slow``, in ``make test``).
 """
@@ -34,7 +34,7 @@ SOAK_S = 600.0
 
 
 def _check(tmp_path, duration: float, domain_id: int) -> None:
-    """The run's checks; the RSS bound is the issue's 50 MB over 600 - 30 s, scaled to the
+    """The run's checks; the RSS bound is the required 50 MB over 600 - 30 s, scaled to the
     run's ``duration - 30`` s (a node that grows steadily would cross 50 MB by 600 s)."""
     res = soak(duration, workdir=tmp_path, domain_id=domain_id)
     limit = RSS_LIMIT_MB * (duration - SETTLE_S) / (SOAK_S - SETTLE_S)
@@ -71,5 +71,5 @@ def test_soak_short(tmp_path, domain_id):
 
 @pytest.mark.soak
 def test_soak_600s(tmp_path, domain_id):
-    """The issue's soak: 600 s of sim time, recorded (``make soak``)."""
+    """The full soak: 600 s of sim time, recorded (``make soak``)."""
     _check(tmp_path, SOAK_S, domain_id)
