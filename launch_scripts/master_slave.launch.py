@@ -72,7 +72,7 @@ def generate_launch_description():
 
 def main() -> int:
     """Run the project's description with the project's launcher; print what it recorded."""
-    from ros_fdsmc.launch.run import run_description
+    from ros_fdsmc.launch.launcher import run_description
 
     run = run_description(graph_description(RUN), RUN)
     print(f"{RUN.duration:g} s simulated, {run.messages} messages; recorded "

@@ -24,7 +24,7 @@ from ros_fdsmc.launch.description import (
     Recorder,
     default_param_files,
 )
-from ros_fdsmc.launch.run import run_description
+from ros_fdsmc.launch.launcher import run_description
 
 #: The run as the launcher sees it: scenario, duration, back-pressure, timeouts, bag.
 RUN = GraphOptions(scenario="sync-nominal", controller="fdsmc", duration=20.0,

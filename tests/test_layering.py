@@ -149,8 +149,8 @@ def test_lazy_imports_are_seen(tmp_path):
     """An import inside a function body is an edge of the graph (the old factory <-> reference
     circle was such a lazy import)."""
     src = tmp_path / "m.py"
-    src.write_text("def f():\n    from ros_fdsmc.sim.reference import simulate\n")
-    assert _imports("ros_fdsmc.control.m", src, set(_modules())) == {"ros_fdsmc.sim.reference"}
+    src.write_text("def f():\n    from ros_fdsmc.sim.oracle import simulate\n")
+    assert _imports("ros_fdsmc.control.m", src, set(_modules())) == {"ros_fdsmc.sim.oracle"}
 
 
 def test_no_import_cycles():
@@ -265,3 +265,14 @@ def test_no_tracker_numbers_in_code_or_tests():
     found = [s for p in sorted([*ROOT.rglob("*.py"), *(top / "tests").rglob("*.py")])
              if p.name != "test_layering.py" for s in _tracker_refs(p)]
     assert not found, "tracker references:\n" + "\n".join(found)
+
+
+def test_module_basenames_are_unique():
+    """No module basename (``__init__.py`` excepted) appears in two packages of ros_fdsmc/:
+    a file's name alone says which module it is."""
+    seen: dict[str, list[str]] = {}
+    for p in sorted(ROOT.rglob("*.py")):
+        if p.name != "__init__.py":
+            seen.setdefault(p.name, []).append(str(p.relative_to(ROOT.parent)))
+    repeated = [f"{name}: {', '.join(paths)}" for name, paths in seen.items() if len(paths) > 1]
+    assert not repeated, "module basenames used twice:\n" + "\n".join(repeated)

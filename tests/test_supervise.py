@@ -54,7 +54,7 @@ def test_part_rtf_from_the_probe_span_scaled_to_the_run(tmp_path):
     import json
     import math
 
-    from ros_fdsmc.launch.records import collect
+    from ros_fdsmc.launch.outcome import collect
 
     sc = GraphOptions(duration=2.0).build_scenario()
     status = tmp_path / "peers.json"

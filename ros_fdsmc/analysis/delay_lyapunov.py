@@ -40,8 +40,8 @@ from ros_fdsmc.analysis.rosenstein import RosensteinResult, rosenstein
 from ros_fdsmc.analysis.tangent import tangent_benettin
 from ros_fdsmc.analysis.tangent_kernels import tangent_advance
 from ros_fdsmc.core.integrator import rk4_period
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.validate import (
     choice,
     non_negative,
@@ -155,7 +155,7 @@ def delay_step(L: float, *, control_period: float = 1e-3, params: RobotParams = 
     this is robot-for-robot the arithmetic of ``simulate_pd_batch`` (tested bit for bit).
     """
     from ros_fdsmc.core.delay import ring_exchange
-    from ros_fdsmc.core.reference import pd_torque
+    from ros_fdsmc.core.trajectory import pd_torque
 
     h = positive("control_period", control_period)
     d = whole_periods("L", L, h, minimum=0)

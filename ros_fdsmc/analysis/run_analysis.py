@@ -8,7 +8,7 @@ from typing import Any
 
 import numpy as np
 
-from ros_fdsmc.analysis.report import fmt, render
+from ros_fdsmc.analysis.paper_report import fmt, render
 from ros_fdsmc.analysis.rosenstein import rosenstein
 from ros_fdsmc.analysis.sync_metrics import sync_metrics
 from ros_fdsmc.errors import DataError
@@ -112,7 +112,7 @@ def _wall_clock(res: SimResult, schedules: dict, metrics: dict, sections: list, 
                 out: Path, figures: bool) -> None:
     """The timing of a wall-clock run, and its RMSE against the lockstep reference."""
     from ros_fdsmc.analysis import wall_timing
-    from ros_fdsmc.sim.reference import simulate
+    from ros_fdsmc.sim.oracle import simulate
     from ros_fdsmc.sim.wall_replay import scenario_of_run_config
 
     h_ns = round(float(res.t[1] - res.t[0]) * 1e9)

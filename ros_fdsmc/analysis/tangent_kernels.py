@@ -12,7 +12,7 @@ are analytic and the complex step applies.
 They are the arithmetic of the numpy maps, in the same order of operations:
 
 * :func:`digital_advance` — :func:`ros_fdsmc.analysis.delay_lyapunov.delay_step`: PD of
-  :func:`ros_fdsmc.core.reference.pd_torque` on the current state, the ring exchange of
+  :func:`ros_fdsmc.core.trajectory.pd_torque` on the current state, the ring exchange of
   :func:`ros_fdsmc.core.delay.ring_exchange`, RK4 of
   :func:`ros_fdsmc.core.integrator.rk4_period` with the torque held;
 * :func:`continuous_advance` — :func:`ros_fdsmc.sim.continuous.make_dde_step`: RK4 of the DDE
@@ -32,8 +32,8 @@ import numba
 import numpy as np
 
 from ros_fdsmc.core.kernels import _acc_cs
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.validate import choice, positive, positive_int, whole_periods
 from ros_fdsmc.errors import DataError
 from ros_fdsmc.sim.continuous import WIDTH

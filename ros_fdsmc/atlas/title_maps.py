@@ -106,9 +106,9 @@ def condition_summary(rows: list[dict], controllers: tuple[str, ...], late: str,
 def run(out: Path, samples: int = 20, duration: float = 20.0, workers: int | None = None,
         log=print) -> str:
     """Compute (or resume) every condition under ``out/jitter-<j>``; return the share table."""
+    from ros_fdsmc.atlas.atlas_report import write_outputs
     from ros_fdsmc.atlas.classes import late_metric
     from ros_fdsmc.atlas.engine import run_atlas
-    from ros_fdsmc.atlas.report import write_outputs
     from ros_fdsmc.atlas.table import SPEC_FILE, assemble, load_table
 
     results: dict[float, dict] = {}

@@ -4,5 +4,6 @@ Each module here defines ``FIGURES``: a mapping from a figure's JSON key to a fu
 ``(repeats: int) -> float`` that measures it in this run (median of ``repeats`` repetitions).
 """
 
-BENCH_MODULES = ("reference", "fractional", "control", "graph", "recording", "bag", "analysis",
-                 "chaos", "multihost", "atlas", "wallclock", "soak")
+BENCH_MODULES = ("simulate_speed", "fractional", "control", "graph", "recording_speed",
+                 "bag_speed", "analysis",
+                 "chaos", "multihost", "atlas_speed", "wallclock", "soak")

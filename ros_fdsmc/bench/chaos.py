@@ -1,7 +1,7 @@
 """Speed figures of the chaos study.
 
 ``bifurcation_200x100s_s``: wall seconds of
-:func:`~ros_fdsmc.analysis.bifurcation.bifurcation_diagram` over 200 dead times
+:func:`~ros_fdsmc.analysis.bifurcation_diagram.bifurcation_diagram` over 200 dead times
 L = 0.25, 0.5, ..., 50 ms (control period 0.25 ms, the grid that gives 200 distinct values of L),
 100 s each with a 50 s transient, chunks spread over all cores; target <= 120 s on 2 cores.
 The dead times above ≈ 25 ms diverge (flagged, still simulated to the end). It is long, so it
@@ -26,7 +26,7 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ros_fdsmc.analysis.bifurcation import bifurcation_diagram
+from ros_fdsmc.analysis.bifurcation_diagram import bifurcation_diagram
 from ros_fdsmc.analysis.delay_lyapunov import max_lyapunov_delay
 
 CONTROL_PERIOD = 0.25e-3

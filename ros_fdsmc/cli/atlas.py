@@ -78,9 +78,9 @@ def run(args: argparse.Namespace) -> int:
     from dataclasses import replace
     from os import cpu_count
 
+    from ros_fdsmc.atlas.atlas_report import write_outputs
     from ros_fdsmc.atlas.axes import parse_axes
     from ros_fdsmc.atlas.engine import run_atlas
-    from ros_fdsmc.atlas.report import write_outputs
     from ros_fdsmc.atlas.spec import AUTO_CHUNK_MIN, AtlasSpec, auto_chunk
     from ros_fdsmc.atlas.table import SPEC_FILE, assemble, load_spec, missing_chunks
 
@@ -127,7 +127,7 @@ def run(args: argparse.Namespace) -> int:
 
 def show(args: argparse.Namespace) -> int:
     """Print the ``ros-fdsmc`` command that reproduces one row."""
-    from ros_fdsmc.atlas.report import reproduce_command
+    from ros_fdsmc.atlas.atlas_report import reproduce_command
     from ros_fdsmc.atlas.table import load_spec
 
     spec = load_spec(Path(args.dir))
@@ -141,7 +141,7 @@ def replay(args: argparse.Namespace) -> int:
     from ros_fdsmc.cli.common import scenario_from_args
     from ros_fdsmc.sim.controllers import make_controller
     from ros_fdsmc.sim.noise import NoisyController, noise_from_params
-    from ros_fdsmc.sim.reference import simulate
+    from ros_fdsmc.sim.oracle import simulate
 
     sc = scenario_from_args(args)
     if sc.slave is None:

@@ -88,7 +88,7 @@ def run(args: argparse.Namespace) -> int:
     """Compute the diagram and write the files."""
     import numpy as np
 
-    from ros_fdsmc.analysis.bifurcation import bifurcation_diagram
+    from ros_fdsmc.analysis.bifurcation_diagram import bifurcation_diagram
 
     h = positive("control_period", args.control_period)
     n = args.n
@@ -117,7 +117,7 @@ def run(args: argparse.Namespace) -> int:
                               loop=args.loop)
     wall = time.perf_counter() - t0
     out.mkdir(parents=True, exist_ok=True)
-    from ros_fdsmc.analysis.bifurcation import diagram_figure
+    from ros_fdsmc.analysis.bifurcation_diagram import diagram_figure
 
     png = diagram_figure(res, out / "bifurcation.png")
     npz = out / "bifurcation.npz"

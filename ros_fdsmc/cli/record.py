@@ -4,7 +4,7 @@
 as they appear); ``ros-fdsmc record TOPIC... --bag DIR`` only the named ones. The bag has the
 layout of the graph's bags (rosbag2 MCAP, ``metadata.yaml``), the publishers' QoS, stamps from
 ``header.stamp`` (or ``clock``) where a message carries one and the receive time otherwise
-(:mod:`ros_fdsmc.nodes.graph_recorder`). SIGINT/SIGTERM (or ``--duration``) close the bag;
+(:mod:`ros_fdsmc.nodes.discovery_recorder`). SIGINT/SIGTERM (or ``--duration``) close the bag;
 the command prints per topic the messages received, written and lost, and exits 1 if any was
 lost, 0 otherwise, 2 for bad input.
 
@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     from rclpy.signals import SignalHandlerOptions
     from rclpy.task import Future
 
-    from ros_fdsmc.nodes.graph_recorder import GraphRecorder
+    from ros_fdsmc.nodes.discovery_recorder import DiscoveryRecorder
     from ros_fdsmc.nodes.spin import StopFlag, make_executor
 
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
@@ -86,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
     node = executor = None
     try:
-        node = GraphRecorder(args.bag, args.topics or None, force=args.force,
+        node = DiscoveryRecorder(args.bag, args.topics or None, force=args.force,
                              compression=compression_of(args))
         node.stop_flag = stop  # set when the device is full (the bag is then closed)
         stop.install()

@@ -12,7 +12,7 @@ Steps (each prints progress on stderr):
 4. ``report.md`` with every number of the paper next to ours.
 
 Each step is a section function ``(ctx: ReportContext) -> None`` in :data:`SECTIONS`, adding
-to one shared :class:`~ros_fdsmc.analysis.report.ReportContext` (summary, our numbers,
+to one shared :class:`~ros_fdsmc.analysis.paper_report.ReportContext` (summary, our numbers,
 figures, report sections); a new feature adds its section by appending its function there.
 """
 
@@ -30,7 +30,7 @@ from ros_fdsmc.cli.reproduce_progress import eta, run_sections
 from ros_fdsmc.cli.reproduce_results import results_and_ablation, results_start
 
 if TYPE_CHECKING:
-    from ros_fdsmc.analysis.report import ReportContext
+    from ros_fdsmc.analysis.paper_report import ReportContext
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -62,7 +62,7 @@ def log(msg: str) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """Run every section of :data:`SECTIONS`; write ``report.md`` and ``metrics.json``."""
-    from ros_fdsmc.analysis.report import ReportContext, render
+    from ros_fdsmc.analysis.paper_report import ReportContext, render
 
     t_start = time.perf_counter()
     out = Path(args.out)
@@ -160,8 +160,8 @@ def chaos_bifurcation(ctx: ReportContext) -> None:
     import numpy as np
 
     from ros_fdsmc.analysis import figures as fig
-    from ros_fdsmc.analysis.bifurcation import bifurcation_diagram
-    from ros_fdsmc.analysis.report import fmt
+    from ros_fdsmc.analysis.bifurcation_diagram import bifurcation_diagram
+    from ros_fdsmc.analysis.paper_report import fmt
 
     # L from 1 to 22 ms: beyond ~23 ms the arm starts to spin over (theta2 grows without
     # bound), which says nothing more about the onset and squashes the diagram
@@ -187,8 +187,8 @@ def chaos_bifurcation(ctx: ReportContext) -> None:
 
 def lyapunov_label(r) -> str:
     """Estimator and run length of a :func:`max_lyapunov_delay` result
-    (:func:`~ros_fdsmc.analysis.report.estimator_label` of its ``to_dict()``)."""
-    from ros_fdsmc.analysis.report import estimator_label
+    (:func:`~ros_fdsmc.analysis.paper_report.estimator_label` of its ``to_dict()``)."""
+    from ros_fdsmc.analysis.paper_report import estimator_label
 
     return estimator_label(r.to_dict())
 
@@ -225,7 +225,7 @@ def chaos_benettin(ctx: ReportContext) -> None:
 
 def master_slave(ctx: ReportContext) -> None:
     """2. sync-nominal and sync-uncertain through the node graph, recorded and analysed."""
-    from ros_fdsmc.analysis.report import fmt
+    from ros_fdsmc.analysis.paper_report import fmt
     from ros_fdsmc.analysis.run_analysis import analyze_result
 
     ms_T = 20.0
@@ -284,7 +284,7 @@ def controller_comparison(ctx: ReportContext) -> None:
 
 def chaos_summary(ctx: ReportContext) -> None:
     """The "Chaos study" section: the bifurcation onset and the Benettin exponents."""
-    from ros_fdsmc.analysis.report import fmt
+    from ros_fdsmc.analysis.paper_report import fmt
 
     L_values, bif_T, onset = ctx.shared["L_values"], ctx.shared["bif_T"], ctx.shared["onset"]
     lyap = ctx.shared["lyapunov"]
@@ -331,7 +331,7 @@ def chaos_continuous(ctx: ReportContext) -> None:
 
 def robustness_atlas(ctx: ReportContext) -> None:
     """Maps of uncertain slaves and delays, batched."""
-    from ros_fdsmc.atlas.report import atlas_section
+    from ros_fdsmc.atlas.atlas_report import atlas_section
 
     _add_part(ctx, "atlas", atlas_section(ctx.out, ctx.demo, ctx.log))
 

@@ -76,7 +76,7 @@ def _trajectories(out: Path, cfg: dict, log: Callable[[str], None]) -> dict:
 def _bifurcation(out: Path, cfg: dict, log: Callable[[str], None]) -> dict:
     """The continuous loop's diagram on the digital one's L grid."""
     from ros_fdsmc.analysis import figures as fig
-    from ros_fdsmc.analysis.bifurcation import bifurcation_diagram
+    from ros_fdsmc.analysis.bifurcation_diagram import bifurcation_diagram
 
     L, T = cfg["bif_L"], cfg["bif_T"]
     bif = bifurcation_diagram(L, duration=T, transient=T / 2, control_period=cfg["bif_dt"],
@@ -124,7 +124,7 @@ def _pm(row: dict) -> str:
 def _tables(exps: dict, sweep: dict, cfg: dict) -> str:
     """Markdown: the exponent table and the h sweep."""
     ly, sw = cfg["lyap"], cfg["sweep"]
-    from ros_fdsmc.analysis.report import estimator_label
+    from ros_fdsmc.analysis.paper_report import estimator_label
 
     first = exps[f"continuous_L{round(TABLE_L[0] * 1000)}ms"]
     lines = [f"Largest Lyapunov exponent (1/s): {estimator_label(first)} as "
@@ -193,7 +193,7 @@ def chaos_continuous_section(out: Path, demo: bool, log: Callable[[str], None]) 
     summary["exponents"] = exps = _exponents(cfg, log)
     summary["h_sweep"] = sweep = _h_sweep(cfg, log)
     c15, d15 = exps["continuous_L15ms"], exps["digital_L15ms"]
-    from ros_fdsmc.analysis.report import estimator_label
+    from ros_fdsmc.analysis.paper_report import estimator_label
 
     ours = {"lyapunov_chaotic": (
         f"{_pm(c15)} 1/s (continuous loop = the paper's DDE, L = 15 ms; "

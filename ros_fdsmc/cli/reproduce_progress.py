@@ -12,7 +12,7 @@ from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
-    from ros_fdsmc.analysis.report import ReportContext
+    from ros_fdsmc.analysis.paper_report import ReportContext
 
 #: Wall time (s) of each section of a quiet ``--demo`` run on 2 cores (the stage walls of a
 #: loaded run, ``metrics.json`` ``stage_wall_s``, scaled to the quiet ≈ 100 s total; the

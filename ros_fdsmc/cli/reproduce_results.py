@@ -21,7 +21,7 @@ from typing import TYPE_CHECKING
 from ros_fdsmc.cli.reproduce_progress import eta
 
 if TYPE_CHECKING:
-    from ros_fdsmc.analysis.report import ReportContext
+    from ros_fdsmc.analysis.paper_report import ReportContext
 
 #: What the report says under the ablation table.
 NOTE = ("\nStep 1 is the paper's law as we read it (docs/controller.md); the `fdsmc` rows "

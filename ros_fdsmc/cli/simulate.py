@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
         tracking_metrics,
         with_chattering,
     )
-    from ros_fdsmc.sim.reference import simulate
+    from ros_fdsmc.sim.oracle import simulate
 
     if getattr(args, "replay", None):
         from ros_fdsmc.cli.replay import run_replay

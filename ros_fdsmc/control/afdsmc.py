@@ -67,9 +67,9 @@ import numpy as np
 
 from ros_fdsmc.control.dead_time_id import ARRIVALS, DeadTimeIdentifier, torque_weights
 from ros_fdsmc.control.fdsmc import FDSMCConfig, FDSMCController, config_from
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.regressor import BASE_NAMES, period_regressor
 from ros_fdsmc.core.robot import NOMINAL, RobotParams, acceleration
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.validate import (
     choice,
     in_open_interval,

@@ -46,7 +46,6 @@ import numpy as np
 from ros_fdsmc.control.arrival import predictor_plan
 from ros_fdsmc.control.base import JointSample
 from ros_fdsmc.core.delay import DelayLine
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import (
     NOMINAL,
     RobotParams,
@@ -55,10 +54,11 @@ from ros_fdsmc.core.robot import (
     mass_matrix,
     mass_matrix_rate,
 )
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.validate import choice, in_open_interval, non_negative, positive
 from ros_fdsmc.errors import DataError, ParameterError
 from ros_fdsmc.fractional import StreamingDifferintegral
-from ros_fdsmc.fractional.replay import HistoryOperator
+from ros_fdsmc.fractional.variable_order import HistoryOperator
 
 SURFACES = ("paper", "position")
 SWITCHES = ("sgn", "sat")
@@ -180,7 +180,7 @@ class FDSMCController:
         uses the newest-arrival rule over its commands in flight.
     keep_history : bool
         Keep the fractional operators' input history, so that :meth:`retune` can change
-        ``lam`` exactly (:mod:`ros_fdsmc.fractional.replay`); the outputs are the same.
+        ``lam`` exactly (:mod:`ros_fdsmc.fractional.variable_order`); the outputs are the same.
     """
 
     diagnostic_labels = ("surface1", "surface2", "dT1", "dT2")

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from ros_fdsmc.control.base import JointSample
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory, pd_torque
 
 
 class PDSlaveController:

@@ -4,7 +4,7 @@ A change is ``{name: value}``. It is validated against the configuration the con
 have once every change already accepted is applied (so nothing is half-applied: a refused
 change leaves everything as it was), and it is applied at a *sample boundary*: just before the
 controller's :meth:`step` of sample ``k``, the first sample stepped after the change was
-accepted. Graph (the controller node, ``nodes/tuning.py``) and reference simulation
+accepted. Graph (the controller node, ``nodes/tuning_params.py``) and reference simulation
 (``simulate --schedule``, :mod:`ros_fdsmc.sim.schedule`) call the same :func:`retune`, so a
 run with a change at sample ``k`` and the reference with that change in its schedule agree
 bit for bit.

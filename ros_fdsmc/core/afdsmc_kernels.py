@@ -1,7 +1,7 @@
 """Compiled batch kernels of the adaptive FDSMC (numba): its estimator with the dead-time bank,
 its predictor and its law with a model per member.
 
-:class:`ros_fdsmc.control.batch.afdsmc.BatchedAFDSMC` steps B adaptive FDSMCs at once. These
+:class:`ros_fdsmc.control.batch.batched_afdsmc.BatchedAFDSMC` steps B adaptive FDSMCs at once. These
 kernels are the loop controller's arithmetic (:class:`ros_fdsmc.control.afdsmc.AFDSMCController`,
 :class:`ros_fdsmc.control.dead_time_id.DeadTimeIdentifier` with ``arrival='fixed'``,
 :func:`ros_fdsmc.core.regressor.period_regressor`) member by member, in the same order of

@@ -16,7 +16,7 @@ def __getattr__(name: str) -> Any:
     """Import :func:`differintegral` on first use: ``batch`` pulls in ``scipy.signal``
     (≈ 1.25 s), which the graph's nodes never need."""
     if name == "differintegral":
-        from ros_fdsmc.fractional.batch import differintegral
+        from ros_fdsmc.fractional.series import differintegral
         return differintegral
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 

@@ -1,6 +1,6 @@
 """Streaming differintegral: one new sample in, the current value of ``D^q f`` out.
 
-The output at sample n equals :func:`~ros_fdsmc.fractional.batch.differintegral` at sample n
+The output at sample n equals :func:`~ros_fdsmc.fractional.series.differintegral` at sample n
 for the same ``kind`` (up to rounding for ``method='direct'``, up to the exponential-sum error
 ≲ 1e-12 relative for ``method='fast'``). The memory is the full history from t = 0.
 
@@ -146,7 +146,7 @@ class StreamingDifferintegral:
     channels : int
         Number of independent channels (e.g. 2 for the robot's two joints).
     kind : {'gl', 'rl', 'caputo'}
-        Scheme, as in :func:`~ros_fdsmc.fractional.batch.differintegral`; see
+        Scheme, as in :func:`~ros_fdsmc.fractional.series.differintegral`; see
         :mod:`~ros_fdsmc.fractional.schemes` for definitions and orders.
     method : {'fast', 'direct'}
         ``'fast'``: constant cost per step (near field + sum of exponentials), agreeing with

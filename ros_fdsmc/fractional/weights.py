@@ -7,7 +7,7 @@ generating function ``omega(z)``:
 * Grünwald–Letnikov: ``omega(z) = (1 - z)**q`` (first order);
 * Lubich's fractional BDF2: ``omega(z) = (3/2 - 2 z + z**2 / 2)**q
   = (3/2)**q * (1 - z/3)**q * (1 - z)**q`` (second order for functions vanishing to first order
-  at t = 0; the schemes in :mod:`~ros_fdsmc.fractional.batch` add exact starting terms).
+  at t = 0; the schemes in :mod:`~ros_fdsmc.fractional.series` add exact starting terms).
 
 References
 ----------

@@ -20,9 +20,9 @@ the graph's shape is :mod:`ros_fdsmc.nodes.topology`, the peer probe is the node
 
 from ros_fdsmc.launch.commands import dds_env, recorder_parameters, run_config
 from ros_fdsmc.launch.domain import DomainLock, allocate_domain
+from ros_fdsmc.launch.launcher import run_graph
 from ros_fdsmc.launch.options import MAX_DOMAIN_ID, GraphOptions, Part, plan_part
-from ros_fdsmc.launch.records import GraphRun, read_records
-from ros_fdsmc.launch.run import run_graph
+from ros_fdsmc.launch.outcome import GraphRun, read_records
 
 __all__ = ["MAX_DOMAIN_ID", "DomainLock", "GraphOptions", "GraphRun", "Part", "allocate_domain",
            "dds_env", "plan_part", "read_records", "recorder_parameters", "run_config",

@@ -2,7 +2,7 @@
 
 :class:`Node` (a Python module or any executable, its name, parameters, parameter files and
 remappings), :class:`Recorder` (the bag) and :class:`LaunchDescription` (the list). The
-launcher (:func:`ros_fdsmc.launch.run.run_description`) starts a description's processes and
+launcher (:func:`ros_fdsmc.launch.launcher.run_description`) starts a description's processes and
 supervises them; ``ros-fdsmc run`` builds its description from its flags with
 :func:`graph_description`, and ``launch_scripts/master_slave.py`` writes the same one out by
 hand for a user to copy and edit (swap one node for their own executable).

@@ -1,7 +1,7 @@
 """The launcher's side of the parts' liveliness and configuration check (no rclpy).
 
 Every part of a split run (``docs/multihost.md``, *Liveliness*) starts one more process, the
-*part watch* (:mod:`ros_fdsmc.nodes.liveliness`, process name :data:`WATCH`). This module
+*part watch* (:mod:`ros_fdsmc.nodes.part_watch`, process name :data:`WATCH`). This module
 builds its command line and the run's *fingerprint* (:func:`fingerprint`: every scenario
 option and every resolved scenario parameter, in a fixed order), tells the watch when a node
 of this part died (:func:`notify_peers`), and turns the watch's exit into the run's error
@@ -19,7 +19,7 @@ from typing import Any
 
 from ros_fdsmc.errors import GraphError, NodeDiedError, ParameterError
 from ros_fdsmc.launch.options import GraphOptions, Part
-from ros_fdsmc.nodes.liveliness import EXIT_MISMATCH
+from ros_fdsmc.nodes.part_watch import EXIT_MISMATCH
 from ros_fdsmc.nodes.status import read_status, write_status
 from ros_fdsmc.nodes.topology import PROTOCOL_VERSION, RECORDER
 from ros_fdsmc.sim.scenario import Scenario
@@ -80,7 +80,7 @@ def watch_command(part: Part, opts: GraphOptions, sc: Scenario, workdir: Path) -
     remote = [n for n in part.remote if n not in external]
     write_status(path, {"label": part_label(part), "fingerprint": fingerprint(opts, sc),
                         "nodes": nodes, "remote": remote})
-    return [sys.executable, "-m", "ros_fdsmc.nodes.liveliness", "--config", str(path),
+    return [sys.executable, "-m", "ros_fdsmc.nodes.part_watch", "--config", str(path),
             "--abort", str(workdir / "abort.json"), "--error", str(workdir / "watch.error"),
             "--agreed", str(workdir / AGREED)]
 

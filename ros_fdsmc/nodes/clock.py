@@ -29,9 +29,9 @@ from ros_fdsmc.nodes.messages import (
     raw_clock,
     raw_clock_ns,
 )
-from ros_fdsmc.nodes.qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.spin import run_node
 from ros_fdsmc.nodes.status import write_status
+from ros_fdsmc.nodes.topic_qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.topology import CLOCK, DEFAULT_CLOCK_STRIDE, WALL_START, nodes_for
 from ros_fdsmc.nodes.wall_ticker import WallTicker
 

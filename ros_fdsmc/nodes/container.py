@@ -122,7 +122,7 @@ def _create(specs: list[tuple[str, str]], node_args: dict[str, list[str]]
 def _expected_counts(nodes: dict[str, GraphNode]) -> dict[str, tuple[int, list[str]]]:
     """Per node, the messages it published and its topics; the controller's live gain
     changes as :data:`~ros_fdsmc.nodes.topology.PARAM_CHANGES` (the launcher's expectation,
-    :func:`ros_fdsmc.launch.recording.finish_recording`, from the live nodes)."""
+    :func:`ros_fdsmc.launch.completeness.finish_recording`, from the live nodes)."""
     from ros_fdsmc.nodes.topology import PARAM_CHANGES, event_topics, published_topics
 
     sc = next(iter(nodes.values())).scenario

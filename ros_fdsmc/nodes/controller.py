@@ -4,7 +4,7 @@ Subscribes ``master/joint_states`` and ``slave/joint_states``; when both samples
 it publishes the command ``u_s[k]`` on ``slave/tau_cmd`` (through ``relay_slave``, depth 0 for
 ``at-actuator``) and, if the controller has diagnostics (e.g. the sliding surface per joint),
 ``[k, *diagnostics]`` on ``~/diagnostics``. Its gains can be changed while it runs
-(``ros2 param set /controller lam 0.3``): :mod:`ros_fdsmc.nodes.tuning`.
+(``ros2 param set /controller lam 0.3``): :mod:`ros_fdsmc.nodes.tuning_params`.
 """
 
 from __future__ import annotations
@@ -28,10 +28,10 @@ from ros_fdsmc.nodes.messages import (
     RawJointStateReader,
     RejectedMessage,
 )
-from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
-from ros_fdsmc.nodes.tuning import LiveTuning
+from ros_fdsmc.nodes.topic_qos import stream_qos
+from ros_fdsmc.nodes.tuning_params import LiveTuning
 from ros_fdsmc.nodes.wall_ticker import WallTicker
 from ros_fdsmc.sim.controllers import make_controller
 

@@ -29,8 +29,8 @@ from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
 from ros_fdsmc.nodes.lockstep import ConflictingSample, OutOfSequence, history_depth
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
-from ros_fdsmc.nodes.qos import input_qos, latest_qos, wall_input_qos
 from ros_fdsmc.nodes.rejections import CONFLICTING, MALFORMED, OUT_OF_SEQUENCE, RejectionLog
+from ros_fdsmc.nodes.topic_qos import input_qos, latest_qos, wall_input_qos
 from ros_fdsmc.nodes.topology import CLOCK_MODES, DEFAULT_WINDOW
 from ros_fdsmc.sim.controllers import controller_config
 from ros_fdsmc.sim.scenario import Scenario, build_scenario, slave_delay_steps
@@ -204,9 +204,9 @@ class GraphNode(Node):
         self._input_names[topic] = resolved
 
     def subscribe(self, msg_type, topic: str, callback: Callable[[bytes], None]):
-        """Subscribe to an input ``topic`` (raw bytes, :func:`~ros_fdsmc.nodes.qos.input_qos`:
+        """Subscribe to an input ``topic`` (raw bytes, :func:`~ros_fdsmc.nodes.topic_qos.input_qos`:
         KEEP_ALL, so that no burst evicts the expected samples; in the wall-clock mode with
-        ``wall_inputs:=best-effort`` :func:`~ros_fdsmc.nodes.qos.wall_input_qos`);
+        ``wall_inputs:=best-effort`` :func:`~ros_fdsmc.nodes.topic_qos.wall_input_qos`);
         :meth:`reject` names it by its resolved name."""
         sub = self.create_subscription(msg_type, topic, callback, self.input_qos(), raw=True)
         self._input_names[topic] = sub.topic_name

@@ -13,7 +13,7 @@ import numpy as np
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.core.trajectory import pd_torque
 from ros_fdsmc.core.wall_clock import ZERO_SAMPLE, Newest
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.lockstep import NextIndex
@@ -23,9 +23,9 @@ from ros_fdsmc.nodes.messages import (
     RawJointStateReader,
     RejectedMessage,
 )
-from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.nodes.topic_qos import stream_qos
 from ros_fdsmc.nodes.wall_ticker import WallTicker
 
 

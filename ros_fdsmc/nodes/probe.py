@@ -85,8 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     from rosgraph_msgs.msg import Clock
 
     from ros_fdsmc.nodes.messages import clock_ns
-    from ros_fdsmc.nodes.qos import latest_qos
     from ros_fdsmc.nodes.status import write_status
+    from ros_fdsmc.nodes.topic_qos import latest_qos
     from ros_fdsmc.nodes.topology import CLOCK
 
     watch = PeerWatch(a)

@@ -70,11 +70,11 @@ from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock cal
 from ros_fdsmc.nodes.dds_profile import dds_defaults
 from ros_fdsmc.nodes.lockstep import AckTracker
 from ros_fdsmc.nodes.messages import RejectedMessage, import_message, stamp_checker
-from ros_fdsmc.nodes.qos import latest_qos, qos_to_dict, subscription_qos
 from ros_fdsmc.nodes.recorder_params import PROGRESS_TOPIC, RecorderParams
 from ros_fdsmc.nodes.rejections import MALFORMED, OUT_OF_SEQUENCE, RejectionLog
 from ros_fdsmc.nodes.spin import StopFlag, make_executor, spin_until_stopped
 from ros_fdsmc.nodes.status import write_status
+from ros_fdsmc.nodes.topic_qos import latest_qos, qos_to_dict, subscription_qos
 
 
 def parse_topics(entries: tuple[str, ...] | list[str]) -> list[tuple[str, str]]:

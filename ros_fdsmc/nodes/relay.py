@@ -38,8 +38,8 @@ from ros_fdsmc.nodes.messages import (
     RawArrayWriter,
     RejectedMessage,
 )
-from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.nodes.topic_qos import stream_qos
 from ros_fdsmc.nodes.wall_ticker import WallTicker
 
 

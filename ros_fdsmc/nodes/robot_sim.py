@@ -28,9 +28,9 @@ from ros_fdsmc.nodes.messages import (
     RejectedMessage,
     raw_clock_ns,
 )
-from ros_fdsmc.nodes.qos import stream_qos
 from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
+from ros_fdsmc.nodes.topic_qos import stream_qos
 from ros_fdsmc.nodes.wall_ticker import WallTicker
 
 

@@ -2,7 +2,7 @@
 
 The one place the graph's shape is written down: the nodes (:func:`nodes_for`), the topic
 each node publishes (:data:`TOPICS`, :func:`published_topics`), the QoS kind of each topic
-(``stream`` or ``latest``, ``nodes/qos.py`` turns them into profiles) and the defaults of the
+(``stream`` or ``latest``, ``nodes/topic_qos.py`` turns them into profiles) and the defaults of the
 window and the clock stride that the nodes, the launcher and the CLI share.
 ``msgs_config/topics.yaml`` documents the same table; ``tests/nodes/test_topology.py`` checks
 that both agree.
@@ -36,7 +36,7 @@ WALL_START = "/wall_start"
 CLOCK_MODES = ("lockstep", "wall")
 #: The controller's diagnostics (only when the controller has diagnostic labels).
 DIAGNOSTICS = "/controller/diagnostics"
-#: The controller's live gain changes (``nodes/tuning.py``): not a lockstep stream.
+#: The controller's live gain changes (``nodes/tuning_params.py``): not a lockstep stream.
 PARAM_CHANGES = "/controller/param_changes"
 #: Columns of the torque arrays (``tau_cmd``, the master's ``tau_applied``).
 TORQUE_COLUMNS = ("k", "tau1", "tau2")

@@ -29,8 +29,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ros_fdsmc.core.wall_clock import PHASES, SCHEDULE_COLUMNS, TickClock
 from ros_fdsmc.nodes.messages import clock_ns
-from ros_fdsmc.nodes.qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.rowlog import RowLog
+from ros_fdsmc.nodes.topic_qos import latest_qos, stream_qos
 from ros_fdsmc.nodes.topology import WALL_START
 from ros_fdsmc.nodes.wall_scheduler import scheduler
 

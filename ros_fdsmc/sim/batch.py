@@ -1,7 +1,7 @@
 """Batched reference simulation of many single robots under delayed PD (the chaos study).
 
 All robots share the model and the reference; each has its own dead time ``L_b = d_b h``. The
-arithmetic is the scalar path's (the same :func:`~ros_fdsmc.core.reference.pd_torque`,
+arithmetic is the scalar path's (the same :func:`~ros_fdsmc.core.trajectory.pd_torque`,
 :class:`~ros_fdsmc.core.delay.DelayLine` and :func:`ros_fdsmc.core.integrator.rk4_period` with
 ``xp=numpy``), so robot ``b`` of a batch equals a single run with ``L = L_b`` to rounding.
 """
@@ -15,8 +15,8 @@ import numpy as np
 
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.integrator import rk4_period
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.validate import positive, positive_int, whole_periods
 from ros_fdsmc.errors import ParameterError
 

@@ -3,7 +3,7 @@ uncertain delay (:mod:`ros_fdsmc.sim.batch_delay`: the loop's newest-arrival rul
 member's seeded delays and losses), controller gains and measurement noise, stepped at once in
 numpy (the slaves' RK4 in a compiled kernel, :func:`ros_fdsmc.core.kernels.rk4_batch`).
 
-The order of operations is :func:`ros_fdsmc.sim.reference.simulate`'s (sample, command, delay
+The order of operations is :func:`ros_fdsmc.sim.oracle.simulate`'s (sample, command, delay
 line, RK4 over the held torque). The master does not depend on the slaves, so it runs once, on
 floats, exactly as in the loop; its sample is shared by the batch. Member ``b`` equals the loop
 run of the same parameters up to rounding of the vectorised arithmetic (``numpy`` instead of
@@ -30,15 +30,15 @@ import numpy as np
 
 from ros_fdsmc.control.afdsmc import AFDSMCConfig
 from ros_fdsmc.control.batch import BatchedFDSMC, BatchedPD, BatchedSMC
-from ros_fdsmc.control.batch.afdsmc import BatchedAFDSMC
+from ros_fdsmc.control.batch.batched_afdsmc import BatchedAFDSMC
 from ros_fdsmc.control.fdsmc import FDSMCConfig
 from ros_fdsmc.control.smc import SMCConfig
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.delay_model import DelayModel
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.kernels import freeze_and_score, rk4_batch
-from ros_fdsmc.core.reference import pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.core.trajectory import pd_torque
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch_delay import BatchedSlaveLine
 from ros_fdsmc.sim.controllers import predictor_delays

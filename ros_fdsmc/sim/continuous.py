@@ -1,6 +1,6 @@
 """The paper's continuous loop: the robot under a PD acting on the delayed state (a DDE).
 
-The digital loop of :mod:`ros_fdsmc.sim.reference` samples the PD every control period ``h``,
+The digital loop of :mod:`ros_fdsmc.sim.oracle` samples the PD every control period ``h``,
 holds it and applies it ``L`` later. The paper's Eq. 17 is instead the delay-differential
 equation
 
@@ -28,8 +28,8 @@ from collections.abc import Callable
 
 import numpy as np
 
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import NOMINAL, RobotParams, acceleration
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.validate import positive, positive_int, whole_periods
 from ros_fdsmc.errors import ParameterError
 

@@ -15,8 +15,8 @@ from typing import Any
 
 from ros_fdsmc.core.delay_model import DelayModel, delay_model_from
 from ros_fdsmc.core.params_file import ParamSet
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import PRESETS, RobotParams
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.validate import choice, non_negative, positive, positive_int, whole_periods
 from ros_fdsmc.errors import ParameterError
 

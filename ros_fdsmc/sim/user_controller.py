@@ -83,8 +83,8 @@ def make_user_controller(scenario: Scenario) -> SlaveController:
     """The user's controller for ``scenario`` (controller record of type ``module``).
 
     The class is called with keyword arguments only: ``control_period`` (s), ``reference``
-    (:class:`~ros_fdsmc.core.reference.ReferenceTrajectory`), ``master_pd``
-    (:class:`~ros_fdsmc.core.reference.PDGains`), ``delay_steps`` (controller-to-joint delay,
+    (:class:`~ros_fdsmc.core.trajectory.ReferenceTrajectory`), ``master_pd``
+    (:class:`~ros_fdsmc.core.trajectory.PDGains`), ``delay_steps`` (controller-to-joint delay,
     periods) and ``params`` (dict: the ``controller`` block of the parameter files). A class
     without ``diagnostic_labels``, ``diagnostics`` or ``events`` gets ``()``, ``()``, ``{}``.
     """

@@ -27,7 +27,7 @@ import numpy as np
 
 from ros_fdsmc.control.tuning import Tuner
 from ros_fdsmc.core.integrator import rk4_period
-from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.core.trajectory import pd_torque
 from ros_fdsmc.core.wall_clock import SCHEDULE_COLUMNS, ZERO_SAMPLE
 from ros_fdsmc.errors import DataError
 from ros_fdsmc.sim.controllers import make_controller

@@ -13,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from ros_fdsmc.analysis.bifurcation import bifurcation_diagram, local_maxima
+from ros_fdsmc.analysis.bifurcation_diagram import bifurcation_diagram, local_maxima
 from ros_fdsmc.analysis.delay_lyapunov import (
     delay_step,
     lyapunov_from_series,
@@ -218,7 +218,7 @@ def test_cli_lyapunov_continuous_json(capsys):
 def test_no_rclpy_no_matplotlib_at_import():
     """The chaos modules import with rclpy, rosbags and matplotlib unimportable (matplotlib
     is imported lazily by the drawing functions only)."""
-    mods = ["ros_fdsmc.analysis.bifurcation", "ros_fdsmc.analysis.delay_lyapunov",
+    mods = ["ros_fdsmc.analysis.bifurcation_diagram", "ros_fdsmc.analysis.delay_lyapunov",
             "ros_fdsmc.analysis.figures", "ros_fdsmc.bench.chaos", "ros_fdsmc.sim.continuous",
             "ros_fdsmc.cli.reproduce_chaos"]
     code = ("import sys, importlib\n"

@@ -3,7 +3,7 @@
 import argparse
 import json
 
-from ros_fdsmc.analysis.report import ReportContext
+from ros_fdsmc.analysis.paper_report import ReportContext
 from ros_fdsmc.cli import reproduce
 
 

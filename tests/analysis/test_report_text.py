@@ -1,6 +1,6 @@
 """The reproduction report says which estimator made each exponent, and one thing about 0.041."""
 
-from ros_fdsmc.analysis.report import WHY, WHY_ROSENSTEIN, comparison_table, estimator_label
+from ros_fdsmc.analysis.paper_report import WHY, WHY_ROSENSTEIN, comparison_table, estimator_label
 
 
 def test_estimator_label_names_method_and_run_length():

@@ -22,7 +22,7 @@ from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch_loop import simulate_batch
 from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.sim.noise import NoisyController
-from ros_fdsmc.sim.reference import simulate
+from ros_fdsmc.sim.oracle import simulate
 
 #: True dead times from below to beyond the candidate bank (80 ms > delay_search = 50 ms:
 #: the identification cannot find it and the member diverges), the start guess 15 ms,

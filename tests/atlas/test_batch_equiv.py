@@ -18,7 +18,7 @@ from ros_fdsmc.atlas.spec import AtlasSpec, row_member, row_scenario
 from ros_fdsmc.sim.batch_loop import simulate_batch
 from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.sim.noise import NoisyController
-from ros_fdsmc.sim.reference import simulate
+from ros_fdsmc.sim.oracle import simulate
 
 CASES = {
     "fdsmc": {"uncertainty": (0.0, 0.6, 0.95), "dead_time": (0.01, 0.015, 0.03),

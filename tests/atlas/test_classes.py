@@ -16,7 +16,7 @@ from ros_fdsmc.atlas.classes import classify, late_metric, window_columns
 from ros_fdsmc.atlas.spec import AtlasSpec, metric_columns, row_member, row_scenario
 from ros_fdsmc.sim.batch_loop import simulate_batch
 from ros_fdsmc.sim.controllers import make_controller
-from ros_fdsmc.sim.reference import simulate
+from ros_fdsmc.sim.oracle import simulate
 
 
 def test_classes_at_their_boundaries():

@@ -113,7 +113,7 @@ def test_unreachable_scheduler_is_one_line_within_15_s(capsys, tmp_path):
 def test_reproduce_section_runs_the_demo_grid(tmp_path):
     """``atlas_section`` (what ``ros-fdsmc reproduce --demo`` embeds) writes the table and the
     map, and returns the report's pieces, with the nominal point tracking."""
-    from ros_fdsmc.atlas.report import atlas_section
+    from ros_fdsmc.atlas.atlas_report import atlas_section
 
     res = atlas_section(tmp_path, True, lambda m: None)
     assert set(res) == {"summary", "ours", "figures", "sections"}

@@ -19,7 +19,7 @@ from ros_fdsmc.atlas.spec import AtlasSpec, row_member, row_scenario
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch_loop import simulate_batch
 from ros_fdsmc.sim.controllers import make_controller
-from ros_fdsmc.sim.reference import simulate
+from ros_fdsmc.sim.oracle import simulate
 
 CASES = {  # jitter + loss for every controller; loss alone (fixed model) and bounds from dead_time
     "fdsmc": {"uncertainty": (0.0, 0.6), "delay_min": (0.01, 0.015),

@@ -14,7 +14,7 @@ from ros_fdsmc.atlas.spec import AtlasSpec, row_member, row_scenario
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim.batch_loop import simulate_batch
 from ros_fdsmc.sim.controllers import make_controller
-from ros_fdsmc.sim.reference import simulate
+from ros_fdsmc.sim.oracle import simulate
 
 AXES = {"dead_time": (0.003, 0.03), "delay_jitter": (0.0, 0.005), "delay_loss": (0.05,)}
 

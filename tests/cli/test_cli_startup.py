@@ -50,7 +50,7 @@ def test_play_and_record_load_nothing_heavy(command):
         "import rclpy, rclpy.signals, rclpy.task\n"
         "import ros_fdsmc.launch.options, ros_fdsmc.nodes.dds_profile, ros_fdsmc.nodes.spin\n"
         + ("import ros_fdsmc.bag.reader, ros_fdsmc.nodes.player" if command == "play" else
-           "import ros_fdsmc.nodes.graph_recorder"))
+           "import ros_fdsmc.nodes.discovery_recorder"))
     got = _loaded(code)
     assert set(got["cli"]) <= {f"ros_fdsmc.cli.{command}", "ros_fdsmc.cli.bag_options"}
     assert got["heavy"] == []

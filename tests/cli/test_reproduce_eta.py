@@ -1,6 +1,6 @@
 """``reproduce`` prints a progress line with an ETA before every stage."""
 
-from ros_fdsmc.analysis.report import ReportContext
+from ros_fdsmc.analysis.paper_report import ReportContext
 from ros_fdsmc.cli import reproduce_progress
 
 

@@ -122,7 +122,7 @@ def test_reproduce_results_stage_writes_the_committed_numbers(tmp_path, monkeypa
     ``results.json`` and ``ablation.md``, puts the ablation first in the report, and its
     entries equal the committed ones exactly (same runs, deterministic)."""
     from ros_fdsmc.analysis import results_tables
-    from ros_fdsmc.analysis.report import ReportContext
+    from ros_fdsmc.analysis.paper_report import ReportContext
     from ros_fdsmc.cli import reproduce_results as reproduce
 
     keys = ("ablation/1-paper-literal/sync-nominal/at-actuator",
@@ -146,7 +146,7 @@ def test_demo_shows_the_committed_ablation_and_checks_it(tmp_path):
     values for nominal, a perturbed one for Eq. 26, which must be reported DIFFERENT)."""
     import copy
 
-    from ros_fdsmc.analysis.report import ReportContext
+    from ros_fdsmc.analysis.paper_report import ReportContext
     from ros_fdsmc.cli import reproduce_results
 
     lines: list[str] = []

@@ -1,4 +1,4 @@
-"""Live tuning of the FDSMC family (control/tuning.py, fractional/replay.py): exactness of a
+"""Live tuning of the FDSMC family (control/tuning.py, fractional/variable_order.py): exactness of a
 change at a sample boundary, refusals that change nothing."""
 
 from dataclasses import replace
@@ -9,7 +9,7 @@ import pytest
 from ros_fdsmc.control.tuning import PARAMETER_IDS, Tuner, parameter_id, parameter_name, tunable
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.fractional import StreamingDifferintegral
-from ros_fdsmc.fractional.replay import HistoryOperator
+from ros_fdsmc.fractional.variable_order import HistoryOperator
 from ros_fdsmc.sim import build_scenario, simulate
 from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.sim.schedule import Change, Schedule

@@ -1,6 +1,6 @@
 """Liveliness and configuration check of a split run (``docs/multihost.md``, *Liveliness*).
 
-The rules (:class:`ros_fdsmc.nodes.liveliness.PartWatch`, the fingerprint) are tested without
+The rules (:class:`ros_fdsmc.nodes.part_watch.PartWatch`, the fingerprint) are tested without
 DDS; the behaviour on the network-namespace test hosts (root only): a part started with other
 options refuses, naming the first option that differs; a node killed in one part stops every
 part, each naming the node; a link cut longer than the heartbeat loss time fails on both hosts
@@ -24,7 +24,7 @@ import pytest
 
 from ros_fdsmc.launch import GraphOptions, plan_part
 from ros_fdsmc.launch.liveliness import fingerprint
-from ros_fdsmc.nodes.liveliness import (
+from ros_fdsmc.nodes.part_watch import (
     EXIT_MISMATCH,
     HEARTBEAT_LOSS_S,
     PartWatch,

@@ -107,7 +107,7 @@ def test_swapped_controller_executable_runs_the_graph(tmp_path):
     executable runs to the end; the bag equals the reference with the built-in pd."""
     pytest.importorskip("rclpy")
     from ros_fdsmc.analysis.run_data import load_run
-    from ros_fdsmc.launch.run import run_description
+    from ros_fdsmc.launch.launcher import run_description
     from ros_fdsmc.sim import build_scenario, simulate
 
     ms = _script()

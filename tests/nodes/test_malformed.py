@@ -30,8 +30,8 @@ def test_relay_rejects_bad_torques(context):
     from rclpy.executors import SingleThreadedExecutor
     from std_msgs.msg import Float64MultiArray
 
-    from ros_fdsmc.nodes.qos import stream_qos
     from ros_fdsmc.nodes.relay import DelayRelayNode
+    from ros_fdsmc.nodes.topic_qos import stream_qos
 
     relay = _graph_node(DelayRelayNode, "relay_master", context)
     probe = Node("probe", context=context)
@@ -68,7 +68,7 @@ def test_master_pd_rejects_bad_joint_states(context):
     from std_msgs.msg import Float64MultiArray
 
     from ros_fdsmc.nodes.master_pd import MasterPDNode
-    from ros_fdsmc.nodes.qos import stream_qos
+    from ros_fdsmc.nodes.topic_qos import stream_qos
 
     pd = _graph_node(MasterPDNode, "master_pd", context)
     probe = Node("probe", context=context)

@@ -16,7 +16,7 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.context import Context  # noqa: E402
 
 from ros_fdsmc.bag.reader import read_raw  # noqa: E402
-from ros_fdsmc.bench.recording import (  # noqa: E402
+from ros_fdsmc.bench.recording_speed import (  # noqa: E402
     StreamPublisher,
     bench_env,
     sample_stream,

@@ -23,7 +23,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile  # noqa: E402
 from rclpy.serialization import deserialize_message  # noqa: E402
 
 from ros_fdsmc.bag.reader import info, read_raw  # noqa: E402
-from ros_fdsmc.bench.recording import bench_env  # noqa: E402
+from ros_fdsmc.bench.recording_speed import bench_env  # noqa: E402
 
 pytestmark = pytest.mark.graph
 N = 200

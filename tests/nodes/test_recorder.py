@@ -21,7 +21,7 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from ros_fdsmc.bag.reader import BagRecoveryWarning, info, read_raw  # noqa: E402
 from ros_fdsmc.bag.stamps import stamp_from_data0  # noqa: E402
-from ros_fdsmc.bench.recording import (  # noqa: E402
+from ros_fdsmc.bench.recording_speed import (  # noqa: E402
     STREAM_STAMP_POLICY,
     STREAM_TOPICS,
     StreamPublisher,

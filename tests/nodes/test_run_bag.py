@@ -19,7 +19,7 @@ rclpy = pytest.importorskip("rclpy")
 
 from ros_fdsmc.analysis.run_data import load_run  # noqa: E402
 from ros_fdsmc.bag.reader import info, read_raw  # noqa: E402
-from ros_fdsmc.bench.recording import bench_env  # noqa: E402
+from ros_fdsmc.bench.recording_speed import bench_env  # noqa: E402
 from ros_fdsmc.launch import GraphOptions, recorder_parameters, run_graph  # noqa: E402
 from ros_fdsmc.nodes.topology import published_topics  # noqa: E402
 from ros_fdsmc.sim import build_scenario, simulate  # noqa: E402
@@ -192,7 +192,7 @@ def test_graph_bag_read_by_independent_decoders(recorded):
 
 
 def _two_topic_counts(bag) -> dict[str, int]:
-    from ros_fdsmc.bench.recording import PLAY_TOPICS
+    from ros_fdsmc.bench.recording_speed import PLAY_TOPICS
 
     return {t.name: t.count for t in info(bag).topics if t.name in PLAY_TOPICS}
 
@@ -203,7 +203,7 @@ def test_play_default_waits_only_for_existing_subscribers(recorded):
     client gets every message of its two topics (reference: the bag's own counts). The
     strict form --wait-subscribers 1 still demands a subscriber on every topic: exit 2 naming
     one the client does not subscribe to."""
-    from ros_fdsmc.bench.recording import PLAY_TOPICS, play_into_client
+    from ros_fdsmc.bench.recording_speed import PLAY_TOPICS, play_into_client
 
     bag, _logs, _ = recorded
     client, proc = play_into_client(bag, 0.0, PLAY_TOPICS)
@@ -219,7 +219,7 @@ def test_play_rate_1_keeps_the_recorded_pace(recorded):
     """--rate 1 of the 2 s graph bag into the two-topic client: every message arrives and the
     client's /clock advances at wall pace. Tolerance 3 %: one late wake-up of ≤ 60 ms (a loaded
     2-core machine) over the 2 s bag; the bench's ``play_rtf`` checks 1 % over a 20 s bag."""
-    from ros_fdsmc.bench.recording import PLAY_TOPICS, play_into_client
+    from ros_fdsmc.bench.recording_speed import PLAY_TOPICS, play_into_client
 
     bag, _logs, _ = recorded
     client, proc = play_into_client(bag, 1.0, PLAY_TOPICS)

@@ -58,7 +58,7 @@ def test_protocol_and_launcher_import_without_rclpy():
 
     mods = ["ros_fdsmc.nodes.lockstep", "ros_fdsmc.nodes.topology", "ros_fdsmc.nodes.status",
             "ros_fdsmc.nodes.recorder_params", "ros_fdsmc.nodes.assemble",
-            "ros_fdsmc.bag.stamps", "ros_fdsmc.launch", "ros_fdsmc.launch.run"]
+            "ros_fdsmc.bag.stamps", "ros_fdsmc.launch", "ros_fdsmc.launch.launcher"]
     code = ("import sys, importlib; sys.modules['rclpy'] = None\n"
             f"for m in {mods!r}: importlib.import_module(m)\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)

@@ -16,8 +16,8 @@ import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import NOMINAL, acceleration
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.sim import build_scenario
 from ros_fdsmc.sim.continuous import make_dde_step, simulate_continuous, simulate_continuous_batch

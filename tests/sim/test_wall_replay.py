@@ -14,7 +14,7 @@ import pytest
 from ros_fdsmc.core.wall_clock import Newest, TickClock
 from ros_fdsmc.errors import DataError
 from ros_fdsmc.sim.controllers import controller_config
-from ros_fdsmc.sim.reference import simulate
+from ros_fdsmc.sim.oracle import simulate
 from ros_fdsmc.sim.scenario import build_scenario, slave_delay_steps
 from ros_fdsmc.sim.schedule import Change, Schedule
 from ros_fdsmc.sim.wall_replay import replay

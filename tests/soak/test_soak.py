@@ -3,7 +3,7 @@
 References: the reference simulation ``ros_fdsmc.sim.simulate`` of the same scenario (the
 graph equals it bit for bit, ``docs/graph.md``), for the nodes' records and for the bag read
 back with ``load_run``; the launcher's recording check (every stream's ``n + 1`` samples in the
-bag, ``ros_fdsmc.launch.recording``) for the bag's completeness.
+bag, ``ros_fdsmc.launch.completeness``) for the bag's completeness.
 
 Memory bound: the required 50 MB of RSS growth per node after the first 30 s of sim time. The
 streams are bounded by the protocol (``docs/graph.md``) and the fractional operators by their

@@ -5,7 +5,7 @@ per-member gains as arrays; the master's sample is shared by the batch (scalars)
 sample is six arrays. The batched closed loop is :func:`ros_fdsmc.sim.batch_loop.simulate_batch`.
 """
 
-from ros_fdsmc.control.batch.fdsmc import BatchedFDSMC
+from ros_fdsmc.control.batch.batched_fdsmc import BatchedFDSMC
 from ros_fdsmc.control.batch.simple import BatchedPD, BatchedSMC
 
 __all__ = ["BatchedFDSMC", "BatchedPD", "BatchedSMC"]

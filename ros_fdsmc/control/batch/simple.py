@@ -8,8 +8,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from ros_fdsmc.control.smc import SMCConfig
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import NOMINAL, RobotParams, acceleration, bias_torque, mass_matrix
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.errors import ParameterError
 
 Sample = tuple  #: (theta1, theta2, dtheta1, dtheta2, effort1, effort2), floats or (B,) arrays

@@ -9,7 +9,7 @@ over ``4 B`` channels (layout ``[de1, de2, dde1|sw1, dde2|sw2]`` by rows of B). 
 change the code path (``surface``, ``switch``, ``slave_accel``, ``compensation``, ``integer``,
 ``activation_time``) are shared by the batch; ``method`` must be ``'fast'``. A member told delay
 bounds ``d_min < d_max`` predicts over the expected torques of the newest-arrival rule, as the
-loop controller does (:mod:`ros_fdsmc.control.batch.arrival`). The model acceleration, the
+loop controller does (:mod:`ros_fdsmc.control.batch.batched_arrival`). The model acceleration, the
 predictor's flight, the tracking errors, the switching function and the torque rate run member
 by member in compiled kernels (:mod:`ros_fdsmc.core.kernels`, bit for bit the scalar formulas)
 on (rows, B) work arrays kept from step to step; the fractional operators and the master's
@@ -27,7 +27,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ros_fdsmc.control.arrival import predictor_plan
-from ros_fdsmc.control.batch.arrival import BatchedArrivalTorques
+from ros_fdsmc.control.batch.batched_arrival import BatchedArrivalTorques
 from ros_fdsmc.control.fdsmc import FDSMCConfig, taylor_ahead
 from ros_fdsmc.core.kernels import (
     flight_ahead,
@@ -36,12 +36,12 @@ from ros_fdsmc.core.kernels import (
     torque_rate_step,
     tracking_errors,
 )
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.core.robot import (
     NOMINAL,
     RobotParams,
     acceleration,
 )
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory, pd_torque
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.fractional.batch_streaming import BatchedStreamingGL
 

@@ -28,7 +28,7 @@ from ros_fdsmc.control.tuning import Tuner
 from ros_fdsmc.core.delay import DelayLine
 from ros_fdsmc.core.delay_model import make_line
 from ros_fdsmc.core.integrator import rk4_period
-from ros_fdsmc.core.reference import pd_torque
+from ros_fdsmc.core.trajectory import pd_torque
 from ros_fdsmc.sim.controllers import make_controller
 from ros_fdsmc.sim.result import RobotTrace, SimResult
 from ros_fdsmc.sim.scenario import Scenario

@@ -9,7 +9,7 @@ in the predictor (explicit midpoint over the commands in flight plus the filtere
 residual), the master's Taylor prediction over each member's identified dead time. The
 estimator, the predictor and the law's torque rate run in compiled kernels
 (:mod:`ros_fdsmc.core.afdsmc_kernels`), the fractional operators and the rest of the law are
-the batched FDSMC's (:class:`~ros_fdsmc.control.batch.fdsmc.BatchedFDSMC`).
+the batched FDSMC's (:class:`~ros_fdsmc.control.batch.batched_fdsmc.BatchedFDSMC`).
 
 Gains, the start guess (``assumed_dead_time`` or the slave's dead time) and ``delay_search``
 may differ per member; the estimator's options (:data:`SHARED_AFDSMC`) are shared by a batch.
@@ -32,7 +32,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ros_fdsmc.control.afdsmc import AFDSMCConfig
-from ros_fdsmc.control.batch.fdsmc import BatchedFDSMC
+from ros_fdsmc.control.batch.batched_fdsmc import BatchedFDSMC
 from ros_fdsmc.control.dead_time_id import HYSTERESIS
 from ros_fdsmc.control.fdsmc import taylor_ahead
 from ros_fdsmc.core.afdsmc_kernels import (
@@ -41,8 +41,8 @@ from ros_fdsmc.core.afdsmc_kernels import (
     regressor_filter,
     torque_rate_each,
 )
-from ros_fdsmc.core.reference import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
+from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.validate import whole_periods
 from ros_fdsmc.errors import ParameterError
 

@@ -1,6 +1,6 @@
 """The part watch of a split run: announcements, configuration check, heartbeats, aborts.
 
-``python -m ros_fdsmc.nodes.liveliness --config FILE --abort FILE --error FILE`` runs one rclpy
+``python -m ros_fdsmc.nodes.part_watch --config FILE --abort FILE --error FILE`` runs one rclpy
 node (hidden name ``_fdsmc_watch_<pid>``) per part of a split run (``docs/multihost.md``,
 *Liveliness*). Its messages are ``std_msgs/String`` holding JSON:
 
@@ -165,7 +165,7 @@ class PartWatch:
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
     """The watch's command line."""
-    ap = argparse.ArgumentParser(prog="python -m ros_fdsmc.nodes.liveliness",
+    ap = argparse.ArgumentParser(prog="python -m ros_fdsmc.nodes.part_watch",
                                  description=__doc__.split("\n\n")[0])
     ap.add_argument("--config", required=True, help="JSON: label and fingerprint")
     ap.add_argument("--abort", required=True, help="file the launcher writes when a node died")

@@ -1,6 +1,6 @@
 """Record any running ROS 2 graph: the node behind ``ros-fdsmc record``.
 
-:class:`GraphRecorder` is the graph's :class:`~ros_fdsmc.nodes.recorder.Recorder` (raw CDR
+:class:`DiscoveryRecorder` is the graph's :class:`~ros_fdsmc.nodes.recorder.Recorder` (raw CDR
 bytes into a rosbag2 MCAP bag through :class:`~ros_fdsmc.bag.writer.BagWriter`) in discovery
 mode, for graphs the launcher did not start:
 
@@ -14,7 +14,7 @@ mode, for graphs the launcher did not start:
 - no acknowledgement topic (nothing throttles on it);
 - counts per topic: *received* (callbacks), *written* (in the bag) and *lost* (the DDS
   ``message_lost`` event, which Fast DDS raises for samples a reader never got).
-  :meth:`GraphRecorder.lost_any` is what makes ``ros-fdsmc record`` exit 1.
+  :meth:`DiscoveryRecorder.lost_any` is what makes ``ros-fdsmc record`` exit 1.
 """
 
 from __future__ import annotations
@@ -31,7 +31,7 @@ from ros_fdsmc.nodes.recorder_params import DEFAULT_EXCLUDE
 NODE_NAME = "_fdsmc_record"
 
 
-class GraphRecorder(Recorder):
+class DiscoveryRecorder(Recorder):
     """A discovering recorder with received / written / lost counts per topic.
 
     Parameters

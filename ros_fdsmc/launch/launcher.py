@@ -4,7 +4,7 @@ No rclpy here: the launcher only starts ``python -m ros_fdsmc.nodes.<module> --r
 processes (:mod:`ros_fdsmc.launch.commands`) or containers of several nodes
 (``python -m ros_fdsmc.nodes.container``, :mod:`ros_fdsmc.launch.compose`), watches them
 (:mod:`ros_fdsmc.launch.supervise`) and assembles their records
-(:mod:`ros_fdsmc.launch.records`). Every process gets
+(:mod:`ros_fdsmc.launch.outcome`). Every process gets
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` (unless the options say otherwise) and the run's
 own ``ROS_DOMAIN_ID`` (:mod:`ros_fdsmc.launch.domain`).
 
@@ -30,6 +30,7 @@ from ros_fdsmc.launch.commands import (
     recorder_parameters,
     recorder_params_file,
 )
+from ros_fdsmc.launch.completeness import finish_recording
 from ros_fdsmc.launch.compose import ALL, process_commands
 from ros_fdsmc.launch.description import LaunchDescription, graph_description
 from ros_fdsmc.launch.domain import allocate_domain
@@ -42,8 +43,7 @@ from ros_fdsmc.launch.external import (
 from ros_fdsmc.launch.external import probe_command as external_probe_command
 from ros_fdsmc.launch.liveliness import WATCH, watch_command
 from ros_fdsmc.launch.options import GraphOptions, Part, plan_part
-from ros_fdsmc.launch.recording import finish_recording
-from ros_fdsmc.launch.records import GraphRun, collect
+from ros_fdsmc.launch.outcome import GraphRun, collect
 from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
 from ros_fdsmc.nodes.rejections import untrusted
 from ros_fdsmc.nodes.status import read_status

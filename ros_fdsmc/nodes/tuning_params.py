@@ -32,7 +32,7 @@ from std_msgs.msg import Float64MultiArray
 from ros_fdsmc.control.tuning import Tuner, parameter_id, tunable
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.messages import RawArrayWriter
-from ros_fdsmc.nodes.qos import stream_qos
+from ros_fdsmc.nodes.topic_qos import stream_qos
 
 #: Columns of one change message.
 CHANGE_COLUMNS = ("k", "param_id", "value")
