@@ -276,3 +276,34 @@ def test_module_basenames_are_unique():
             seen.setdefault(p.name, []).append(str(p.relative_to(ROOT.parent)))
     repeated = [f"{name}: {', '.join(paths)}" for name, paths in seen.items() if len(paths) > 1]
     assert not repeated, "module basenames used twice:\n" + "\n".join(repeated)
+
+
+#: Top-level packages of the ROS 2 client library and its generated messages.
+ROS_CLIENT = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "rcl_interfaces", "std_msgs",
+              "sensor_msgs", "rosgraph_msgs", "builtin_interfaces", "unique_identifier_msgs",
+              "type_description_interfaces", "service_msgs", "lifecycle_msgs", "action_msgs"}
+
+
+def _ros_client_imports(path: Path) -> list[str]:
+    """Lines of ``path`` that import rclpy or a ROS message package (lazily too)."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names = [node.module or ""]
+        else:
+            continue
+        if any(n.split(".")[0] in ROS_CLIENT for n in names):
+            out.append(f"{path.relative_to(ROOT.parent)}:{node.lineno} {', '.join(names)}")
+    return out
+
+
+def test_rclpy_only_under_nodes():
+    """rclpy and the ROS message packages are imported (at top level or inside a function)
+    only by modules of ros_fdsmc/nodes/; the command line, the bench and the launcher call
+    into nodes/ for anything that needs a ROS context."""
+    nodes = ROOT / "nodes"
+    found = [s for p in sorted(ROOT.rglob("*.py")) if not p.is_relative_to(nodes)
+             for s in _ros_client_imports(p)]
+    assert not found, "rclpy imported outside ros_fdsmc/nodes/:\n" + "\n".join(found)

@@ -76,20 +76,9 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.nodes.dds_profile import dds_defaults
 
     dds_defaults()
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    from ros_fdsmc.nodes.param_client import with_param_client
 
-    from ros_fdsmc.nodes.param_client import ParamClient
-
-    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
-    client = None
-    try:
-        client = ParamClient(args.node, timeout=args.timeout)
-        return _act(client, args)
-    finally:
-        if client is not None:
-            client.close()
-        rclpy.try_shutdown()
+    return with_param_client(args.node, args.timeout, lambda client: _act(client, args))
 
 
 def _act(client: Any, args: argparse.Namespace) -> int:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
 from typing import Any
 
@@ -96,42 +95,9 @@ def run(args: argparse.Namespace) -> int:
     for note in skipped:
         print(f"ros-fdsmc play: warning: --allow-corrupt: {note}", file=sys.stderr)
 
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
+    from ros_fdsmc.nodes.player import play_session
 
-    from ros_fdsmc.nodes.player import Player, print_progress
-    from ros_fdsmc.nodes.spin import StopFlag
-
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopFlag()
-    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    player = None
-    try:
-        player = Player(
-            args.bag,
-            rate=args.rate,
-            topics=args.topics,
-            start_offset=args.start_offset,
-            window=args.window,
-            skip_corrupt=bool(skipped),
-        )
-        stop.install()
-        for note in player.warnings:
-            print(f"ros-fdsmc play: warning: {note}", file=sys.stderr)
-        if args.wait_subscribers is None:
-            for topic in player.wait_for_graph(args.wait_timeout):
-                print(f"ros-fdsmc play: warning: a subscriber of {topic} never matched "
-                      "(incompatible QoS?)", file=sys.stderr)
-        elif args.wait_subscribers:
-            player.wait_for_subscribers(args.wait_subscribers, args.wait_timeout)
-        n = player.play(stop=lambda: bool(stop), progress=None if args.quiet else print_progress)
-        print(f"play: {n}/{len(player.messages)} messages published in {player.elapsed:.6f} s "
-              f"({player.bag_s:.6f} bag s in {player.publish_s:.6f} s of publishing)",
-              file=sys.stderr)
-    finally:
-        if player is not None:
-            player.destroy_node()
-        rclpy.try_shutdown()
-        for sig, handler in saved.items():
-            signal.signal(sig, handler)
-    return 130 if stop else 0
+    return play_session(args.bag, rate=args.rate, topics=args.topics,
+                        start_offset=args.start_offset, window=args.window,
+                        skip_corrupt=bool(skipped), wait_subscribers=args.wait_subscribers,
+                        wait_timeout=args.wait_timeout, quiet=args.quiet)

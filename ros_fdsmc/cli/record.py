@@ -17,9 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
-import time
 from typing import Any
 
 from ros_fdsmc.cli.bag_options import add_compression_option, compression_of
@@ -74,41 +72,15 @@ def run(args: argparse.Namespace) -> int:
     from ros_fdsmc.nodes.dds_profile import dds_defaults
 
     dds_defaults()  # the graph's Fast DDS profile
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-    from rclpy.task import Future
+    from ros_fdsmc.nodes.discovery_recorder import record_session
 
-    from ros_fdsmc.nodes.discovery_recorder import DiscoveryRecorder
-    from ros_fdsmc.nodes.spin import StopFlag, make_executor
-
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopFlag()
-    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = executor = None
-    try:
-        node = DiscoveryRecorder(args.bag, args.topics or None, force=args.force,
-                             compression=compression_of(args))
-        node.stop_flag = stop  # set when the device is full (the bag is then closed)
-        stop.install()
+    def started(node: Any) -> None:
         print(f"record: recording {'every topic' if args.all else ' '.join(args.topics)} "
               f"into {node.writer.path}", file=sys.stderr, flush=True)
-        executor = make_executor("events")
-        executor.add_node(node)
-        end = None if args.duration is None else time.monotonic() + args.duration
-        never = Future()  # slices of event handling in C++ (see spin_until_stopped)
-        while not stop and rclpy.ok() and (end is None or time.monotonic() < end):
-            left = 0.1 if end is None else min(0.1, max(end - time.monotonic(), 0.0))
-            executor.spin_until_future_complete(never, timeout_sec=left)
-        if node.error is None:
-            node.publish_progress()
-    finally:
-        if executor is not None:  # off the node first, as run_node does (no event in flight
-            executor.shutdown()   # holds an entity that destroy_node then waits for)
-        if node is not None:
-            node.destroy_node()  # closes the bag
-        rclpy.try_shutdown()
-        for sig, handler in saved.items():
-            signal.signal(sig, handler)
+
+    node = record_session(args.bag, args.topics or None, force=args.force,
+                          compression=compression_of(args), duration=args.duration,
+                          started=started)
     if node.error is not None:
         print(f"record: error: {node.error}", file=sys.stderr)
         return 1

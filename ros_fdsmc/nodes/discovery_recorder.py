@@ -102,3 +102,52 @@ class DiscoveryRecorder(Recorder):
         """Whether a message was lost on some topic (DDS-reported, or received not written)."""
         return any(self.lost.get(n, 0) > 0 or self.received.get(n, 0) != c
                    for n, c in self.counts.items())
+
+
+def record_session(bag: str, topics: list[str] | None, *, force: bool, compression: Any,
+                   duration: float | None,
+                   started: Callable[[DiscoveryRecorder], None] = lambda node: None,
+                   ) -> DiscoveryRecorder:
+    """Run a :class:`DiscoveryRecorder` in its own rclpy session until SIGINT/SIGTERM, a full
+    device or ``duration`` s (``None``: no limit); returns the closed recorder.
+
+    ``started(node)`` is called once the node exists (and the signal handlers are in place);
+    the process's handlers of SIGINT/SIGTERM are restored at the end. ``node.error`` tells a
+    failed run (the bag is closed either way).
+    """
+    import signal
+    import time
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+    from rclpy.task import Future
+
+    from ros_fdsmc.nodes.spin import StopFlag, make_executor
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    node = executor = None
+    try:
+        node = DiscoveryRecorder(bag, topics, force=force, compression=compression)
+        node.stop_flag = stop  # set when the device is full (the bag is then closed)
+        stop.install()
+        started(node)
+        executor = make_executor("events")
+        executor.add_node(node)
+        end = None if duration is None else time.monotonic() + duration
+        never = Future()  # slices of event handling in C++ (see spin_until_stopped)
+        while not stop and rclpy.ok() and (end is None or time.monotonic() < end):
+            left = 0.1 if end is None else min(0.1, max(end - time.monotonic(), 0.0))
+            executor.spin_until_future_complete(never, timeout_sec=left)
+        if node.error is None:
+            node.publish_progress()
+    finally:
+        if executor is not None:  # off the node first, as run_node does (no event in flight
+            executor.shutdown()   # holds an entity that destroy_node then waits for)
+        if node is not None:
+            node.destroy_node()  # closes the bag
+        rclpy.try_shutdown()
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+    return node

@@ -113,3 +113,19 @@ class ParamClient:
     def close(self) -> None:
         """Destroy the client node."""
         self._node.destroy_node()
+
+
+def with_param_client(node: str, timeout: float, act: Any) -> Any:
+    """``act(client)`` with a :class:`ParamClient` of ``node`` in its own rclpy session
+    (initialised without rclpy's signal handlers, shut down afterwards); its result."""
+    from rclpy.signals import SignalHandlerOptions
+
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)
+    client = None
+    try:
+        client = ParamClient(node, timeout=timeout)
+        return act(client)
+    finally:
+        if client is not None:
+            client.close()
+        rclpy.try_shutdown()

@@ -263,3 +263,49 @@ class Player(Node):
 def print_progress(published: int, total: int, bag_time: float) -> None:
     """The progress line of ``ros-fdsmc play`` (stderr)."""
     print(f"play: {published}/{total} messages, bag time {bag_time:.3f} s", file=sys.stderr)
+
+
+def play_session(bag: str, *, rate: float, topics: Sequence[str] | None, start_offset: float,
+                 window: int, skip_corrupt: bool, wait_subscribers: int | None,
+                 wait_timeout: float, quiet: bool, prog: str = "ros-fdsmc play") -> int:
+    """Play ``bag`` with a :class:`Player` in its own rclpy session; returns the exit status
+    (130 after SIGINT/SIGTERM, 0 otherwise).
+
+    ``wait_subscribers``: ``None`` waits for the graph (a warning per topic whose subscriber
+    never matched), ``N > 0`` for N subscribers, 0 not at all. Warnings and the summary line
+    go to stderr prefixed with ``prog``; the process's SIGINT/SIGTERM handlers are restored.
+    """
+    import signal
+
+    import rclpy
+    from rclpy.signals import SignalHandlerOptions
+
+    from ros_fdsmc.nodes.spin import StopFlag
+
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    stop = StopFlag()
+    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    player = None
+    try:
+        player = Player(bag, rate=rate, topics=topics, start_offset=start_offset,
+                        window=window, skip_corrupt=skip_corrupt)
+        stop.install()
+        for note in player.warnings:
+            print(f"{prog}: warning: {note}", file=sys.stderr)
+        if wait_subscribers is None:
+            for topic in player.wait_for_graph(wait_timeout):
+                print(f"{prog}: warning: a subscriber of {topic} never matched "
+                      "(incompatible QoS?)", file=sys.stderr)
+        elif wait_subscribers:
+            player.wait_for_subscribers(wait_subscribers, wait_timeout)
+        n = player.play(stop=lambda: bool(stop), progress=None if quiet else print_progress)
+        print(f"play: {n}/{len(player.messages)} messages published in {player.elapsed:.6f} s "
+              f"({player.bag_s:.6f} bag s in {player.publish_s:.6f} s of publishing)",
+              file=sys.stderr)
+    finally:
+        if player is not None:
+            player.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in saved.items():
+            signal.signal(sig, handler)
+    return 130 if stop else 0

@@ -16,12 +16,8 @@ rclpy = pytest.importorskip("rclpy")
 from rclpy.context import Context  # noqa: E402
 
 from ros_fdsmc.bag.reader import read_raw  # noqa: E402
-from ros_fdsmc.bench.recording_speed import (  # noqa: E402
-    StreamPublisher,
-    bench_env,
-    sample_stream,
-    start_recorder,
-)
+from ros_fdsmc.bench.recording_speed import bench_env, start_recorder  # noqa: E402
+from ros_fdsmc.nodes.stream_clients import StreamPublisher, sample_stream  # noqa: E402
 
 pytestmark = pytest.mark.graph
 

@@ -21,16 +21,15 @@ from rclpy.parameter import Parameter  # noqa: E402
 
 from ros_fdsmc.bag.reader import BagRecoveryWarning, info, read_raw  # noqa: E402
 from ros_fdsmc.bag.stamps import stamp_from_data0  # noqa: E402
-from ros_fdsmc.bench.recording_speed import (  # noqa: E402
-    STREAM_STAMP_POLICY,
-    STREAM_TOPICS,
-    StreamPublisher,
-    sample_stream,
-    start_recorder,
-)
+from ros_fdsmc.bench.recording_speed import STREAM_STAMP_POLICY, start_recorder  # noqa: E402
 from ros_fdsmc.errors import BagError  # noqa: E402
 from ros_fdsmc.nodes.recorder import Recorder  # noqa: E402
 from ros_fdsmc.nodes.spin import make_executor  # noqa: E402
+from ros_fdsmc.nodes.stream_clients import (  # noqa: E402
+    STREAM_TOPICS,
+    StreamPublisher,
+    sample_stream,
+)
 
 pytestmark = pytest.mark.graph
 
