@@ -12,7 +12,7 @@ import os
 import pytest
 
 from ros_fdsmc.launch.domain import allocate_domain
-from ros_fdsmc.nodes.dds_profile import dds_defaults
+from ros_fdsmc.protocol.dds_profile import dds_defaults
 
 os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
 os.environ.pop("ROS_FDSMC_DOMAIN_ID", None)  # a user's demo id: every test gets its own

@@ -4,15 +4,19 @@ The order (lower layers never import higher ones; a package may import itself an
 below):
 
     errors, ros_fdsmc (root)  <  core  <  fractional  <  control  <  sim
-    <  {analysis, bag, atlas}  <  nodes  <  {launch, testhosts}  <  {cli, bench}  <  __main__
+    <  {analysis, bag, atlas}  <  protocol  <  nodes  <  {launch, testhosts}  <  {cli, bench}
+    <  __main__
+
+``protocol`` is the graph protocol without rclpy (topology, lockstep, record rows, status
+files, assembly, DDS profile, the part watch's rule); ``nodes`` is the rclpy code, and the only
+package that imports rclpy.
 
 Within the two sibling groups the existing direction is fixed too: ``bag`` < ``analysis``,
 ``atlas`` (``analyze BAG`` reads bags, bags never compute metrics) and ``bench`` < ``cli``
 (``ros-fdsmc bench`` is the command line of the bench modules).
 
 The import graph is built from the source with :mod:`ast`, so lazy imports inside functions
-count as much as top-level ones. Packages that do not exist yet (``launch``, ``atlas``) are
-allowed at their level.
+count as much as top-level ones.
 """
 
 from __future__ import annotations
@@ -27,14 +31,16 @@ import pytest
 
 PURE = ["ros_fdsmc.core.robot", "ros_fdsmc.core.integrator", "ros_fdsmc.core.delay",
         "ros_fdsmc.sim", "ros_fdsmc.sim.batch", "ros_fdsmc.sim.controllers",
-        "ros_fdsmc.analysis", "ros_fdsmc.fractional", "ros_fdsmc.cli"]
+        "ros_fdsmc.analysis", "ros_fdsmc.fractional", "ros_fdsmc.cli", "ros_fdsmc.protocol",
+        *(f"ros_fdsmc.protocol.{p.stem}" for p in sorted(
+            (Path(__file__).resolve().parents[1] / "ros_fdsmc" / "protocol").glob("[!_]*.py")))]
 
 ROOT = Path(__file__).resolve().parents[1] / "ros_fdsmc"
 LAYERS: dict[str, float] = {
     "errors": 0, "": 0, "lifeline": -1,
     "core": 1, "fractional": 2, "control": 3, "sim": 4,
     "bag": 5, "analysis": 5.5, "atlas": 5.5,
-    "nodes": 6, "launch": 7, "testhosts": 7,
+    "protocol": 5.8, "nodes": 6, "launch": 7, "testhosts": 7,
     "bench": 8, "cli": 8.5, "__main__": 9,
 }
 MAX_MODULE_LINES = 450
@@ -307,3 +313,19 @@ def test_rclpy_only_under_nodes():
     found = [s for p in sorted(ROOT.rglob("*.py")) if not p.is_relative_to(nodes)
              for s in _ros_client_imports(p)]
     assert not found, "rclpy imported outside ros_fdsmc/nodes/:\n" + "\n".join(found)
+
+
+def test_nodes_hold_only_rclpy_code():
+    """Every module of ros_fdsmc/nodes/ uses rclpy, directly or through another module of
+    nodes/ (the rclpy-free graph protocol lives in ros_fdsmc/protocol/). The one exception is
+    the wall-clock tick thread (``wall_scheduler``): plain threads, run only inside a node
+    process by :mod:`ros_fdsmc.nodes.wall_ticker`."""
+    graph = _graph()
+    rclpy_free = {"ros_fdsmc.nodes", "ros_fdsmc.nodes.wall_scheduler"}
+    bad = []
+    for path in sorted((ROOT / "nodes").glob("*.py")):
+        mod = _module_name(path)
+        uses_nodes = any(d.startswith("ros_fdsmc.nodes.") for d in graph[mod])
+        if mod not in rclpy_free and not _ros_client_imports(path) and not uses_nodes:
+            bad.append(mod)
+    assert not bad, "rclpy-free modules in nodes/ (move them to protocol/):\n" + "\n".join(bad)

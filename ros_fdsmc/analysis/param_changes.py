@@ -14,7 +14,7 @@ from pathlib import Path
 from ros_fdsmc.control.tuning import parameter_name
 from ros_fdsmc.sim.schedule import write_schedule
 
-#: The change topic (``ros_fdsmc.nodes.topology.PARAM_CHANGES``).
+#: The change topic (``ros_fdsmc.protocol.topology.PARAM_CHANGES``).
 CHANGES_TOPIC = "/controller/param_changes"
 
 

@@ -19,7 +19,7 @@ from pathlib import Path
 from statistics import median
 
 from ros_fdsmc.launch.options import DEFAULT_COMPOSE
-from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE
+from ros_fdsmc.protocol.topology import DEFAULT_CLOCK_STRIDE
 
 #: Simulated seconds per measurement.
 DURATION_S = 10.0

@@ -37,8 +37,8 @@ from pathlib import Path
 from statistics import median
 from typing import Any
 
-from ros_fdsmc.nodes.dds_profile import dds_defaults
 from ros_fdsmc.nodes.stream_clients import H_NS, STREAM_TOPICS, sample_stream
+from ros_fdsmc.protocol.dds_profile import dds_defaults
 
 #: Recorder parameters that stamp the stream as documented (``index`` policy for /torque).
 STREAM_STAMP_POLICY = (f"/torque=index:{H_NS}",)
@@ -49,7 +49,7 @@ N_SAMPLES = 10_000
 
 def bench_env(domain_id: int) -> dict[str, str]:
     """Environment of a child process: loopback discovery, the given domain, the project's
-    Fast DDS profile (:func:`~ros_fdsmc.nodes.dds_profile.dds_defaults`)."""
+    Fast DDS profile (:func:`~ros_fdsmc.protocol.dds_profile.dds_defaults`)."""
     env = dict(os.environ)
     env["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "LOCALHOST"
     env["ROS_DOMAIN_ID"] = str(domain_id)

@@ -3,7 +3,7 @@
 :func:`soak` runs the graph (``sync-nominal``, FDSMC, recorded into a bag) for ``duration``
 simulated seconds through :func:`ros_fdsmc.launch.run_graph`. From the supervisor's progress
 callback (a few times a second) it reads ``VmRSS`` of ``/proc/<pid>/status`` for every process
-in the launcher's ``pids.json`` (:mod:`ros_fdsmc.nodes.status`), at most every
+in the launcher's ``pids.json`` (:mod:`ros_fdsmc.protocol.status`), at most every
 ``sample_period`` wall seconds, with the sim time it was taken at. A node's *growth* is its
 largest RSS after ``settle`` simulated seconds minus its first RSS after ``settle`` (start-up,
 imports and the first history fills excluded); the figure is the worst node's.
@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from ros_fdsmc.launch import GraphOptions, GraphRun, run_graph
-from ros_fdsmc.nodes.status import read_status
+from ros_fdsmc.protocol.status import read_status
 from ros_fdsmc.sim.scenario import Scenario
 
 #: Simulated seconds of the soak (600 s, the soak's length).

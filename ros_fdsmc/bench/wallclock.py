@@ -23,7 +23,7 @@ import numpy as np
 
 from ros_fdsmc.analysis.wall_timing import timing_metrics
 from ros_fdsmc.launch import GraphOptions, run_graph
-from ros_fdsmc.nodes.topology import nodes_for
+from ros_fdsmc.protocol.topology import nodes_for
 
 #: Simulated (= wall) seconds of each run.
 WALL_DURATION = 60.0

@@ -17,7 +17,7 @@ ATLAS_AXES = ("uncertainty", "dead_time", "assumed_dead_time", "noise_theta", "n
               "lam", "K_s", "K_p", "K_d", "K_f", "phi", "delay_min", "delay_max", "delay_loss",
               "delay_jitter")
 #: ``run``'s defaults: :data:`ros_fdsmc.launch.options.DEFAULT_COMPOSE`,
-#: :data:`ros_fdsmc.nodes.topology.DEFAULT_WINDOW`, ``DEFAULT_CLOCK_STRIDE``, ``RECORDER``.
+#: :data:`ros_fdsmc.protocol.topology.DEFAULT_WINDOW`, ``DEFAULT_CLOCK_STRIDE``, ``RECORDER``.
 DEFAULT_COMPOSE = "all"
 DEFAULT_WINDOW = 64
 DEFAULT_CLOCK_STRIDE = 10

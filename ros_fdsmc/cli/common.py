@@ -105,7 +105,7 @@ def check_before_run(sc: Scenario, args: argparse.Namespace,
     if window is None:
         budget.check_simulate(sc)
         return
-    from ros_fdsmc.nodes.lockstep import history_depth
+    from ros_fdsmc.protocol.lockstep import history_depth
 
     budget.check_graph(sc, history_depth(window, budget.max_delay_steps(sc)))
 

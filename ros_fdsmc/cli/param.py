@@ -73,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
     if args.domain_id is not None:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
-    from ros_fdsmc.nodes.dds_profile import dds_defaults
+    from ros_fdsmc.protocol.dds_profile import dds_defaults
 
     dds_defaults()
     from ros_fdsmc.nodes.param_client import with_param_client

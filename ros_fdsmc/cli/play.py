@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
         )
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
     # the graph's Fast DDS profile; publish from this thread, as the graph's nodes do
-    from ros_fdsmc.nodes.dds_profile import dds_defaults
+    from ros_fdsmc.protocol.dds_profile import dds_defaults
 
     dds_defaults()
 

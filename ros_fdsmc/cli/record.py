@@ -69,7 +69,7 @@ def run(args: argparse.Namespace) -> int:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    from ros_fdsmc.nodes.dds_profile import dds_defaults
+    from ros_fdsmc.protocol.dds_profile import dds_defaults
 
     dds_defaults()  # the graph's Fast DDS profile
     from ros_fdsmc.nodes.discovery_recorder import record_session

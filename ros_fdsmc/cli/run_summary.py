@@ -30,7 +30,7 @@ def run_summary(graph: Any, sc: Any, what: str) -> dict[str, Any]:
         ``what``, ``scenario``, ``controller``, ``duration_s``, ``step_wall_s``, ``rtf``,
         ``messages``, ``rejected``, ``domain_id``, ``bag`` (str or None), ``recorded_messages``,
         ``recorded_topics``, ``rejections`` (per node, per topic: counts by reason and the
-        topic's publishers; :mod:`ros_fdsmc.nodes.rejections`); for a sync scenario whose
+        topic's publishers; :mod:`ros_fdsmc.protocol.rejections`); for a sync scenario whose
         trajectories are here also ``rmse``
         (per window, link1/link2 in rad), ``link2_rmse_5_end`` (rad), ``torque_tv_per_s``
         (N*m/s, the slave's applied torque) and ``diverged`` / ``diverged_at_s``.
@@ -83,7 +83,7 @@ def format_summary(s: dict[str, Any]) -> str:
              f"stepping (real-time factor {rtf}), {s['messages']} messages, "
              f"{s['rejected']} rejected, ROS domain {s['domain_id']}"]
     if s.get("rejections"):
-        from ros_fdsmc.nodes.rejections import summary_lines
+        from ros_fdsmc.protocol.rejections import summary_lines
 
         lines += ["rejected messages, per node:", *summary_lines(s["rejections"])]
     if s["bag"] is not None:

@@ -153,7 +153,7 @@ def check_graph(sc: Any, depth: int) -> None:
         The validated scenario.
     depth : int
         The history depth of its streams
-        (:func:`ros_fdsmc.nodes.lockstep.history_depth` of the window and
+        (:func:`ros_fdsmc.protocol.lockstep.history_depth` of the window and
         :func:`max_delay_steps`).
     """
     samples = sc.n_steps + 1

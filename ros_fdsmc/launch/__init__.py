@@ -13,8 +13,8 @@
 ``liveliness``     the part watch of a split run: fingerprint, command line, its errors
 =================  ===========================================================================
 
-The status files the processes share are read and written by :mod:`ros_fdsmc.nodes.status`,
-the graph's shape is :mod:`ros_fdsmc.nodes.topology`, the peer probe is the node
+The status files the processes share are read and written by :mod:`ros_fdsmc.protocol.status`,
+the graph's shape is :mod:`ros_fdsmc.protocol.topology`, the peer probe is the node
 :mod:`ros_fdsmc.nodes.probe`.
 """
 

@@ -11,9 +11,9 @@ from pathlib import Path
 from ros_fdsmc.core.params_file import config_dir
 from ros_fdsmc.errors import BagError
 from ros_fdsmc.launch.options import DISCOVERY_RANGES, GraphOptions, Part
-from ros_fdsmc.nodes.dds_profile import dds_defaults
-from ros_fdsmc.nodes.lockstep import period_ns
-from ros_fdsmc.nodes.topology import (
+from ros_fdsmc.protocol.dds_profile import dds_defaults
+from ros_fdsmc.protocol.lockstep import period_ns
+from ros_fdsmc.protocol.topology import (
     APPLIED_COLUMNS,
     DIAGNOSTICS,
     PROTOCOL_VERSION,
@@ -32,7 +32,7 @@ from ros_fdsmc.sim.scenario import Scenario
 def dds_env(opts: GraphOptions, domain_id: int, base: dict[str, str] | None = None
             ) -> dict[str, str]:
     """Environment of every process of the run: domain, discovery range, static peers, the
-    project's Fast DDS profile (:func:`~ros_fdsmc.nodes.dds_profile.dds_defaults`)."""
+    project's Fast DDS profile (:func:`~ros_fdsmc.protocol.dds_profile.dds_defaults`)."""
     env = dict(os.environ if base is None else base)
     for key in ("ROS_STATIC_PEERS", "ROS_LOCALHOST_ONLY"):
         env.pop(key, None)  # only what the options say: LOCALHOST stays loopback-only
@@ -41,7 +41,7 @@ def dds_env(opts: GraphOptions, domain_id: int, base: dict[str, str] | None = No
                PYTHONUNBUFFERED="1")
     if opts.peers:
         env["ROS_STATIC_PEERS"] = ";".join(opts.peers)
-    # the project's Fast DDS profile and synchronous publication (nodes/dds_profile.py)
+    # the project's Fast DDS profile and synchronous publication (protocol/dds_profile.py)
     dds_defaults(env)
     return env
 
@@ -109,7 +109,7 @@ def run_config(opts: GraphOptions, sc: Scenario) -> dict:
     """The run's full parameter set, as stored in the bag.
 
     :meth:`Scenario.to_dict` (what ``simulate --out`` and the analysis read) plus the keys
-    ``protocol_version`` (:data:`~ros_fdsmc.nodes.topology.PROTOCOL_VERSION`) and ``graph``:
+    ``protocol_version`` (:data:`~ros_fdsmc.protocol.topology.PROTOCOL_VERSION`) and ``graph``:
     the :class:`GraphOptions`.
     """
     return {**sc.to_dict(), "protocol_version": PROTOCOL_VERSION,

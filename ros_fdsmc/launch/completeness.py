@@ -16,9 +16,9 @@ import numpy as np
 from ros_fdsmc.errors import GraphError, NodeDiedError
 from ros_fdsmc.launch.options import Part
 from ros_fdsmc.launch.supervise import recorder_error, tail
-from ros_fdsmc.nodes.lockstep import period_ns
-from ros_fdsmc.nodes.status import read_int_map
-from ros_fdsmc.nodes.topology import (
+from ros_fdsmc.protocol.lockstep import period_ns
+from ros_fdsmc.protocol.status import read_int_map
+from ros_fdsmc.protocol.topology import (
     PARAM_CHANGES,
     RECORDER,
     event_topics,
@@ -122,7 +122,7 @@ def finish_recording(procs: dict[str, subprocess.Popen], sc: Scenario, workdir: 
 def _rejected_note(status_path: Path) -> str:
     """What the recorder refused, when that explains a shortfall (e.g. a robot that diverged
     publishes non-finite samples, which the recorder's validation rejects as malformed)."""
-    from ros_fdsmc.nodes.status import read_status
+    from ros_fdsmc.protocol.status import read_status
 
     status = read_status(status_path, {})
     rej = status.get("rejections") if isinstance(status, dict) else None

@@ -23,7 +23,7 @@ from pathlib import Path
 
 from ros_fdsmc.launch.commands import node_command
 from ros_fdsmc.launch.options import GraphOptions
-from ros_fdsmc.nodes.topology import NodeSpec
+from ros_fdsmc.protocol.topology import NodeSpec
 from ros_fdsmc.sim.scenario import Scenario
 
 #: The choices of ``--compose``.

@@ -152,7 +152,7 @@ def graph_description(opts, sc=None) -> LaunchDescription:
 
     from ros_fdsmc.launch.external import graph_options
     from ros_fdsmc.launch.options import plan_part
-    from ros_fdsmc.nodes.topology import RECORDER_ACK, nodes_for
+    from ros_fdsmc.protocol.topology import RECORDER_ACK, nodes_for
 
     opts = graph_options(opts)
     sc = opts.build_scenario() if sc is None else sc

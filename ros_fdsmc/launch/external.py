@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from ros_fdsmc.errors import PeersMissingError
-from ros_fdsmc.nodes.status import read_status
+from ros_fdsmc.protocol.status import read_status
 
 if TYPE_CHECKING:  # pragma: no cover
     from ros_fdsmc.launch.options import GraphOptions

@@ -45,9 +45,9 @@ from ros_fdsmc.launch.liveliness import WATCH, watch_command
 from ros_fdsmc.launch.options import GraphOptions, Part, plan_part
 from ros_fdsmc.launch.outcome import GraphRun, collect
 from ros_fdsmc.launch.supervise import PROBE, start, stop, supervise
-from ros_fdsmc.nodes.rejections import untrusted
-from ros_fdsmc.nodes.status import read_status
-from ros_fdsmc.nodes.topology import RECORDER, nodes_for
+from ros_fdsmc.protocol.rejections import untrusted
+from ros_fdsmc.protocol.status import read_status
+from ros_fdsmc.protocol.topology import RECORDER, nodes_for
 
 #: Status files a previous run in the same ``log_dir`` may have left.
 STALE_STATUS = ("progress", "peers.json", "recorder_status.json", "abort.json", "watch.error",

@@ -19,9 +19,9 @@ from typing import Any
 
 from ros_fdsmc.errors import GraphError, NodeDiedError, ParameterError
 from ros_fdsmc.launch.options import GraphOptions, Part
-from ros_fdsmc.nodes.part_watch import EXIT_MISMATCH
-from ros_fdsmc.nodes.status import read_status, write_status
-from ros_fdsmc.nodes.topology import PROTOCOL_VERSION, RECORDER
+from ros_fdsmc.protocol.parts import EXIT_MISMATCH
+from ros_fdsmc.protocol.status import read_status, write_status
+from ros_fdsmc.protocol.topology import PROTOCOL_VERSION, RECORDER
 from ros_fdsmc.sim.scenario import Scenario
 
 #: Process name (log, ``pids.json``) of the part watch.

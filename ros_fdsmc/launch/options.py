@@ -15,8 +15,8 @@ from typing import Any
 
 from ros_fdsmc.core.validate import choice
 from ros_fdsmc.errors import ParameterError
-from ros_fdsmc.nodes.lockstep import validate_stride
-from ros_fdsmc.nodes.topology import (
+from ros_fdsmc.protocol.lockstep import validate_stride
+from ros_fdsmc.protocol.topology import (
     CLOCK_MODES,
     DEFAULT_CLOCK_STRIDE,
     DEFAULT_WINDOW,

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from ros_fdsmc.errors import GraphError
-from ros_fdsmc.nodes.assemble import assemble
-from ros_fdsmc.nodes.status import read_status
-from ros_fdsmc.nodes.topology import nodes_for
+from ros_fdsmc.protocol.assemble import assemble
+from ros_fdsmc.protocol.status import read_status
+from ros_fdsmc.protocol.topology import nodes_for
 from ros_fdsmc.sim.result import SimResult
 from ros_fdsmc.sim.scenario import Scenario
 
@@ -34,7 +34,7 @@ class GraphRun:
         Rejected messages per node.
     rejections : dict
         Per node (the recorder included), its rejections per topic and reason and the
-        topic's publishers (:meth:`ros_fdsmc.nodes.rejections.RejectionLog.as_dict`).
+        topic's publishers (:meth:`ros_fdsmc.protocol.rejections.RejectionLog.as_dict`).
     bag : Path or None
         The bag the run was recorded into.
     bag_counts : dict

@@ -19,8 +19,8 @@ from ros_fdsmc.errors import GraphError, NodeDiedError, PeersMissingError
 from ros_fdsmc.launch.external import stall_note
 from ros_fdsmc.launch.liveliness import WATCH, notify_peers, peers_agreed, watch_error
 from ros_fdsmc.launch.options import GraphOptions
-from ros_fdsmc.nodes.status import read_progress, read_status, write_status
-from ros_fdsmc.nodes.topology import RECORDER
+from ros_fdsmc.protocol.status import read_progress, read_status, write_status
+from ros_fdsmc.protocol.topology import RECORDER
 
 #: Seconds a node gets to stop after SIGINT before it is killed.
 STOP_GRACE_S = 3.0

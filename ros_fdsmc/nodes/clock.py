@@ -21,7 +21,6 @@ from sensor_msgs.msg import JointState
 
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.lockstep import ClockMerger, NextIndex, OutOfSequence, validate_stride
 from ros_fdsmc.nodes.messages import (
     RawJointStateReader,
     RejectedMessage,
@@ -30,14 +29,15 @@ from ros_fdsmc.nodes.messages import (
     raw_clock_ns,
 )
 from ros_fdsmc.nodes.spin import run_node
-from ros_fdsmc.nodes.status import write_status
 from ros_fdsmc.nodes.topic_qos import latest_qos, stream_qos
-from ros_fdsmc.nodes.topology import CLOCK, DEFAULT_CLOCK_STRIDE, WALL_START, nodes_for
 from ros_fdsmc.nodes.wall_ticker import WallTicker
+from ros_fdsmc.protocol.lockstep import ClockMerger, NextIndex, OutOfSequence, validate_stride
+from ros_fdsmc.protocol.status import write_status
+from ros_fdsmc.protocol.topology import CLOCK, DEFAULT_CLOCK_STRIDE, WALL_START, nodes_for
 
 #: Wall seconds between two writes of the progress file.
 PROGRESS_EVERY = 0.25
-#: Default ``stride`` (:data:`ros_fdsmc.nodes.topology.DEFAULT_CLOCK_STRIDE`): /clock every
+#: Default ``stride`` (:data:`ros_fdsmc.protocol.topology.DEFAULT_CLOCK_STRIDE`): /clock every
 #: 10 samples cuts the deliveries per step from ≈ 18 to ≈ 9 (every node subscribes to /clock
 #: for sim time); it must stay <= ``window``.
 DEFAULT_STRIDE = DEFAULT_CLOCK_STRIDE

@@ -121,9 +121,9 @@ def _create(specs: list[tuple[str, str]], node_args: dict[str, list[str]]
 
 def _expected_counts(nodes: dict[str, GraphNode]) -> dict[str, tuple[int, list[str]]]:
     """Per node, the messages it published and its topics; the controller's live gain
-    changes as :data:`~ros_fdsmc.nodes.topology.PARAM_CHANGES` (the launcher's expectation,
+    changes as :data:`~ros_fdsmc.protocol.topology.PARAM_CHANGES` (the launcher's expectation,
     :func:`ros_fdsmc.launch.completeness.finish_recording`, from the live nodes)."""
-    from ros_fdsmc.nodes.topology import PARAM_CHANGES, event_topics, published_topics
+    from ros_fdsmc.protocol.topology import PARAM_CHANGES, event_topics, published_topics
 
     sc = next(iter(nodes.values())).scenario
     want = {name: (node.n_published, [t for t, _ in ts])
@@ -137,7 +137,7 @@ def _drain(recorder: Any, nodes: dict[str, GraphNode], executor: Any) -> None:
     """Spin until the recorder has every message the finished nodes published."""
     from rclpy.task import Future
 
-    from ros_fdsmc.nodes.topology import shortfall
+    from ros_fdsmc.protocol.topology import shortfall
 
     expected, never = _expected_counts(nodes), Future()
     last, t_last = -1, time.monotonic()
@@ -213,7 +213,7 @@ def _create_recorder(params_file: str) -> Any:
     """The recorder node of ``params_file``; a bad parameter or bag path is named."""
     from ros_fdsmc.errors import FdsmcError
     from ros_fdsmc.nodes.recorder import Recorder
-    from ros_fdsmc.nodes.topology import RECORDER
+    from ros_fdsmc.protocol.topology import RECORDER
 
     try:
         return Recorder(RECORDER, cli_args=["--ros-args", "-r", f"__node:={RECORDER}",
@@ -229,9 +229,9 @@ def run_container(specs: list[tuple[str, str]], node_args: dict[str, list[str]],
     import rclpy
     from rclpy.executors import ExternalShutdownException
 
-    from ros_fdsmc.nodes.dds_profile import dds_defaults
     from ros_fdsmc.nodes.spin import EXIT_INTERRUPTED
-    from ros_fdsmc.nodes.status import write_status
+    from ros_fdsmc.protocol.dds_profile import dds_defaults
+    from ros_fdsmc.protocol.status import write_status
 
     dds_defaults()
     rclpy.init(args=["container", "--ros-args", *ros_args] if ros_args else None)

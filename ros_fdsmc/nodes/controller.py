@@ -21,18 +21,18 @@ from std_msgs.msg import Float64MultiArray
 from ros_fdsmc.core.wall_clock import ZERO_SAMPLE, Newest
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.lockstep import NextIndex
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
     RawArrayWriter,
     RawJointStateReader,
     RejectedMessage,
 )
-from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
 from ros_fdsmc.nodes.topic_qos import stream_qos
 from ros_fdsmc.nodes.tuning_params import LiveTuning
 from ros_fdsmc.nodes.wall_ticker import WallTicker
+from ros_fdsmc.protocol.lockstep import NextIndex
+from ros_fdsmc.protocol.rowlog import RowLog
 from ros_fdsmc.sim.controllers import make_controller
 
 
@@ -54,7 +54,7 @@ class SlaveControllerNode(GraphNode):
         self.inbox = {"master": deque(), "slave": deque()}
         self.expect = {r: NextIndex(keep=self.depth) for r in ("master", "slave")}
         self.k = 0
-        self.cmds = RowLog(2)  # constant memory (nodes/rowlog.py)
+        self.cmds = RowLog(2)  # constant memory (protocol/rowlog.py)
         self.diag = RowLog(len(self.labels))
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.diag_writer = RawArrayWriter(("k", *self.labels)) if self.labels else None

@@ -25,7 +25,7 @@ from typing import Any
 from rclpy.event_handler import SubscriptionEventCallbacks
 
 from ros_fdsmc.nodes.recorder import Recorder
-from ros_fdsmc.nodes.recorder_params import DEFAULT_EXCLUDE
+from ros_fdsmc.protocol.recorder_params import DEFAULT_EXCLUDE
 
 #: Node name of ``ros-fdsmc record`` (hidden: a leading underscore).
 NODE_NAME = "_fdsmc_record"

@@ -27,11 +27,11 @@ from std_msgs.msg import UInt64
 
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
-from ros_fdsmc.nodes.lockstep import ConflictingSample, OutOfSequence, history_depth
 from ros_fdsmc.nodes.messages import RejectedMessage, period_ns
-from ros_fdsmc.nodes.rejections import CONFLICTING, MALFORMED, OUT_OF_SEQUENCE, RejectionLog
 from ros_fdsmc.nodes.topic_qos import input_qos, latest_qos, wall_input_qos
-from ros_fdsmc.nodes.topology import CLOCK_MODES, DEFAULT_WINDOW
+from ros_fdsmc.protocol.lockstep import ConflictingSample, OutOfSequence, history_depth
+from ros_fdsmc.protocol.rejections import CONFLICTING, MALFORMED, OUT_OF_SEQUENCE, RejectionLog
+from ros_fdsmc.protocol.topology import CLOCK_MODES, DEFAULT_WINDOW
 from ros_fdsmc.sim.controllers import controller_config
 from ros_fdsmc.sim.scenario import Scenario, build_scenario, slave_delay_steps
 
@@ -78,7 +78,7 @@ class GraphNode(Node):
     2. It creates its outputs with :meth:`publisher` (so :meth:`finalize` waits until they
        are acknowledged) and its inputs with :meth:`subscribe` (raw, KEEP_ALL); every
        lockstep rule (next expected index, advance gate, clock merging) is an object of
-       :mod:`ros_fdsmc.nodes.lockstep`, the node only connects topics to it.
+       :mod:`ros_fdsmc.protocol.lockstep`, the node only connects topics to it.
     3. It publishes only through :meth:`publish` (``self.publish(pub, data)``), which counts
        :attr:`n_published`; nothing counts by hand.
     4. A malformed or out-of-order input is passed to :meth:`reject` (counted, logged, the

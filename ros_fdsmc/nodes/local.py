@@ -13,11 +13,11 @@ from rclpy.parameter import Parameter
 from rclpy.task import Future
 
 from ros_fdsmc.errors import GraphError
-from ros_fdsmc.nodes.assemble import assemble
 from ros_fdsmc.nodes.container import node_class
 from ros_fdsmc.nodes.graph_node import GraphNode
 from ros_fdsmc.nodes.spin import make_executor
-from ros_fdsmc.nodes.topology import nodes_for
+from ros_fdsmc.protocol.assemble import assemble
+from ros_fdsmc.protocol.topology import nodes_for
 from ros_fdsmc.sim.result import SimResult
 
 

@@ -16,17 +16,17 @@ from std_msgs.msg import Float64MultiArray
 from ros_fdsmc.core.trajectory import pd_torque
 from ros_fdsmc.core.wall_clock import ZERO_SAMPLE, Newest
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.lockstep import NextIndex
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
     RawArrayWriter,
     RawJointStateReader,
     RejectedMessage,
 )
-from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
 from ros_fdsmc.nodes.topic_qos import stream_qos
 from ros_fdsmc.nodes.wall_ticker import WallTicker
+from ros_fdsmc.protocol.lockstep import NextIndex
+from ros_fdsmc.protocol.rowlog import RowLog
 
 
 class MasterPDNode(GraphNode):
@@ -38,7 +38,7 @@ class MasterPDNode(GraphNode):
         self.ref, self.gains = sc.reference, sc.master_pd
         self.mirror_parameters({"K_p": self.gains.K_p, "K_d": self.gains.K_d})
         self.expect = NextIndex(keep=self.depth)
-        self.cmds = RowLog(2)  # constant memory (nodes/rowlog.py)
+        self.cmds = RowLog(2)  # constant memory (protocol/rowlog.py)
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.read_state = RawJointStateReader(self.h_ns)
         self.pub = self.publisher(Float64MultiArray, "master/tau_cmd", stream_qos(self.depth))

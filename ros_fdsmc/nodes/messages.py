@@ -40,8 +40,8 @@ from std_msgs.msg import Float64MultiArray
 
 # re-exported: the protocol (rclpy-free) defines them
 from ros_fdsmc.errors import ParameterError
-from ros_fdsmc.nodes.lockstep import RejectedMessage, period_ns  # noqa: F401
-from ros_fdsmc.nodes.topology import APPLIED_COLUMNS, TORQUE_COLUMNS  # noqa: F401
+from ros_fdsmc.protocol.lockstep import RejectedMessage, period_ns  # noqa: F401
+from ros_fdsmc.protocol.topology import APPLIED_COLUMNS, TORQUE_COLUMNS  # noqa: F401
 
 JOINT_NAMES = ["joint1", "joint2"]
 _NS = 1_000_000_000

@@ -35,7 +35,7 @@ file says ``complete``; it also counts the other part watches it discovers by no
 when no discovered watch is still unannounced, after a short grace (the remote nodes are then
 the user's own, not a part's): a part that finishes before a differing peer's announcement
 arrives still refuses.
-:class:`PartWatch` is the rule, without rclpy.
+:class:`~ros_fdsmc.protocol.parts.PartWatch` is the rule, without rclpy.
 """
 
 from __future__ import annotations
@@ -45,122 +45,19 @@ import json
 import os
 import sys
 import time
-from dataclasses import dataclass, field
 from typing import Any
 
-#: Announcements, aborts and byes of the parts.
-PARTS_TOPIC = "/fdsmc/parts"
-#: Heartbeats of the parts.
-HEARTBEAT_TOPIC = "/fdsmc/heartbeat"
-#: Wall seconds between two heartbeats of a part.
-HEARTBEAT_PERIOD_S = 0.25
-#: Wall seconds without a heartbeat after which a peer counts as lost. Below Fast DDS's
-#: participant lease (20 s), above the short link cuts that a run rides out (1.5 s tested)
-#: and any scheduling pause of a loaded machine.
-HEARTBEAT_LOSS_S = 10.0
-#: Node name prefix of the part watches (hidden: a leading underscore).
-WATCH_PREFIX = "_fdsmc_watch_"
-#: Exit status when a peer's fingerprint differs.
-EXIT_MISMATCH = 2
-#: Wall seconds a refusing watch waits at most for its peers to have its announcement.
-LINGER_S = 2.0
-#: Exit status when a peer died or was lost.
-EXIT_PEER_FAILED = 1
-
-
-def first_difference(ours: list[list[str]], theirs: list[list[str]]) -> tuple[str, str, str]:
-    """The first option (in ``ours``' order, then ``theirs``') whose values differ:
-    ``(option, our value, their value)``; ``('', '', '')`` if none does."""
-    mine, other = dict(map(tuple, ours)), dict(map(tuple, theirs))
-    for key in list(mine) + [k for k in other if k not in mine]:
-        a, b = mine.get(key, "(unset)"), other.get(key, "(unset)")
-        if a != b:
-            return key, a, b
-    return "", "", ""
-
-
-@dataclass
-class Verdict:
-    """Why the watch stops its part: exit ``status``, the ``message`` line, the ``node``."""
-
-    status: int
-    message: str
-    node: str = ""
-
-
-@dataclass
-class PartWatch:
-    """What one part knows of its peers (no rclpy; ``now`` is a monotonic wall time, s)."""
-
-    label: str
-    fingerprint: list[list[str]]
-    loss_s: float = HEARTBEAT_LOSS_S
-    #: Nodes that other parts must run (this part waits for them).
-    remote: tuple[str, ...] = ()
-    #: Nodes announced by peers whose fingerprint equals ours.
-    agreed: set[str] = field(default_factory=set)
-    #: Most other part watches discovered at once (by node name).
-    peer_watches: int = 0
-    #: Per peer label: monotonic time of its last heartbeat or announcement.
-    last_seen: dict[str, float] = field(default_factory=dict)
-    #: Peers that announced themselves, and those that said bye.
-    announced: set[str] = field(default_factory=set)
-    left: set[str] = field(default_factory=set)
-
-    def on_part(self, msg: dict[str, Any], now: float) -> Verdict | None:
-        """A message of :data:`PARTS_TOPIC`; the verdict if it stops this part."""
-        peer = str(msg.get("part", ""))
-        if not peer or peer == self.label:
-            return None
-        kind = msg.get("kind")
-        if kind == "announce":
-            self.announced.add(peer)
-            self.last_seen[peer] = now
-            key, ours, theirs = first_difference(self.fingerprint, msg.get("fingerprint", []))
-            if key:
-                return Verdict(EXIT_MISMATCH, (
-                    f"part {peer} was started with {key} = {theirs}, this part "
-                    f"({self.label}) with {ours}: every part of a split run needs the same "
-                    "scenario options"))
-            self.agreed.update(str(n) for n in msg.get("nodes", []))
-        elif kind == "abort":
-            node = str(msg.get("node", "?"))
-            return Verdict(EXIT_PEER_FAILED, (
-                f"node {node!r} of part {peer} died ({msg.get('why', '?')}); this part "
-                "stops too"), node)
-        elif kind == "bye":
-            self.left.add(peer)
-        elif kind == "vanished":
-            return Verdict(EXIT_PEER_FAILED, (
-                f"part {peer} vanished ({msg.get('why', '?')}); this part stops"), peer)
-        return None
-
-    @property
-    def complete(self) -> bool:
-        """Whether agreeing peers announced every node of :attr:`remote`."""
-        return set(self.remote) <= self.agreed
-
-    def state(self) -> dict[str, Any]:
-        """What the ``--agreed`` file says: ``complete``, ``unannounced``, ``peers``."""
-        return {"complete": self.complete,
-                "unannounced": max(self.peer_watches - len(self.announced), 0),
-                "peers": sorted(self.announced)}
-
-    def on_heartbeat(self, msg: dict[str, Any], now: float) -> None:
-        """A heartbeat of :data:`HEARTBEAT_TOPIC`."""
-        peer = str(msg.get("part", ""))
-        if peer and peer != self.label:
-            self.last_seen[peer] = now
-
-    def check(self, now: float) -> Verdict | None:
-        """The verdict if an announced peer that has not left is silent for ``loss_s``."""
-        for peer in sorted(self.announced - self.left):
-            silent = now - self.last_seen.get(peer, now)
-            if silent > self.loss_s:
-                return Verdict(EXIT_PEER_FAILED, (
-                    f"lost part {peer}: no heartbeat for {self.loss_s:g} s (its host or the "
-                    "link to it is down, or it was killed); this part stops"), peer)
-        return None
+from ros_fdsmc.protocol.parts import (
+    EXIT_MISMATCH,
+    HEARTBEAT_LOSS_S,
+    HEARTBEAT_PERIOD_S,
+    HEARTBEAT_TOPIC,
+    LINGER_S,
+    PARTS_TOPIC,
+    WATCH_PREFIX,
+    PartWatch,
+    Verdict,
+)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -255,7 +152,7 @@ def _loop(a: argparse.Namespace, watch: PartWatch, wire: _Wire, inbox: list, sto
           ) -> Verdict | None:
     """Spin until a verdict, an abort request (returns ``Verdict(0, ...)``) or ``stop``
     (returns None, or ``Verdict(0, ...)`` if the abort request came before the stop was seen)."""
-    from ros_fdsmc.nodes.status import write_status
+    from ros_fdsmc.protocol.status import write_status
 
     next_beat, told = 0.0, None
     own = wire.node.get_name()
@@ -305,9 +202,9 @@ def main(argv: list[str] | None = None) -> int:
     import rclpy
     from rclpy.signals import SignalHandlerOptions
 
-    from ros_fdsmc.nodes.dds_profile import dds_defaults
     from ros_fdsmc.nodes.spin import EXIT_INTERRUPTED, StopFlag
-    from ros_fdsmc.nodes.status import write_status
+    from ros_fdsmc.protocol.dds_profile import dds_defaults
+    from ros_fdsmc.protocol.status import write_status
 
     dds_defaults()
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)

@@ -48,7 +48,7 @@ class PeerWatch:
 
     def on_clock(self, ns: int) -> None:
         """A ``/clock`` stamp (ns): follow it and write the progress a few times a second."""
-        from ros_fdsmc.nodes.status import write_status
+        from ros_fdsmc.protocol.status import write_status
 
         if ns <= self.newest_ns:
             return
@@ -63,7 +63,7 @@ class PeerWatch:
 
     def check(self, seen: set[str]) -> bool:
         """Update and write the status from the node names ``seen``; True when done."""
-        from ros_fdsmc.nodes.status import write_status
+        from ros_fdsmc.protocol.status import write_status
 
         if self.a.progress and self.newest_ns >= self.a.last_ns:  # t_n seen: peers were there
             self.state["found"], self.state["missing"] = True, []
@@ -85,12 +85,12 @@ def main(argv: list[str] | None = None) -> int:
     from rosgraph_msgs.msg import Clock
 
     from ros_fdsmc.nodes.messages import clock_ns
-    from ros_fdsmc.nodes.status import write_status
     from ros_fdsmc.nodes.topic_qos import latest_qos
-    from ros_fdsmc.nodes.topology import CLOCK
+    from ros_fdsmc.protocol.status import write_status
+    from ros_fdsmc.protocol.topology import CLOCK
 
     watch = PeerWatch(a)
-    from ros_fdsmc.nodes.dds_profile import dds_defaults
+    from ros_fdsmc.protocol.dds_profile import dds_defaults
 
     dds_defaults()
     rclpy.init()

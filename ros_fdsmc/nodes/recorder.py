@@ -38,10 +38,10 @@ smallest, over the ``ack_topics`` (default: every recorded topic), of the newest
 once each of them has a message and every subscription and the acknowledgement's subscriber
 are matched (start-up handshake; the first acknowledgement is the first stamp) — what the
 graph's clock node takes as ``ack_topics`` (the rule is
-:class:`ros_fdsmc.nodes.lockstep.AckTracker`). ``status_path`` gets the same counts as JSON (the
+:class:`ros_fdsmc.protocol.lockstep.AckTracker`). ``status_path`` gets the same counts as JSON (the
 launcher waits on it at the end of a run).
 
-The parameters are :class:`ros_fdsmc.nodes.recorder_params.RecorderParams`. Run it as
+The parameters are :class:`ros_fdsmc.protocol.recorder_params.RecorderParams`. Run it as
 ``python -m ros_fdsmc.nodes.recorder --ros-args -p bag:=DIR -p topics:="[...]"``.
 """
 
@@ -54,6 +54,7 @@ from collections.abc import Callable, Mapping
 from typing import Any
 
 import rclpy
+from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.clock import Clock as RosClock
 from rclpy.clock import ClockType
 from rclpy.executors import ExternalShutdownException
@@ -67,14 +68,14 @@ from ros_fdsmc.bag.stamps import StampFunction, auto_stamp_function, parse_stamp
 from ros_fdsmc.bag.writer import BagWriter, TopicHandle, write_run_config
 from ros_fdsmc.errors import DiskFullError, FdsmcError, ParameterError
 from ros_fdsmc.nodes import time_guard  # noqa: F401 - guards rclpy's /clock callback
-from ros_fdsmc.nodes.dds_profile import dds_defaults
-from ros_fdsmc.nodes.lockstep import AckTracker
 from ros_fdsmc.nodes.messages import RejectedMessage, import_message, stamp_checker
-from ros_fdsmc.nodes.recorder_params import PROGRESS_TOPIC, RecorderParams
-from ros_fdsmc.nodes.rejections import MALFORMED, OUT_OF_SEQUENCE, RejectionLog
 from ros_fdsmc.nodes.spin import StopFlag, make_executor, spin_until_stopped
-from ros_fdsmc.nodes.status import write_status
 from ros_fdsmc.nodes.topic_qos import latest_qos, qos_to_dict, subscription_qos
+from ros_fdsmc.protocol.dds_profile import dds_defaults
+from ros_fdsmc.protocol.lockstep import AckTracker
+from ros_fdsmc.protocol.recorder_params import PROGRESS_TOPIC, RecorderParams
+from ros_fdsmc.protocol.rejections import MALFORMED, OUT_OF_SEQUENCE, RejectionLog
+from ros_fdsmc.protocol.status import write_status
 
 
 def parse_topics(entries: tuple[str, ...] | list[str]) -> list[tuple[str, str]]:
@@ -101,7 +102,7 @@ class Recorder(Node):
 
     Parameters (ROS)
     ----------------
-    The fields of :class:`~ros_fdsmc.nodes.recorder_params.RecorderParams`: ``bag``
+    The fields of :class:`~ros_fdsmc.protocol.recorder_params.RecorderParams`: ``bag``
     (required), ``topics`` (``'/name:package/msg/Type'``; empty = discover every topic),
     ``exclude``, ``compression`` (``''`` | ``'zstd'``), ``force``, ``run_config`` (JSON, stored
     with :func:`~ros_fdsmc.bag.writer.write_run_config`), ``stamp_policy``, ``queue_depth``
@@ -129,7 +130,9 @@ class Recorder(Node):
                  stamp_functions: Mapping[str, StampFunction | None] | None = None,
                  **kwargs: Any) -> None:
         super().__init__(node_name, **kwargs)
-        self.params = prm = RecorderParams.declare(self)
+        self.params = prm = RecorderParams.from_ros({
+            name: self.declare_parameter(name, default, ParameterDescriptor(description=doc)).value
+            for name, default, doc in RecorderParams.ros_defaults()})
         if prm.realtime_priority > 0:
             from ros_fdsmc.nodes.wall_scheduler import try_realtime
             try_realtime(prm.realtime_priority)

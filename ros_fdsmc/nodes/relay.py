@@ -30,7 +30,6 @@ from std_msgs.msg import Float64MultiArray
 
 from ros_fdsmc.core.delay_model import NewestArrival
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.lockstep import NextIndex, relay_lookahead, relay_target
 from ros_fdsmc.nodes.messages import (
     APPLIED_COLUMNS,
     TORQUE_COLUMNS,
@@ -41,6 +40,7 @@ from ros_fdsmc.nodes.messages import (
 from ros_fdsmc.nodes.spin import run_node
 from ros_fdsmc.nodes.topic_qos import stream_qos
 from ros_fdsmc.nodes.wall_ticker import WallTicker
+from ros_fdsmc.protocol.lockstep import NextIndex, relay_lookahead, relay_target
 
 
 class DelayRelayNode(GraphNode):

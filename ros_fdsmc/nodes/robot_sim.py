@@ -21,17 +21,17 @@ from std_msgs.msg import Float64MultiArray
 from ros_fdsmc.core.integrator import rk4_period
 from ros_fdsmc.core.wall_clock import Newest
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.lockstep import AdvanceGate, NextIndex, OutOfSequence
 from ros_fdsmc.nodes.messages import (
     RawAppliedReader,
     RawJointStateWriter,
     RejectedMessage,
     raw_clock_ns,
 )
-from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
 from ros_fdsmc.nodes.topic_qos import stream_qos
 from ros_fdsmc.nodes.wall_ticker import WallTicker
+from ros_fdsmc.protocol.lockstep import AdvanceGate, NextIndex, OutOfSequence
+from ros_fdsmc.protocol.rowlog import RowLog
 
 
 class RobotSimNode(GraphNode):
@@ -53,7 +53,7 @@ class RobotSimNode(GraphNode):
         self.x: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0)
         self.gate = AdvanceGate(self.n, self.window)
         self.expect = NextIndex("applied torque of sample", keep=self.depth)
-        self.rows = RowLog(6)  # constant memory (nodes/rowlog.py)
+        self.rows = RowLog(6)  # constant memory (protocol/rowlog.py)
         self.writer = RawJointStateWriter(self.h_ns)
         self.read_applied = RawAppliedReader()
         self.pub = self.publisher(JointState, "~/joint_states", stream_qos(self.depth))

@@ -18,7 +18,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 
-from ros_fdsmc.nodes.dds_profile import dds_defaults
+from ros_fdsmc.protocol.dds_profile import dds_defaults
 
 if TYPE_CHECKING:
     from ros_fdsmc.nodes.graph_node import GraphNode

@@ -74,8 +74,8 @@ class StreamPublisher:
         from std_msgs.msg import Float64MultiArray
 
         from ros_fdsmc.nodes.messages import import_message
-        from ros_fdsmc.nodes.recorder_params import PROGRESS_TOPIC
         from ros_fdsmc.nodes.spin import make_executor
+        from ros_fdsmc.protocol.recorder_params import PROGRESS_TOPIC
 
         self.node = Node("stream_publisher", context=context)
         qos = QoSProfile(depth=1000)

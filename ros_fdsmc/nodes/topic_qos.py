@@ -3,16 +3,16 @@
 Every data stream is RELIABLE, KEEP_LAST with a depth larger than anything the lockstep
 protocol can have in flight, and TRANSIENT_LOCAL so that a subscriber matched late (start-up)
 still receives every sample published before it appeared. The protocol bounds what is in
-flight (:func:`ros_fdsmc.nodes.lockstep.history_depth`), so the depth never decides
+flight (:func:`ros_fdsmc.protocol.lockstep.history_depth`), so the depth never decides
 whether a message survives. The QoS *kind* of each topic is in
-:data:`ros_fdsmc.nodes.topology.TOPICS`.
+:data:`ros_fdsmc.protocol.topology.TOPICS`.
 """
 
 from __future__ import annotations
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from ros_fdsmc.nodes.lockstep import history_depth
+from ros_fdsmc.protocol.lockstep import history_depth
 
 __all__ = ["history_depth", "input_qos", "latest_qos", "qos_to_dict", "stream_qos",
            "subscription_qos"]

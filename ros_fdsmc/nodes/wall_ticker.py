@@ -1,6 +1,6 @@
 """A graph node's ticks on the wall clock (the ``clock_mode:=wall`` side of a node).
 
-:class:`WallTicker` waits for the epoch on :data:`~ros_fdsmc.nodes.topology.WALL_START`,
+:class:`WallTicker` waits for the epoch on :data:`~ros_fdsmc.protocol.topology.WALL_START`,
 then the process's tick thread (:mod:`ros_fdsmc.nodes.wall_scheduler`) calls the node's
 tick function for every tick ``0 .. n`` as it falls due
 (:class:`~ros_fdsmc.core.wall_clock.TickClock`), late ticks at once; the rows it logs are
@@ -29,10 +29,10 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from ros_fdsmc.core.wall_clock import PHASES, SCHEDULE_COLUMNS, TickClock
 from ros_fdsmc.nodes.messages import clock_ns
-from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.topic_qos import latest_qos, stream_qos
-from ros_fdsmc.nodes.topology import WALL_START
 from ros_fdsmc.nodes.wall_scheduler import scheduler
+from ros_fdsmc.protocol.rowlog import RowLog
+from ros_fdsmc.protocol.topology import WALL_START
 
 if TYPE_CHECKING:
     from ros_fdsmc.nodes.graph_node import GraphNode

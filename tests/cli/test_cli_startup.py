@@ -48,7 +48,7 @@ def test_play_and_record_load_nothing_heavy(command):
     code = (
         f"from ros_fdsmc.cli import build_parser; build_parser([{command!r}, '--help'])\n"
         "import rclpy, rclpy.signals, rclpy.task\n"
-        "import ros_fdsmc.launch.options, ros_fdsmc.nodes.dds_profile, ros_fdsmc.nodes.spin\n"
+        "import ros_fdsmc.launch.options, ros_fdsmc.protocol.dds_profile, ros_fdsmc.nodes.spin\n"
         + ("import ros_fdsmc.bag.reader, ros_fdsmc.nodes.player" if command == "play" else
            "import ros_fdsmc.nodes.discovery_recorder"))
     got = _loaded(code)
@@ -101,7 +101,7 @@ def test_literal_choices_are_the_cores():
     from ros_fdsmc.cli import choices
     from ros_fdsmc.core.delay_model import DELAY_MODELS
     from ros_fdsmc.launch.options import DEFAULT_COMPOSE
-    from ros_fdsmc.nodes.topology import DEFAULT_CLOCK_STRIDE, DEFAULT_WINDOW, RECORDER
+    from ros_fdsmc.protocol.topology import DEFAULT_CLOCK_STRIDE, DEFAULT_WINDOW, RECORDER
     from ros_fdsmc.sim.controllers import CONTROLLERS
     from ros_fdsmc.sim.scenario import DELAY_PLACEMENTS, SCENARIOS
 

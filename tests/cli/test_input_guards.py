@@ -112,7 +112,7 @@ def test_budget_lets_ordinary_runs_through():
     """The default scenario, an hour of it, and a 1 s dead time pass both checks (a bound
     that refused them would be a defect); MemAvailable is read from /proc/meminfo."""
     from ros_fdsmc.core import budget
-    from ros_fdsmc.nodes.lockstep import history_depth
+    from ros_fdsmc.protocol.lockstep import history_depth
     from ros_fdsmc.sim import build_scenario
 
     assert budget.available_memory() > 2**20

@@ -24,7 +24,7 @@ import pytest
 
 from ros_fdsmc.launch import GraphOptions, plan_part
 from ros_fdsmc.launch.liveliness import fingerprint
-from ros_fdsmc.nodes.part_watch import (
+from ros_fdsmc.protocol.parts import (
     EXIT_MISMATCH,
     HEARTBEAT_LOSS_S,
     PartWatch,

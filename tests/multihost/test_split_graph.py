@@ -19,8 +19,8 @@ import pytest
 
 from ros_fdsmc.analysis.run_data import load_run
 from ros_fdsmc.launch import read_records
-from ros_fdsmc.nodes.assemble import assemble
-from ros_fdsmc.nodes.topology import nodes_for
+from ros_fdsmc.protocol.assemble import assemble
+from ros_fdsmc.protocol.topology import nodes_for
 from ros_fdsmc.sim import build_scenario, simulate
 from ros_fdsmc.testhosts import TestHosts, can_make_namespaces
 

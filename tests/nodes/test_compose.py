@@ -23,7 +23,7 @@ from ros_fdsmc.analysis.run_data import load_run  # noqa: E402
 from ros_fdsmc.launch import GraphOptions, run_graph  # noqa: E402
 from ros_fdsmc.launch.compose import groups  # noqa: E402
 from ros_fdsmc.nodes.container import failing_node, parse_nodes  # noqa: E402
-from ros_fdsmc.nodes.topology import nodes_for  # noqa: E402
+from ros_fdsmc.protocol.topology import nodes_for  # noqa: E402
 from ros_fdsmc.sim import build_scenario, simulate  # noqa: E402
 
 pytestmark = pytest.mark.graph
@@ -175,7 +175,7 @@ def test_launcher_names_the_node_that_failed_in_a_container(tmp_path):
     """The launcher's error for a container: the node its status file names (and the
     container), else every node of a container killed from outside."""
     from ros_fdsmc.launch.supervise import died
-    from ros_fdsmc.nodes.status import write_status
+    from ros_fdsmc.protocol.status import write_status
 
     members = {"slave_side": ("slave", "relay_slave", "controller")}
     killed = died("slave_side", -9, tmp_path, members)

@@ -16,7 +16,7 @@ import sys
 import pytest
 
 from ros_fdsmc.launch import GraphOptions, dds_env
-from ros_fdsmc.nodes.dds_profile import PROFILE_ENV, dds_defaults, profile_path
+from ros_fdsmc.protocol.dds_profile import PROFILE_ENV, dds_defaults, profile_path
 
 #: A participant, a reliable writer with a subscriber, one message: what reads the profile.
 _PROBE = """

@@ -24,7 +24,7 @@ from ros_fdsmc.cli.run import options_from_args
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.launch.commands import node_command, recorder_parameters
 from ros_fdsmc.launch.description import LaunchDescription, Node, Recorder, graph_description
-from ros_fdsmc.nodes.topology import nodes_for
+from ros_fdsmc.protocol.topology import nodes_for
 
 ROOT = Path(__file__).resolve().parents[2]
 WORK = Path("/nonexistent/run-dir")

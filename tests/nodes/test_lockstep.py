@@ -1,4 +1,4 @@
-"""The lockstep protocol (``ros_fdsmc.nodes.lockstep``) without DDS.
+"""The lockstep protocol (``ros_fdsmc.protocol.lockstep``) without DDS.
 
 Every expectation is the protocol as ``docs/graph.md`` states it (exact integers, no tolerance):
 reordered, duplicated and missing indices are rejected without moving the expectation; a
@@ -13,7 +13,7 @@ import itertools
 import pytest
 
 from ros_fdsmc.errors import ParameterError
-from ros_fdsmc.nodes.lockstep import (
+from ros_fdsmc.protocol.lockstep import (
     AckTracker,
     AdvanceGate,
     ClockMerger,
@@ -128,8 +128,8 @@ def test_next_index_tells_a_conflicting_repeat_from_a_replay():
     accepted indices with the same values is out of sequence (a replay, harmless); with other
     values it is a conflict (two publishers: the accepted one may be forged); the
     expectation is unchanged by either."""
-    from ros_fdsmc.nodes.lockstep import ConflictingSample, NextIndex, OutOfSequence
-    from ros_fdsmc.nodes.rejections import untrusted
+    from ros_fdsmc.protocol.lockstep import ConflictingSample, NextIndex, OutOfSequence
+    from ros_fdsmc.protocol.rejections import untrusted
 
     s = NextIndex(keep=3)
     for k in range(5):

@@ -159,7 +159,7 @@ def test_small_window_with_jitter_still_exact(context, tmp_path):
     stall, nothing rejected, graph == reference 0.0; the depth counts d_max (window + 2 d_max
     + 1 + margin, lockstep.history_depth), which bounds the look-ahead d_min."""
     from ros_fdsmc.nodes.local import run_in_process
-    from ros_fdsmc.nodes.lockstep import history_depth
+    from ros_fdsmc.protocol.lockstep import history_depth
 
     files = [str(write_delay_params(tmp_path / "delay.yaml", JITTER))]
     params = {"scenario": "sync-nominal", "duration": 0.4, "controller": "fdsmc",

@@ -3,7 +3,7 @@ rows in a numpy array built directly)."""
 
 import numpy as np
 
-from ros_fdsmc.nodes.rowlog import BLOCK_ROWS, RowLog
+from ros_fdsmc.protocol.rowlog import BLOCK_ROWS, RowLog
 
 
 def test_round_trip_across_blocks():

@@ -21,7 +21,7 @@ from ros_fdsmc.analysis.run_data import load_run  # noqa: E402
 from ros_fdsmc.bag.reader import info, read_raw  # noqa: E402
 from ros_fdsmc.bench.recording_speed import bench_env  # noqa: E402
 from ros_fdsmc.launch import GraphOptions, recorder_parameters, run_graph  # noqa: E402
-from ros_fdsmc.nodes.topology import published_topics  # noqa: E402
+from ros_fdsmc.protocol.topology import published_topics  # noqa: E402
 from ros_fdsmc.sim import build_scenario, simulate  # noqa: E402
 
 pytestmark = pytest.mark.graph

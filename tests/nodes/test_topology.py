@@ -1,6 +1,6 @@
 """``msgs_config/topics.yaml`` documents exactly the topology the code uses.
 
-Reference: :mod:`ros_fdsmc.nodes.topology` (the source of truth). Every data topic, its type,
+Reference: :mod:`ros_fdsmc.protocol.topology` (the source of truth). Every data topic, its type,
 QoS kind and publisher, and the shared defaults must be the same in both; the stream depth the
 file states (64 + 2*15 + 9 = 103) must be what :func:`history_depth` gives.
 """
@@ -10,8 +10,8 @@ from __future__ import annotations
 import yaml
 
 from ros_fdsmc.core.params_file import config_dir
-from ros_fdsmc.nodes.lockstep import history_depth
-from ros_fdsmc.nodes.topology import (
+from ros_fdsmc.protocol.lockstep import history_depth
+from ros_fdsmc.protocol.topology import (
     DEFAULT_CLOCK_STRIDE,
     DEFAULT_WINDOW,
     TOPICS,
@@ -56,8 +56,9 @@ def test_protocol_and_launcher_import_without_rclpy():
     import subprocess
     import sys
 
-    mods = ["ros_fdsmc.nodes.lockstep", "ros_fdsmc.nodes.topology", "ros_fdsmc.nodes.status",
-            "ros_fdsmc.nodes.recorder_params", "ros_fdsmc.nodes.assemble",
+    mods = ["ros_fdsmc.protocol.lockstep", "ros_fdsmc.protocol.topology",
+            "ros_fdsmc.protocol.status", "ros_fdsmc.protocol.recorder_params",
+            "ros_fdsmc.protocol.assemble",
             "ros_fdsmc.bag.stamps", "ros_fdsmc.launch", "ros_fdsmc.launch.launcher"]
     code = ("import sys, importlib; sys.modules['rclpy'] = None\n"
             f"for m in {mods!r}: importlib.import_module(m)\n")

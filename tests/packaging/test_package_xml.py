@@ -14,7 +14,7 @@ import tomllib
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
-from ros_fdsmc.nodes.topology import nodes_for
+from ros_fdsmc.protocol.topology import nodes_for
 from ros_fdsmc.sim.scenario import build_scenario
 
 ROOT = Path(__file__).resolve().parents[2]

@@ -10,7 +10,7 @@ streams are bounded by the protocol (``docs/graph.md``) and the fractional opera
 fixed memory, so a node that grows by more than that leaks. The short run scales the bound to
 its length (50 MB x 30 / 570 = 2.6 MB over its 30 s after the settle time): it fails a
 steady leak that the 600 s run would fail (the records kept as Python tuples grew by 0.3 MB
-per sim-second, 10 MB over those 30 s, before ``nodes/rowlog.py``). ``test_soak_600s`` is the
+per sim-second, 10 MB over those 30 s, before ``protocol/rowlog.py``). ``test_soak_600s`` is the
 full 600 s run (``make soak``, marker ``soak``, deselected by ``make test``: about 35 min
 of wall time on a loaded 2-core machine); ``test_soak_short`` is the same check over 60 s
 (marker ``slow``, in ``make test``).
@@ -25,7 +25,7 @@ pytest.importorskip("rclpy")
 
 from ros_fdsmc.analysis.run_data import load_run  # noqa: E402
 from ros_fdsmc.bench.soak import SETTLE_S, soak  # noqa: E402
-from ros_fdsmc.nodes.topology import nodes_for  # noqa: E402
+from ros_fdsmc.protocol.topology import nodes_for  # noqa: E402
 from ros_fdsmc.sim import simulate  # noqa: E402
 
 pytestmark = pytest.mark.graph

@@ -158,21 +158,24 @@ class RecorderParams:
         return config
 
     @classmethod
-    def declare(cls, node: Any) -> RecorderParams:
-        """Declare every field as a ROS parameter of ``node``; the validated values."""
-        from rcl_interfaces.msg import ParameterDescriptor
+    def ros_defaults(cls) -> list[tuple[str, Any, str]]:
+        """``(name, default, description)`` of every field as a ROS parameter, in field order
+        (a tuple's default as a string array, ``[""]`` when empty: ROS has no empty-array
+        type to infer)."""
+        return [(f.name, (list(f.default) or [""]) if isinstance(f.default, tuple) else f.default,
+                 f.metadata["doc"]) for f in fields(cls)]
 
-        values: dict[str, Any] = {}
+    @classmethod
+    def from_ros(cls, values: dict[str, Any]) -> RecorderParams:
+        """The validated parameters from the declared ROS values (name -> value)."""
+        out: dict[str, Any] = {}
         for f in fields(cls):
-            default = f.default
-            ros_default = (list(default) or [""]) if isinstance(default, tuple) else default
-            value = node.declare_parameter(
-                f.name, ros_default, ParameterDescriptor(description=f.metadata["doc"])).value
+            default, value = f.default, values[f.name]
             if isinstance(default, tuple):
                 value = _strings(value)
             elif isinstance(default, float):
                 value = float(value)
             elif isinstance(default, int) and not isinstance(default, bool):
                 value = int(value)
-            values[f.name] = value
-        return cls(**values)
+            out[f.name] = value
+        return cls(**out)

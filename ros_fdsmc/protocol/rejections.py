@@ -8,7 +8,7 @@ the time grid; ``out of sequence``: a well-formed sample other than the next exp
 (``conflicting``: a repeat of an accepted index with other values) and, at the first
 rejection and then at most once per :data:`SNAPSHOT_PERIOD_S`, the
 topic's publishers (``/namespace/name`` of their nodes). Those that are not the graph's own
-publisher of the topic (:data:`ros_fdsmc.nodes.topology.TOPICS`) are *foreign*.
+publisher of the topic (:data:`ros_fdsmc.protocol.topology.TOPICS`) are *foreign*.
 
 :func:`summary_lines` turns the logs of a run's nodes into what ``ros-fdsmc run`` prints.
 No rclpy import: the node passes a function that lists a topic's publishers.
@@ -19,7 +19,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable, Mapping
 
-from ros_fdsmc.nodes.topology import TOPICS
+from ros_fdsmc.protocol.topology import TOPICS
 
 #: The reasons; ``conflicting``: a repeat of an accepted index with other values (two
 #: publishers send the stream: the accepted sample may have been a forged one).
