@@ -2,7 +2,7 @@
 <!--
   The Fast DDS profile of every process ros_fdsmc starts (launcher, nodes, containers,
   recorder, player, bench, tests): FASTRTPS_DEFAULT_PROFILES_FILE points here unless the user
-  set it (ros_fdsmc/nodes/dds_profile.py). It changes how a reliable writer keeps its readers
+  set it (ros_fdsmc/protocol/dds_profile.py). It changes how a reliable writer keeps its readers
   up to date, nothing that decides which endpoints match; docs/graph.md, "DDS profile",
   has the measurements.
 

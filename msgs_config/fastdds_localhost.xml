@@ -3,7 +3,7 @@
   The Fast DDS profile of every process ros_fdsmc starts while discovery is LOCALHOST (the
   default) and there are no static peers: fastdds.xml's writer settings (the same element for
   element, tests/nodes/test_dds_profile.py checks it), loopback-only transports and the
-  discovery LOCALHOST means. ros_fdsmc/nodes/dds_profile.py picks this file and sets
+  discovery LOCALHOST means. ros_fdsmc/protocol/dds_profile.py picks this file and sets
   ROS_AUTOMATIC_DISCOVERY_RANGE=SYSTEM_DEFAULT with it: under LOCALHOST, rmw_fastrtps 8.4
   appends its own UDPv4 transport (sockets on 0.0.0.0 and every interface) to the profile's;
   under SYSTEM_DEFAULT it leaves transports and discovery to the profile. Discovery subnet

@@ -1,5 +1,5 @@
 # Topics of the master-slave node graph (ros_fdsmc.nodes); see docs/graph.md.
-# The source of truth is ros_fdsmc/nodes/topology.py (TOPICS, DEFAULT_WINDOW,
+# The source of truth is ros_fdsmc/protocol/topology.py (TOPICS, DEFAULT_WINDOW,
 # DEFAULT_CLOCK_STRIDE); tests/nodes/test_topology.py checks that this file agrees with it.
 # QoS names: stream = RELIABLE, KEEP_LAST(depth), TRANSIENT_LOCAL with
 #   depth = window + 2 * max_delay_steps + 9 (window = 64, max_delay_steps = 15 -> 103);
