@@ -6,6 +6,8 @@ scipy; ``bag`` adds rosbags/mcap; only ``nodes`` imports rclpy.
 
 __version__ = "0.1.0"
 
+__all__ = ["__version__"]
+
 # a worker process of an atlas dies with the atlas (ros_fdsmc/lifeline.py); first thing
 import os as _os
 

@@ -329,3 +329,44 @@ def test_nodes_hold_only_rclpy_code():
         if mod not in rclpy_free and not _ros_client_imports(path) and not uses_nodes:
             bad.append(mod)
     assert not bad, "rclpy-free modules in nodes/ (move them to protocol/):\n" + "\n".join(bad)
+
+
+def _declared_all(path: Path) -> list[str] | None:
+    """The names of ``__all__ = [...]`` (or a tuple) at the top level of ``path``; None if none."""
+    for node in ast.parse(path.read_text(), str(path)).body:
+        targets = (node.targets if isinstance(node, ast.Assign)
+                   else [node.target] if isinstance(node, ast.AnnAssign) else [])
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            return [ast.literal_eval(e) for e in node.value.elts]
+    return None
+
+
+def test_every_package_states_its_public_api():
+    """Every package's ``__init__.py`` under ros_fdsmc/ has an ``__all__``, and each name in it
+    is bound there (defined, imported or lazily provided by a module ``__getattr__``) or is a
+    submodule of the package."""
+    bad = []
+    for init in sorted(ROOT.rglob("__init__.py")):
+        names = _declared_all(init)
+        where = init.relative_to(ROOT.parent)
+        if names is None:
+            bad.append(f"{where}: no __all__")
+            continue
+        tree = ast.parse(init.read_text(), str(init))
+        bound: set[str] = set()
+        lazy = any(isinstance(n, ast.FunctionDef) and n.name == "__getattr__" for n in tree.body)
+        for n in ast.walk(tree):
+            if isinstance(n, (ast.FunctionDef, ast.ClassDef)):
+                bound.add(n.name)
+            elif isinstance(n, ast.Assign):
+                bound |= {t.id for t in n.targets if isinstance(t, ast.Name)}
+            elif isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name):
+                bound.add(n.target.id)
+            elif isinstance(n, (ast.Import, ast.ImportFrom)):
+                bound |= {(a.asname or a.name).split(".")[0] for a in n.names}
+        for name in names:
+            sub = init.parent / name
+            if name not in bound and not sub.with_suffix(".py").exists() \
+                    and not (sub / "__init__.py").exists() and not lazy:
+                bad.append(f"{where}: __all__ names {name!r}, which it does not provide")
+    assert not bad, "packages without a stated public API:\n" + "\n".join(bad)

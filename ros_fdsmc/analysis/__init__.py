@@ -17,3 +17,36 @@ spectrum, neighbours, reference_systems
 
 See docs/analysis.md for defaults and measured accuracy.
 """
+
+__all__ = [
+    "ablation",
+    "adaptive",
+    "adaptive_figure",
+    "benettin",
+    "bifurcation_diagram",
+    "compare",
+    "delay_lyapunov",
+    "embedding",
+    "figures",
+    "lyapunov_figure",
+    "metrics",
+    "neighbours",
+    "paper_report",
+    "param_changes",
+    "poincare",
+    "reference_systems",
+    "results_file",
+    "results_tables",
+    "robustness",
+    "robustness_report",
+    "rosenstein",
+    "rosenstein_fit",
+    "run_analysis",
+    "run_data",
+    "run_figures",
+    "spectrum",
+    "sync_metrics",
+    "tangent",
+    "tangent_kernels",
+    "wall_timing",
+]

@@ -7,3 +7,15 @@ Modules: :mod:`~ros_fdsmc.atlas.axes` (axis names, ranges, ``--axis`` parsing),
 (the tidy CSV), :mod:`~ros_fdsmc.atlas.maps` (heat maps), :mod:`~ros_fdsmc.atlas.atlas_report`.
 Dask is imported only inside the engine, when asked for.
 """
+
+__all__ = [
+    "atlas_report",
+    "axes",
+    "classes",
+    "delay_axes",
+    "engine",
+    "maps",
+    "spec",
+    "table",
+    "title_maps",
+]

@@ -7,3 +7,5 @@ Each module here defines ``FIGURES``: a mapping from a figure's JSON key to a fu
 BENCH_MODULES = ("simulate_speed", "fractional", "control", "graph", "recording_speed",
                  "bag_speed", "analysis",
                  "chaos", "multihost", "atlas_speed", "wallclock", "soak")
+
+__all__ = ["BENCH_MODULES"]

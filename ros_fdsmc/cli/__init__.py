@@ -23,6 +23,8 @@ from collections.abc import Sequence
 
 from ros_fdsmc.errors import FdsmcError
 
+__all__ = ["COMMANDS", "COMMAND_MODULES", "build_parser", "main"]
+
 #: Sub-commands in the order ``--help`` lists them: name -> one-line help (the same text as the
 #: module's ``add_parser`` gives; ``tests/cli/test_cli_startup.py`` checks that they agree).
 COMMANDS: dict[str, str] = {

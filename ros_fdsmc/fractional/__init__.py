@@ -13,7 +13,7 @@ from ros_fdsmc.fractional.weights import bdf2_weights, gl_weights
 
 
 def __getattr__(name: str) -> Any:
-    """Import :func:`differintegral` on first use: ``batch`` pulls in ``scipy.signal``
+    """Import :func:`differintegral` on first use: ``series`` pulls in ``scipy.signal``
     (≈ 1.25 s), which the graph's nodes never need."""
     if name == "differintegral":
         from ros_fdsmc.fractional.series import differintegral

@@ -5,12 +5,12 @@
 ``commands``       command lines and environment of every process, the recorder's parameters
 ``domain``         the ROS domain allocator and its lock files
 ``supervise``      starting, polling and stopping the processes
-``recording``      the recording-completion check at the end of a recorded run
-``records``        the nodes' records and :class:`GraphRun`
-``run``            :func:`run_graph`, :func:`run_description`
+``completeness``   the recording-completion check at the end of a recorded run
+``outcome``        the nodes' records and :class:`GraphRun`
+``launcher``       :func:`run_graph`, :func:`run_description`
 ``description``    the launch-description API (``Node``, ``Recorder``, ``LaunchDescription``)
 ``external``       ``--external`` nodes: waiting for them, labelling the run
-``liveliness``     the part watch of a split run: fingerprint, command line, its errors
+``liveliness``     the launcher's side of the part watch: fingerprint, command line, errors
 =================  ===========================================================================
 
 The status files the processes share are read and written by :mod:`ros_fdsmc.protocol.status`,

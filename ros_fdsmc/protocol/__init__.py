@@ -11,3 +11,15 @@ recorder's validated parameters), :mod:`~ros_fdsmc.protocol.rejections` (the rej
 counter) and :mod:`~ros_fdsmc.protocol.parts` (the part watch's rule of a split run). The rclpy
 side of each is in :mod:`ros_fdsmc.nodes`.
 """
+
+__all__ = [
+    "assemble",
+    "dds_profile",
+    "lockstep",
+    "parts",
+    "recorder_params",
+    "rejections",
+    "rowlog",
+    "status",
+    "topology",
+]
