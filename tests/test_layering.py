@@ -370,3 +370,32 @@ def test_every_package_states_its_public_api():
                     and not (sub / "__init__.py").exists() and not lazy:
                 bad.append(f"{where}: __all__ names {name!r}, which it does not provide")
     assert not bad, "packages without a stated public API:\n" + "\n".join(bad)
+
+
+def _layout_table() -> list[tuple[list[str], str]]:
+    """README's "What is here" table: (paths of the first cell, the second cell) per row."""
+    text = (ROOT.parent / "README.md").read_text()
+    section = text.split("## What is here", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) >= 2 and "`" in cells[0]:
+            rows.append((re.findall(r"`([^`]+)`", cells[0]), cells[1]))
+    return rows
+
+
+def test_readme_layout_table_matches_the_tree():
+    """Every package directory of ros_fdsmc/ has a row in README's "What is here" table, every
+    path of the table's first column exists, and every file a row names (``name.py`` or
+    ``dir/`` in backticks) exists under that row's path (or the repository root)."""
+    top = ROOT.parent
+    rows = _layout_table()
+    listed = {p for paths, _ in rows for p in paths}
+    packages = {f"ros_fdsmc/{d.name}/" for d in ROOT.iterdir() if (d / "__init__.py").exists()}
+    problems = [f"package {p} has no row" for p in sorted(packages - listed)]
+    for paths, what in rows:
+        problems += [f"{p}: no such path" for p in paths if not (top / p).exists()]
+        for name in re.findall(r"`([\w./-]+(?:\.py|\.xml|/))`", what):
+            if not any((top / base / name).exists() for base in [*paths, ""]):
+                problems.append(f"row {paths[0]}: {name} does not exist")
+    assert rows and not problems, "README layout table:\n" + "\n".join(problems)
