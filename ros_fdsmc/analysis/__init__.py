@@ -1,4 +1,8 @@
-"""Numerical analysis of sampled series (numpy/scipy only; never rclpy or rosbags).
+"""Numerical analysis of sampled series (numpy/scipy; never rclpy).
+
+The analyses work on arrays; the two modules that take a recorded run (``run_data``,
+``param_changes``) read it through :mod:`ros_fdsmc.bag` (lazily, inside their functions), so
+the rest imports neither rosbags nor mcap.
 
 Modules
 -------

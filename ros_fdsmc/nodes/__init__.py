@@ -4,7 +4,7 @@ Graph nodes (``robot_sim``, ``relay``, ``master_pd``, ``controller``, ``clock`` 
 ``graph_node``, ``messages``, ``topic_qos``, ``tuning_params``, ``wall_ticker`` with
 ``wall_scheduler``, ``time_guard``); recording and playback (``recorder``,
 ``discovery_recorder``, ``player``, ``stream_clients``); runtime (``container``, ``spin``,
-``local``, ``param_client``); multi-host watch (``part_watch``, ``probe``, ``peer_params``).
+``in_process``, ``param_client``); multi-host watch (``part_watch``, ``probe``, ``peer_params``).
 The rclpy-free protocol they speak is :mod:`ros_fdsmc.protocol`.
 
 The package imports nothing on its own (importing it starts no rclpy): ``__all__`` lists
@@ -17,7 +17,7 @@ __all__ = [
     "controller",
     "discovery_recorder",
     "graph_node",
-    "local",
+    "in_process",
     "master_pd",
     "messages",
     "param_client",

@@ -204,7 +204,7 @@ def test_graph_equals_reference_with_afdsmc(context, tmp_path):
     """The in-process node graph with afdsmc (and seeded measurement noise) against the
     reference simulation: the same floats in the same order, so equal bit for bit,
     diagnostics (pi^) included."""
-    from ros_fdsmc.nodes.local import run_in_process
+    from ros_fdsmc.nodes.in_process import run_in_process
     from ros_fdsmc.sim import build_scenario
 
     f = tmp_path / "noise.yaml"

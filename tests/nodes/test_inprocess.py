@@ -30,7 +30,7 @@ def test_graph_equals_reference(context, params, node_params):
     """Reference: ros_fdsmc.sim.simulate on the same Scenario. The nodes call the same core
     functions on the same floats in the same order, so the difference is exactly 0.0
     (bit for bit, the project's contract; was <= 1e-12, measured 0.0)."""
-    from ros_fdsmc.nodes.local import run_in_process
+    from ros_fdsmc.nodes.in_process import run_in_process
 
     graph, nodes = run_in_process(params, context, timeout_s=60.0, node_params=node_params)
     sc = build_scenario(params["scenario"], duration=params["duration"],
@@ -48,7 +48,7 @@ def test_graph_equals_reference(context, params, node_params):
 
 def test_single_threaded_executor_fallback(context):
     """The fallback executor gives the same trajectory, bit for bit (reference: simulate)."""
-    from ros_fdsmc.nodes.local import run_in_process
+    from ros_fdsmc.nodes.in_process import run_in_process
 
     params = {"scenario": "sync-nominal", "duration": 0.2, "executor": "single"}
     graph, _ = run_in_process(params, context, executor="single")

@@ -92,7 +92,7 @@ def test_live_change_equals_reference_with_schedule(context, domain_id):
     retune on the same floats at the same sample), and differs from the untuned reference
     (the change had an effect)."""
     from ros_fdsmc.control.tuning import parameter_name
-    from ros_fdsmc.nodes.local import run_in_process
+    from ros_fdsmc.nodes.in_process import run_in_process
     from ros_fdsmc.sim.schedule import Change, Schedule
 
     params = {"scenario": "sync-nominal", "duration": 3.0, "controller": "fdsmc"}

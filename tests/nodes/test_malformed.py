@@ -19,7 +19,7 @@ def _spin_until(ex, cond, timeout_s=10.0):
 
 
 def _graph_node(cls, name, context, **extra):
-    from ros_fdsmc.nodes.local import scenario_overrides
+    from ros_fdsmc.nodes.in_process import scenario_overrides
 
     return cls(name, context=context, parameter_overrides=scenario_overrides({**PARAMS, **extra}))
 

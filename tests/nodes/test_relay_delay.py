@@ -27,7 +27,7 @@ def _max_diff(graph, ref) -> float:
 
 
 def _run(context, tmp_path, scenario, duration, delay, controller="fdsmc"):
-    from ros_fdsmc.nodes.local import run_in_process
+    from ros_fdsmc.nodes.in_process import run_in_process
 
     files = [str(write_delay_params(tmp_path / "delay.yaml", delay))] if delay else []
     params = {"scenario": scenario, "duration": duration, "controller": controller,
@@ -158,7 +158,7 @@ def test_small_window_with_jitter_still_exact(context, tmp_path):
     """The tightest window the default clock stride allows (10) with d_min 10 < d_max 20: no
     stall, nothing rejected, graph == reference 0.0; the depth counts d_max (window + 2 d_max
     + 1 + margin, lockstep.history_depth), which bounds the look-ahead d_min."""
-    from ros_fdsmc.nodes.local import run_in_process
+    from ros_fdsmc.nodes.in_process import run_in_process
     from ros_fdsmc.protocol.lockstep import history_depth
 
     files = [str(write_delay_params(tmp_path / "delay.yaml", JITTER))]
