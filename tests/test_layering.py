@@ -264,11 +264,12 @@ def test_tracker_reference_finder(tmp_path):
     assert _tracker_refs(ok) == []
 
 
-def test_no_tracker_numbers_in_code_or_tests():
-    """No module, test name, docstring or comment under ros_fdsmc/ or tests/ cites a tracker
-    number: the code says what is, not which ticket asked for it."""
+def test_no_tracker_numbers_in_code_tests_or_docs():
+    """No module, test name, docstring or comment under ros_fdsmc/ or tests/, and no page of
+    docs/ or README.md, cites a tracker number: they say what is, not which ticket asked."""
     top = ROOT.parent
-    found = [s for p in sorted([*ROOT.rglob("*.py"), *(top / "tests").rglob("*.py")])
+    found = [s for p in sorted([*ROOT.rglob("*.py"), *(top / "tests").rglob("*.py"),
+                                *(top / "docs").rglob("*.md"), top / "README.md"])
              if p.name != "test_layering.py" for s in _tracker_refs(p)]
     assert not found, "tracker references:\n" + "\n".join(found)
 

@@ -10,7 +10,7 @@
 ``all``
     One container for every graph node.
 
-The recorder always runs in a process of its own (docs/graph.md, Performance: on two cores
+The recorder always runs in a process of its own (docs/measurements.md: on two cores
 its bag writes run beside the graph's steps instead of between them). A split run
 (``--only``) composes its own nodes only; a group of one node runs as a plain node process.
 """

@@ -32,7 +32,7 @@ EXTERNAL_NODES = tuple(n for n in PART_NODES if n != RECORDER)
 MAX_DOMAIN_ID = 101
 
 
-#: Default ``GraphOptions.compose`` (the fastest here, docs/graph.md, Performance).
+#: Default ``GraphOptions.compose`` (the fastest here, docs/measurements.md).
 DEFAULT_COMPOSE = "all"
 
 #: ``GraphOptions.discovery`` -> ``ROS_AUTOMATIC_DISCOVERY_RANGE``.

@@ -21,7 +21,7 @@ PROTOCOL_VERSION = 2
 #: Back-pressure window (samples a simulator may run ahead of ``/clock``).
 DEFAULT_WINDOW = 64
 #: ``/clock`` every 10 samples: every node receives /clock, and 10 cuts the graph's CPU per
-#: step by about a third (docs/graph.md, Performance); it must stay <= the window.
+#: step by about a third (docs/measurements.md); it must stay <= the window.
 DEFAULT_CLOCK_STRIDE = 10
 #: Name of the recorder process (``ros_fdsmc.nodes.recorder``) when the run is recorded.
 RECORDER = "recorder"
