@@ -1,7 +1,8 @@
 """ros_fdsmc: fractional dynamic sliding mode control of delay-chaotic pneumatic robots.
 
 Layering: ``core``, ``fractional``, ``control``, ``sim`` and ``analysis`` import only numpy and
-scipy; ``bag`` adds rosbags/mcap; only ``nodes`` imports rclpy.
+scipy; ``bag`` adds rosbags/mcap; ``protocol`` is the graph protocol without rclpy; only
+``nodes`` imports rclpy (``tests/test_layering.py``).
 """
 
 __version__ = "0.1.0"
