@@ -4,20 +4,25 @@ The order (lower layers never import higher ones; a package may import itself an
 below):
 
     errors, ros_fdsmc (root)  <  core  <  fractional  <  control  <  sim
-    <  {analysis, bag, atlas}  <  nodes  <  {launch, testhosts}  <  {cli, bench}  <  __main__
+    <  {analysis, bag, atlas}  <  protocol  <  nodes  <  {launch, testhosts}  <  {cli, bench}
+    <  __main__
+
+``protocol`` is the graph protocol without rclpy (topology, lockstep, record rows, status
+files, assembly, DDS profile, the part watch's rule); ``nodes`` is the rclpy code, and the only
+package that imports rclpy.
 
 Within the two sibling groups the existing direction is fixed too: ``bag`` < ``analysis``,
 ``atlas`` (``analyze BAG`` reads bags, bags never compute metrics) and ``bench`` < ``cli``
 (``ros-fdsmc bench`` is the command line of the bench modules).
 
 The import graph is built from the source with :mod:`ast`, so lazy imports inside functions
-count as much as top-level ones. Packages that do not exist yet (``launch``, ``atlas``) are
-allowed at their level.
+count as much as top-level ones.
 """
 
 from __future__ import annotations
 
 import ast
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -26,14 +31,16 @@ import pytest
 
 PURE = ["ros_fdsmc.core.robot", "ros_fdsmc.core.integrator", "ros_fdsmc.core.delay",
         "ros_fdsmc.sim", "ros_fdsmc.sim.batch", "ros_fdsmc.sim.controllers",
-        "ros_fdsmc.analysis", "ros_fdsmc.fractional", "ros_fdsmc.cli"]
+        "ros_fdsmc.analysis", "ros_fdsmc.fractional", "ros_fdsmc.cli", "ros_fdsmc.protocol",
+        *(f"ros_fdsmc.protocol.{p.stem}" for p in sorted(
+            (Path(__file__).resolve().parents[1] / "ros_fdsmc" / "protocol").glob("[!_]*.py")))]
 
 ROOT = Path(__file__).resolve().parents[1] / "ros_fdsmc"
 LAYERS: dict[str, float] = {
     "errors": 0, "": 0, "lifeline": -1,
     "core": 1, "fractional": 2, "control": 3, "sim": 4,
     "bag": 5, "analysis": 5.5, "atlas": 5.5,
-    "nodes": 6, "launch": 7, "testhosts": 7,
+    "protocol": 5.8, "nodes": 6, "launch": 7, "testhosts": 7,
     "bench": 8, "cli": 8.5, "__main__": 9,
 }
 MAX_MODULE_LINES = 450
@@ -148,8 +155,8 @@ def test_lazy_imports_are_seen(tmp_path):
     """An import inside a function body is an edge of the graph (the old factory <-> reference
     circle was such a lazy import)."""
     src = tmp_path / "m.py"
-    src.write_text("def f():\n    from ros_fdsmc.sim.reference import simulate\n")
-    assert _imports("ros_fdsmc.control.m", src, set(_modules())) == {"ros_fdsmc.sim.reference"}
+    src.write_text("def f():\n    from ros_fdsmc.sim.oracle import simulate\n")
+    assert _imports("ros_fdsmc.control.m", src, set(_modules())) == {"ros_fdsmc.sim.oracle"}
 
 
 def test_no_import_cycles():
@@ -228,3 +235,168 @@ def test_every_project_import_names_a_module():
                 if mod.split(".")[0] == "ros_fdsmc" and mod not in known:
                     stale.append(f"{path.relative_to(top)}:{node.lineno} {mod}")
     assert not stale, "imports of modules that do not exist:\n" + "\n".join(stale)
+
+
+#: A tracker reference: ``issue 12``, ``Issue #12``, ``issue_12``, a bare ``#12``, or a test
+#: named after an issue; an upstream project's ``owner/repo#N`` and counted things
+#: (``chunk #3``, ``message #21``) are not tracker references.
+TRACKER_REF = re.compile(r"(?<![a-z])issues?[\s_]*#?\s*\d+"
+                         r"|(?<![\w/#])(?<!chunk )(?<!message )#\d+\b"
+                         r"|\bdef test_\w*issue", re.IGNORECASE)
+
+
+def _tracker_refs(path: Path) -> list[str]:
+    return [f"{path}:{i}: {line.strip()}"
+            for i, line in enumerate(path.read_text().splitlines(), 1)
+            if TRACKER_REF.search(line)]
+
+
+def test_tracker_reference_finder(tmp_path):
+    """The checker itself: issue numbers in a docstring, a comment and a test name are found;
+    counted things and an upstream ``owner/repo#N`` are not."""
+    bad = tmp_path / "bad.py"
+    bad.write_text('"""The study (issue 14)."""\n# see #12\ndef test_issue_figure():\n'
+                   '    """Issue #10 measured it."""\n')
+    ok = tmp_path / "ok.py"
+    ok.write_text('"""bag.mcap chunk #3; message #21; ros2/rclpy#575; issued 3 times."""\n'
+                  'x = "#ff0000"\n')
+    assert len(_tracker_refs(bad)) == 4
+    assert _tracker_refs(ok) == []
+
+
+def test_no_tracker_numbers_in_code_tests_or_docs():
+    """No module, test name, docstring or comment under ros_fdsmc/ or tests/, and no page of
+    docs/ or README.md, cites a tracker number: they say what is, not which ticket asked."""
+    top = ROOT.parent
+    found = [s for p in sorted([*ROOT.rglob("*.py"), *(top / "tests").rglob("*.py"),
+                                *(top / "docs").rglob("*.md"), top / "README.md"])
+             if p.name != "test_layering.py" for s in _tracker_refs(p)]
+    assert not found, "tracker references:\n" + "\n".join(found)
+
+
+def test_module_basenames_are_unique():
+    """No module basename (``__init__.py`` excepted) appears in two packages of ros_fdsmc/:
+    a file's name alone says which module it is."""
+    seen: dict[str, list[str]] = {}
+    for p in sorted(ROOT.rglob("*.py")):
+        if p.name != "__init__.py":
+            seen.setdefault(p.name, []).append(str(p.relative_to(ROOT.parent)))
+    repeated = [f"{name}: {', '.join(paths)}" for name, paths in seen.items() if len(paths) > 1]
+    assert not repeated, "module basenames used twice:\n" + "\n".join(repeated)
+
+
+#: Top-level packages of the ROS 2 client library and its generated messages.
+ROS_CLIENT = {"rclpy", "rosidl_runtime_py", "rosidl_parser", "rcl_interfaces", "std_msgs",
+              "sensor_msgs", "rosgraph_msgs", "builtin_interfaces", "unique_identifier_msgs",
+              "type_description_interfaces", "service_msgs", "lifecycle_msgs", "action_msgs"}
+
+
+def _ros_client_imports(path: Path) -> list[str]:
+    """Lines of ``path`` that import rclpy or a ROS message package (lazily too)."""
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(), str(path))):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and not node.level:
+            names = [node.module or ""]
+        else:
+            continue
+        if any(n.split(".")[0] in ROS_CLIENT for n in names):
+            out.append(f"{path.relative_to(ROOT.parent)}:{node.lineno} {', '.join(names)}")
+    return out
+
+
+def test_rclpy_only_under_nodes():
+    """rclpy and the ROS message packages are imported (at top level or inside a function)
+    only by modules of ros_fdsmc/nodes/; the command line, the bench and the launcher call
+    into nodes/ for anything that needs a ROS context."""
+    nodes = ROOT / "nodes"
+    found = [s for p in sorted(ROOT.rglob("*.py")) if not p.is_relative_to(nodes)
+             for s in _ros_client_imports(p)]
+    assert not found, "rclpy imported outside ros_fdsmc/nodes/:\n" + "\n".join(found)
+
+
+def test_nodes_hold_only_rclpy_code():
+    """Every module of ros_fdsmc/nodes/ uses rclpy, directly or through another module of
+    nodes/ (the rclpy-free graph protocol lives in ros_fdsmc/protocol/). The one exception is
+    the wall-clock tick thread (``wall_scheduler``): plain threads, run only inside a node
+    process by :mod:`ros_fdsmc.nodes.wall_ticker`."""
+    graph = _graph()
+    rclpy_free = {"ros_fdsmc.nodes", "ros_fdsmc.nodes.wall_scheduler"}
+    bad = []
+    for path in sorted((ROOT / "nodes").glob("*.py")):
+        mod = _module_name(path)
+        uses_nodes = any(d.startswith("ros_fdsmc.nodes.") for d in graph[mod])
+        if mod not in rclpy_free and not _ros_client_imports(path) and not uses_nodes:
+            bad.append(mod)
+    assert not bad, "rclpy-free modules in nodes/ (move them to protocol/):\n" + "\n".join(bad)
+
+
+def _declared_all(path: Path) -> list[str] | None:
+    """The names of ``__all__ = [...]`` (or a tuple) at the top level of ``path``; None if none."""
+    for node in ast.parse(path.read_text(), str(path)).body:
+        targets = (node.targets if isinstance(node, ast.Assign)
+                   else [node.target] if isinstance(node, ast.AnnAssign) else [])
+        if any(isinstance(t, ast.Name) and t.id == "__all__" for t in targets):
+            return [ast.literal_eval(e) for e in node.value.elts]
+    return None
+
+
+def test_every_package_states_its_public_api():
+    """Every package's ``__init__.py`` under ros_fdsmc/ has an ``__all__``, and each name in it
+    is bound there (defined, imported or lazily provided by a module ``__getattr__``) or is a
+    submodule of the package."""
+    bad = []
+    for init in sorted(ROOT.rglob("__init__.py")):
+        names = _declared_all(init)
+        where = init.relative_to(ROOT.parent)
+        if names is None:
+            bad.append(f"{where}: no __all__")
+            continue
+        tree = ast.parse(init.read_text(), str(init))
+        bound: set[str] = set()
+        lazy = any(isinstance(n, ast.FunctionDef) and n.name == "__getattr__" for n in tree.body)
+        for n in ast.walk(tree):
+            if isinstance(n, (ast.FunctionDef, ast.ClassDef)):
+                bound.add(n.name)
+            elif isinstance(n, ast.Assign):
+                bound |= {t.id for t in n.targets if isinstance(t, ast.Name)}
+            elif isinstance(n, ast.AnnAssign) and isinstance(n.target, ast.Name):
+                bound.add(n.target.id)
+            elif isinstance(n, (ast.Import, ast.ImportFrom)):
+                bound |= {(a.asname or a.name).split(".")[0] for a in n.names}
+        for name in names:
+            sub = init.parent / name
+            if name not in bound and not sub.with_suffix(".py").exists() \
+                    and not (sub / "__init__.py").exists() and not lazy:
+                bad.append(f"{where}: __all__ names {name!r}, which it does not provide")
+    assert not bad, "packages without a stated public API:\n" + "\n".join(bad)
+
+
+def _layout_table() -> list[tuple[list[str], str]]:
+    """README's "What is here" table: (paths of the first cell, the second cell) per row."""
+    text = (ROOT.parent / "README.md").read_text()
+    section = text.split("## What is here", 1)[1].split("\n## ", 1)[0]
+    rows = []
+    for line in section.splitlines():
+        cells = [c.strip() for c in line.strip().strip("|").split("|")]
+        if len(cells) >= 2 and "`" in cells[0]:
+            rows.append((re.findall(r"`([^`]+)`", cells[0]), cells[1]))
+    return rows
+
+
+def test_readme_layout_table_matches_the_tree():
+    """Every package directory of ros_fdsmc/ has a row in README's "What is here" table, every
+    path of the table's first column exists, and every file a row names (``name.py`` or
+    ``dir/`` in backticks) exists under that row's path (or the repository root)."""
+    top = ROOT.parent
+    rows = _layout_table()
+    listed = {p for paths, _ in rows for p in paths}
+    packages = {f"ros_fdsmc/{d.name}/" for d in ROOT.iterdir() if (d / "__init__.py").exists()}
+    problems = [f"package {p} has no row" for p in sorted(packages - listed)]
+    for paths, what in rows:
+        problems += [f"{p}: no such path" for p in paths if not (top / p).exists()]
+        for name in re.findall(r"`([\w./-]+(?:\.py|\.xml|/))`", what):
+            if not any((top / base / name).exists() for base in [*paths, ""]):
+                problems.append(f"row {paths[0]}: {name} does not exist")
+    assert rows and not problems, "README layout table:\n" + "\n".join(problems)

@@ -1,4 +1,8 @@
-"""Numerical analysis of sampled series (numpy/scipy only; never rclpy or rosbags).
+"""Numerical analysis of sampled series (numpy/scipy; never rclpy).
+
+The analyses work on arrays; the two modules that take a recorded run (``run_data``,
+``param_changes``) read it through :mod:`ros_fdsmc.bag` (lazily, inside their functions), so
+the rest imports neither rosbags nor mcap.
 
 Modules
 -------
@@ -17,3 +21,36 @@ spectrum, neighbours, reference_systems
 
 See docs/analysis.md for defaults and measured accuracy.
 """
+
+__all__ = [
+    "ablation",
+    "adaptive",
+    "adaptive_figure",
+    "benettin",
+    "bifurcation_diagram",
+    "compare",
+    "delay_lyapunov",
+    "embedding",
+    "figures",
+    "lyapunov_figure",
+    "metrics",
+    "neighbours",
+    "paper_report",
+    "param_changes",
+    "poincare",
+    "reference_systems",
+    "results_file",
+    "results_tables",
+    "robustness",
+    "robustness_report",
+    "rosenstein",
+    "rosenstein_fit",
+    "run_analysis",
+    "run_data",
+    "run_figures",
+    "spectrum",
+    "sync_metrics",
+    "tangent",
+    "tangent_kernels",
+    "wall_timing",
+]

@@ -4,7 +4,7 @@
 as they appear); ``ros-fdsmc record TOPIC... --bag DIR`` only the named ones. The bag has the
 layout of the graph's bags (rosbag2 MCAP, ``metadata.yaml``), the publishers' QoS, stamps from
 ``header.stamp`` (or ``clock``) where a message carries one and the receive time otherwise
-(:mod:`ros_fdsmc.nodes.graph_recorder`). SIGINT/SIGTERM (or ``--duration``) close the bag;
+(:mod:`ros_fdsmc.nodes.discovery_recorder`). SIGINT/SIGTERM (or ``--duration``) close the bag;
 the command prints per topic the messages received, written and lost, and exits 1 if any was
 lost, 0 otherwise, 2 for bad input.
 
@@ -17,9 +17,7 @@ from __future__ import annotations
 
 import argparse
 import os
-import signal
 import sys
-import time
 from typing import Any
 
 from ros_fdsmc.cli.bag_options import add_compression_option, compression_of
@@ -71,44 +69,18 @@ def run(args: argparse.Namespace) -> int:
         os.environ["ROS_DOMAIN_ID"] = str(args.domain_id)
     os.environ.setdefault("ROS_AUTOMATIC_DISCOVERY_RANGE", "LOCALHOST")
 
-    from ros_fdsmc.nodes.dds_profile import dds_defaults
+    from ros_fdsmc.protocol.dds_profile import dds_defaults
 
     dds_defaults()  # the graph's Fast DDS profile
-    import rclpy
-    from rclpy.signals import SignalHandlerOptions
-    from rclpy.task import Future
+    from ros_fdsmc.nodes.discovery_recorder import record_session
 
-    from ros_fdsmc.nodes.graph_recorder import GraphRecorder
-    from ros_fdsmc.nodes.spin import StopFlag, make_executor
-
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    stop = StopFlag()
-    saved = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
-    node = executor = None
-    try:
-        node = GraphRecorder(args.bag, args.topics or None, force=args.force,
-                             compression=compression_of(args))
-        node.stop_flag = stop  # set when the device is full (the bag is then closed)
-        stop.install()
+    def started(node: Any) -> None:
         print(f"record: recording {'every topic' if args.all else ' '.join(args.topics)} "
               f"into {node.writer.path}", file=sys.stderr, flush=True)
-        executor = make_executor("events")
-        executor.add_node(node)
-        end = None if args.duration is None else time.monotonic() + args.duration
-        never = Future()  # slices of event handling in C++ (see spin_until_stopped)
-        while not stop and rclpy.ok() and (end is None or time.monotonic() < end):
-            left = 0.1 if end is None else min(0.1, max(end - time.monotonic(), 0.0))
-            executor.spin_until_future_complete(never, timeout_sec=left)
-        if node.error is None:
-            node.publish_progress()
-    finally:
-        if executor is not None:  # off the node first, as run_node does (no event in flight
-            executor.shutdown()   # holds an entity that destroy_node then waits for)
-        if node is not None:
-            node.destroy_node()  # closes the bag
-        rclpy.try_shutdown()
-        for sig, handler in saved.items():
-            signal.signal(sig, handler)
+
+    node = record_session(args.bag, args.topics or None, force=args.force,
+                          compression=compression_of(args), duration=args.duration,
+                          started=started)
     if node.error is not None:
         print(f"record: error: {node.error}", file=sys.stderr)
         return 1

@@ -10,7 +10,7 @@
 ``all``
     One container for every graph node.
 
-The recorder always runs in a process of its own (docs/graph.md, Performance: on two cores
+The recorder always runs in a process of its own (docs/measurements.md: on two cores
 its bag writes run beside the graph's steps instead of between them). A split run
 (``--only``) composes its own nodes only; a group of one node runs as a plain node process.
 """
@@ -23,7 +23,7 @@ from pathlib import Path
 
 from ros_fdsmc.launch.commands import node_command
 from ros_fdsmc.launch.options import GraphOptions
-from ros_fdsmc.nodes.topology import NodeSpec
+from ros_fdsmc.protocol.topology import NodeSpec
 from ros_fdsmc.sim.scenario import Scenario
 
 #: The choices of ``--compose``.

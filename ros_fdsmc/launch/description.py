@@ -2,7 +2,7 @@
 
 :class:`Node` (a Python module or any executable, its name, parameters, parameter files and
 remappings), :class:`Recorder` (the bag) and :class:`LaunchDescription` (the list). The
-launcher (:func:`ros_fdsmc.launch.run.run_description`) starts a description's processes and
+launcher (:func:`ros_fdsmc.launch.launcher.run_description`) starts a description's processes and
 supervises them; ``ros-fdsmc run`` builds its description from its flags with
 :func:`graph_description`, and ``launch_scripts/master_slave.py`` writes the same one out by
 hand for a user to copy and edit (swap one node for their own executable).
@@ -152,7 +152,7 @@ def graph_description(opts, sc=None) -> LaunchDescription:
 
     from ros_fdsmc.launch.external import graph_options
     from ros_fdsmc.launch.options import plan_part
-    from ros_fdsmc.nodes.topology import RECORDER_ACK, nodes_for
+    from ros_fdsmc.protocol.topology import RECORDER_ACK, nodes_for
 
     opts = graph_options(opts)
     sc = opts.build_scenario() if sc is None else sc

@@ -15,8 +15,8 @@ from typing import Any
 
 from ros_fdsmc.core.validate import choice
 from ros_fdsmc.errors import ParameterError
-from ros_fdsmc.nodes.lockstep import validate_stride
-from ros_fdsmc.nodes.topology import (
+from ros_fdsmc.protocol.lockstep import validate_stride
+from ros_fdsmc.protocol.topology import (
     CLOCK_MODES,
     DEFAULT_CLOCK_STRIDE,
     DEFAULT_WINDOW,
@@ -32,7 +32,7 @@ EXTERNAL_NODES = tuple(n for n in PART_NODES if n != RECORDER)
 MAX_DOMAIN_ID = 101
 
 
-#: Default ``GraphOptions.compose`` (the fastest here, docs/graph.md, Performance).
+#: Default ``GraphOptions.compose`` (the fastest here, docs/measurements.md).
 DEFAULT_COMPOSE = "all"
 
 #: ``GraphOptions.discovery`` -> ``ROS_AUTOMATIC_DISCOVERY_RANGE``.

@@ -4,7 +4,7 @@ Subscribes ``master/joint_states`` and ``slave/joint_states``; when both samples
 it publishes the command ``u_s[k]`` on ``slave/tau_cmd`` (through ``relay_slave``, depth 0 for
 ``at-actuator``) and, if the controller has diagnostics (e.g. the sliding surface per joint),
 ``[k, *diagnostics]`` on ``~/diagnostics``. Its gains can be changed while it runs
-(``ros2 param set /controller lam 0.3``): :mod:`ros_fdsmc.nodes.tuning`.
+(``ros2 param set /controller lam 0.3``): :mod:`ros_fdsmc.nodes.tuning_params`.
 """
 
 from __future__ import annotations
@@ -21,18 +21,18 @@ from std_msgs.msg import Float64MultiArray
 from ros_fdsmc.core.wall_clock import ZERO_SAMPLE, Newest
 from ros_fdsmc.errors import ParameterError
 from ros_fdsmc.nodes.graph_node import GraphNode
-from ros_fdsmc.nodes.lockstep import NextIndex
 from ros_fdsmc.nodes.messages import (
     TORQUE_COLUMNS,
     RawArrayWriter,
     RawJointStateReader,
     RejectedMessage,
 )
-from ros_fdsmc.nodes.qos import stream_qos
-from ros_fdsmc.nodes.rowlog import RowLog
 from ros_fdsmc.nodes.spin import run_node
-from ros_fdsmc.nodes.tuning import LiveTuning
+from ros_fdsmc.nodes.topic_qos import stream_qos
+from ros_fdsmc.nodes.tuning_params import LiveTuning
 from ros_fdsmc.nodes.wall_ticker import WallTicker
+from ros_fdsmc.protocol.lockstep import NextIndex
+from ros_fdsmc.protocol.rowlog import RowLog
 from ros_fdsmc.sim.controllers import make_controller
 
 
@@ -54,7 +54,7 @@ class SlaveControllerNode(GraphNode):
         self.inbox = {"master": deque(), "slave": deque()}
         self.expect = {r: NextIndex(keep=self.depth) for r in ("master", "slave")}
         self.k = 0
-        self.cmds = RowLog(2)  # constant memory (nodes/rowlog.py)
+        self.cmds = RowLog(2)  # constant memory (protocol/rowlog.py)
         self.diag = RowLog(len(self.labels))
         self.writer = RawArrayWriter(TORQUE_COLUMNS)
         self.diag_writer = RawArrayWriter(("k", *self.labels)) if self.labels else None

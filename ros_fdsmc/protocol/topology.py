@@ -2,7 +2,7 @@
 
 The one place the graph's shape is written down: the nodes (:func:`nodes_for`), the topic
 each node publishes (:data:`TOPICS`, :func:`published_topics`), the QoS kind of each topic
-(``stream`` or ``latest``, ``nodes/qos.py`` turns them into profiles) and the defaults of the
+(``stream`` or ``latest``, ``nodes/topic_qos.py`` turns them into profiles) and the defaults of the
 window and the clock stride that the nodes, the launcher and the CLI share.
 ``msgs_config/topics.yaml`` documents the same table; ``tests/nodes/test_topology.py`` checks
 that both agree.
@@ -21,7 +21,7 @@ PROTOCOL_VERSION = 2
 #: Back-pressure window (samples a simulator may run ahead of ``/clock``).
 DEFAULT_WINDOW = 64
 #: ``/clock`` every 10 samples: every node receives /clock, and 10 cuts the graph's CPU per
-#: step by about a third (docs/graph.md, Performance); it must stay <= the window.
+#: step by about a third (docs/measurements.md); it must stay <= the window.
 DEFAULT_CLOCK_STRIDE = 10
 #: Name of the recorder process (``ros_fdsmc.nodes.recorder``) when the run is recorded.
 RECORDER = "recorder"
@@ -36,7 +36,7 @@ WALL_START = "/wall_start"
 CLOCK_MODES = ("lockstep", "wall")
 #: The controller's diagnostics (only when the controller has diagnostic labels).
 DIAGNOSTICS = "/controller/diagnostics"
-#: The controller's live gain changes (``nodes/tuning.py``): not a lockstep stream.
+#: The controller's live gain changes (``nodes/tuning_params.py``): not a lockstep stream.
 PARAM_CHANGES = "/controller/param_changes"
 #: Columns of the torque arrays (``tau_cmd``, the master's ``tau_applied``).
 TORQUE_COLUMNS = ("k", "tau1", "tau2")
