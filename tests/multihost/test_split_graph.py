@@ -174,13 +174,15 @@ def test_link_cut_longer_than_stall_timeout_fails_clearly(tmp_path, domain_id):
     within 3 s + the launcher's 3 s stop grace + 9 s of scheduling margin on a loaded 2-core
     machine (15 s)."""
     dir_a, dir_b = tmp_path / "a", tmp_path / "b"
+    # (the wait for both hosts to step is 120 s: part b's progress comes from its probe, whose
+    # /clock subscription was once not discovered within 60 s on a quiet machine)
     common = ("--duration", "30", "--domain-id", str(domain_id), "--no-bag",
               "--discovery", "subnet", "--stall-timeout", "3", "--peer-timeout", "10")
     with TestHosts() as hosts:
         a = _start(hosts, 0, *common, "--only", PART_A, "--log-dir", str(dir_a))
         b = _start(hosts, 1, *common, "--only", PART_B, "--log-dir", str(dir_b))
         try:
-            _wait_for(lambda: _progress(dir_a) > 200 and _progress(dir_b) > 0, 60,
+            _wait_for(lambda: _progress(dir_a) > 200 and _progress(dir_b) > 0, 120,
                       "the split graph to step on both hosts")
             hosts.link(False)
             t_cut = time.monotonic()
