@@ -22,6 +22,7 @@ never applied). The master's keep ``[k, tau1, tau2]`` (its delay is fixed: ``j =
 
 from __future__ import annotations
 
+import heapq
 import sys
 from typing import Any
 
@@ -118,8 +119,6 @@ class DelayRelayNode(GraphNode):
 
     def on_cmd_wall(self, msg: bytes, recv: int) -> None:
         """Hold command ``j`` until its arrival plus the configured delay."""
-        import heapq
-
         try:
             j, tau = self.read_cmd(msg)
             if j > self.n:
@@ -139,8 +138,6 @@ class DelayRelayNode(GraphNode):
     def wall_tick(self, k: int, late_ns: int) -> None:
         """Release every held command whose time has come (its schedule row: arrival,
         release); after the last tick the rest is dropped (the robots have stopped)."""
-        import heapq
-
         now = self.ticker.now_ns()
         out = []
         while self.held and self.held[0][0] <= now:
