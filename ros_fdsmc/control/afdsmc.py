@@ -65,6 +65,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ros_fdsmc.control.applied_command import AppliedCommandEM
 from ros_fdsmc.control.dead_time_id import ARRIVALS, DeadTimeIdentifier, torque_weights
 from ros_fdsmc.control.fdsmc import FDSMCConfig, FDSMCController, config_from
 from ros_fdsmc.core.regressor import BASE_NAMES, period_regressor
@@ -120,13 +121,20 @@ class AFDSMCConfig(FDSMCConfig):
         configured (or ``assumed_dead_time``) one, the estimator then a plain RLS.
     delay_search : float
         Largest candidate dead time (s), a whole number of periods; at least the start guess.
-    arrival : {'fixed', 'pattern'}
-        Identify one dead time, or the age distribution of the applied command (jitter).
+    arrival : {'classify', 'fixed', 'pattern'}
+        ``'classify'`` (default): the bank's single dead time, and over a sliding window the
+        model fitted together with which command was applied in each period
+        (:mod:`ros_fdsmc.control.applied_command`), used when it explains the window better;
+        ``'fixed'``: one dead time only; ``'pattern'``: an age distribution from the bank.
     delay_every : int
         Re-identify the delay every this many estimator updates.
     delay_warmup : float
         Moving time (s, counted in excited estimator updates) before the identified delay
         replaces the start guess.
+    classify_window : float
+        Window (s) of the classified fit, a whole number of periods (> 0).
+    classify_every : float
+        The classified fit is redone every this many seconds, a whole number of periods.
     """
 
     K_p: float = 100.0
@@ -148,9 +156,11 @@ class AFDSMCConfig(FDSMCConfig):
     noise_seed: int = 0
     identify_delay: bool = True
     delay_search: float = 0.05
-    arrival: str = "fixed"
+    arrival: str = "classify"
     delay_every: int = 1
     delay_warmup: float = 0.0
+    classify_window: float = 2.0
+    classify_every: float = 0.2
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -167,6 +177,8 @@ class AFDSMCConfig(FDSMCConfig):
         choice("predictor", self.predictor, ("rk2", "rk4"))
         choice("arrival", self.arrival, ARRIVALS)
         object.__setattr__(self, "delay_every", positive_int("delay_every", self.delay_every))
+        for name in ("classify_window", "classify_every"):
+            object.__setattr__(self, name, positive(name, getattr(self, name)))
         for name in ("delay_search", "delay_warmup"):
             object.__setattr__(self, name, non_negative(name, getattr(self, name)))
         if self.bound_low >= 1.0 or self.bound_high <= 1.0:
@@ -233,6 +245,12 @@ class AFDSMCController(FDSMCController):
             self._dt_id = DeadTimeIdentifier(self._id_depth, self._guess, c.p0, c.arrival, warm)
             n = self._id_depth + 1
             self._sent = deque([(0.0, 0.0)] * n, maxlen=n)  # commands sent, newest first
+            self._em = self._em_fit = None
+            if c.arrival == "classify":
+                self._em = AppliedCommandEM(whole_periods("classify_window", c.classify_window,
+                                                          self.h), self._id_depth, self.h,
+                                            self._nominal)
+                self._em_every = whole_periods("classify_every", c.classify_every, self.h)
             self._set_weights()
 
     @property
@@ -299,6 +317,15 @@ class AFDSMCController(FDSMCController):
             a * f[5 + j] + r2[j] * nom[j] for j in range(5)]
         ident.filter_step(a, h, self._sent[0])
         self._n_id += 1
+        em = self._em
+        if em is not None:  # the applied commands classified over the window
+            em.push(r1, r2, self._sent[0])
+            if self._n_id % self._em_every == 0:
+                fit = em.fit(self._pn, int(np.argmax(ident.w)), a)
+                had = self._em_fit is not None
+                self._em_fit = fit if fit.accepted else None
+                if had or fit.accepted:
+                    self._set_weights()
         if self._n_id % c.update_every:
             return
         g = (1.0 - a) / h
@@ -311,17 +338,23 @@ class AFDSMCController(FDSMCController):
                 ident.rescore()
                 if not np.array_equal(w_old, ident.w):
                     self._set_weights()
-            self._pn = ident.parameters()
+            self._pn = (ident.parameters() if self._em_fit is None
+                        else self._em_fit.parameters)
             if c.adapt:
                 used = _project(self._pn.copy(), c, self._nominal)
                 self.c_hat = tuple((used * self._nominal).tolist())
         if c.disturbance:
-            r = Y @ ident.w - F @ (self._pn if c.adapt else np.ones(5))
+            if self._em_fit is not None:  # the classified fit explains the window
+                r = np.zeros(2)
+            else:
+                r = Y @ ident.w - F @ (self._pn if c.adapt else np.ones(5))
             self._dist = (float(r[0]), float(r[1]))
 
     def _set_weights(self) -> None:
         w = self._dt_id.w  # the predictor's horizon and torque weights for the identified w
-        self.delay_steps = int(math.floor(self._dt_id.mean_age + 1e-9))
+        if getattr(self, "_em_fit", None) is not None:  # the classified ages of the window
+            w = self._em_fit.ages
+        self.delay_steps = int(math.floor(float(np.arange(w.size) @ w) + 1e-9))
         nz = np.flatnonzero(w)
         self._delta = int(nz[0]) if nz.size == 1 else None  # one dead time: the flight itself
         self._tw = torque_weights(w, self.delay_steps)
@@ -448,3 +481,4 @@ def _project(pn: np.ndarray, c: AFDSMCConfig, nominal: np.ndarray) -> np.ndarray
 def afdsmc_config_from(base: AFDSMCConfig, overrides: dict) -> AFDSMCConfig:
     """``base`` with ``overrides`` (unknown names raise ParameterError listing the known)."""
     return config_from(base, overrides, "AFDSMC")
+

@@ -40,7 +40,7 @@ from collections import deque
 import numpy as np
 from scipy.optimize import nnls
 
-ARRIVALS = ("fixed", "pattern")
+ARRIVALS = ("fixed", "pattern", "classify")
 #: A new fixed dead time replaces the current one only when its residual is this much lower
 #: (relative): under jitter neighbouring candidates score alike, and a horizon flipping
 #: between them at every update was measured worse (8.6e-4 against 3.9e-4 rad).
@@ -104,7 +104,7 @@ class DeadTimeIdentifier:
             return
         Q = self.G - self.B.T @ (self.P @ self.B)
         Q = 0.5 * (Q + Q.T)
-        if self.arrival == "fixed":
+        if self.arrival != "pattern":
             q = np.diag(Q)
             best, now = int(np.argmin(q)), int(np.argmax(self.w))
             if q[best] >= (1.0 - HYSTERESIS) * q[now]:
