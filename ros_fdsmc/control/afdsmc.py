@@ -238,14 +238,13 @@ class AFDSMCController(FDSMCController):
         self._u_applied = (0.0, 0.0)  # torque over [t_k, t_{k+1}) (the oldest in flight)
         self._rng = np.random.default_rng(c.noise_seed)
         self.c_hat = tuple(self._nominal.tolist())
-        self._dt_id = None
+        self._dt_id = self._em = self._em_fit = None
         if self._id_depth:
             self.delay_steps = self._guess
             warm = math.ceil(c.delay_warmup / (self.h * c.update_every))
             self._dt_id = DeadTimeIdentifier(self._id_depth, self._guess, c.p0, c.arrival, warm)
             n = self._id_depth + 1
             self._sent = deque([(0.0, 0.0)] * n, maxlen=n)  # commands sent, newest first
-            self._em = self._em_fit = None
             if c.arrival == "classify":
                 self._em = AppliedCommandEM(whole_periods("classify_window", c.classify_window,
                                                           self.h), self._id_depth, self.h,
@@ -261,8 +260,12 @@ class AFDSMCController(FDSMCController):
     @property
     def diagnostics(self) -> tuple[float, ...]:
         """``(S1, S2, dT1, dT2, J1^, J2^, beta^, D1^, D2^, dist1, dist2, L^)`` of the last
-        step (``L^`` the dead time, s, the predictor uses: the identified mean)."""
-        L = self._dt_id.mean_age if self._dt_id is not None else self.delay_steps
+        step (``L^`` the dead time, s, the predictor uses: the identified mean; while the
+        classified fit is in use the mean age of its classes)."""
+        if self._em_fit is not None:  # the classified ages' mean
+            L = float(np.arange(self._em_fit.ages.size) @ self._em_fit.ages)
+        else:
+            L = self._dt_id.mean_age if self._dt_id is not None else self.delay_steps
         return (*self._diag, *self.c_hat, *self._dist, L * self.h)
 
     @property
@@ -352,7 +355,7 @@ class AFDSMCController(FDSMCController):
 
     def _set_weights(self) -> None:
         w = self._dt_id.w  # the predictor's horizon and torque weights for the identified w
-        if getattr(self, "_em_fit", None) is not None:  # the classified ages of the window
+        if self._em_fit is not None:  # the classified ages of the window
             w = self._em_fit.ages
         self.delay_steps = int(math.floor(float(np.arange(w.size) @ w) + 1e-9))
         nz = np.flatnonzero(w)

@@ -12,12 +12,16 @@ alternation (hard-assignment expectation-maximisation): classify every period to
 nearest ``Phi_k pi`` (least squares over the two joints), then fit ``pi`` to the filtered
 equations of the classified torques (both sides low-pass filtered from rest at the window's
 start: a linear combination of exact equations is exact), and repeat until no period changes
-class. Measured on a 20 s Eq. 26 run under uniform 10-20 ms + 5 % loss, from a model 9 % off in
-``beta``: all periods classified right after 11 iterations, the model then exact to 1e-8.
+class. It starts from the current estimate; if that does not lead to an accepted fit, again
+from the window's own single-dead-time fit, and keeps the lower cost. Measured on a 20 s Eq. 26
+run under uniform 10-20 ms + 5 % loss, from a model 9 % off in ``beta``: all periods classified
+right after 11 iterations, the model then exact to 1e-8 (tests/control/test_applied_command.py:
+a 3 s run's 2 s window, from the same start, to 3e-7).
 
-The result is used only when it explains the window better than the best single dead time
-(:attr:`AppliedCommandFit.accepted`): with a fixed delay both agree, and with sensor noise and
-no jitter the classification would chase the noise.
+The result is used only when it explains the window at most half as badly as the single dead
+time in use, or exactly (:data:`EXACT`) (:attr:`AppliedCommandFit.accepted`): with a fixed
+delay both agree, and with sensor noise and no jitter the classification chases the noise
+(measured: 0.9 times the single dead time's cost, refused).
 """
 
 from __future__ import annotations
@@ -30,9 +34,10 @@ from scipy.signal import lfilter
 __all__ = ["EXACT", "AppliedCommandEM", "AppliedCommandFit"]
 
 #: A fit whose residual is below this share of the filtered torque's energy explains the
-#: window exactly (the equations are exact without sensor noise; 1e-6 in energy is 1e-3 in
-#: amplitude), and is used even where one dead time explains it as well.
-EXACT = 1e-6
+#: window exactly, and is used even where one dead time explains it as well. Without sensor
+#: noise the equations are exact to the trapezoidal rule of one Coriolis term: measured 5e-16
+#: of the energy for the right classes, 6e-7 for a fit stuck 7 % off (Eq. 26 under jitter).
+EXACT = 1e-10
 
 
 @dataclass(frozen=True)
@@ -136,19 +141,27 @@ class AppliedCommandEM:
             r = yf - Rf @ p
             return p, float(r @ r), float(yf @ yf)
 
-        _, cost_fixed, _ = solve(np.full(m.size, age))
-        p, cls, it = np.asarray(start, dtype=float), None, 0
-        cost = energy = np.inf
-        while it < self.max_iter:
-            it += 1
-            L = rows @ p  # (W, 2): h * torque the model explains
-            e = np.sum((C - L[:, None, :]) ** 2, axis=2)
-            new = np.argmin(e, axis=1)
-            if cls is not None and np.array_equal(new, cls):
-                break
-            cls = new
-            p, cost, energy = solve(cls)
+        p_fixed, cost_fixed, _ = solve(np.full(m.size, age))
+
+        def alternate(p):
+            cls, it, cost, energy = None, 0, np.inf, np.inf
+            while it < self.max_iter:
+                it += 1
+                L = rows @ p  # (m, 2): h * the torque the model explains
+                e = np.sum((C - L[:, None, :]) ** 2, axis=2)
+                new = np.argmin(e, axis=1)
+                if cls is not None and np.array_equal(new, cls):
+                    break
+                cls = new
+                p, cost, energy = solve(cls)
+            good = cost < self.ratio * cost_fixed or cost < EXACT * energy
+            return p, cls, it, cost, good
+
+        p, cls, it, cost, good = alternate(np.asarray(start, dtype=float))
+        if not good:  # from the window's own single-dead-time fit instead
+            p2, cls2, it2, cost2, good2 = alternate(p_fixed)
+            if cost2 < cost:
+                p, cls, cost, good = p2, cls2, cost2, good2
+            it += it2
         ages = np.bincount(cls, minlength=self.D + 1) / m.size
-        exact = cost < EXACT * energy
-        return AppliedCommandFit(p, ages, cost, cost_fixed, it,
-                                 bool(cost < self.ratio * cost_fixed or exact))
+        return AppliedCommandFit(p, ages, cost, cost_fixed, it, bool(good))
