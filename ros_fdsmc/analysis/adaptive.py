@@ -8,7 +8,10 @@ Cases (20 s, torque through the slave's 15 ms dead time, link-2 RMSE over [5, 20
   from ``numpy.random.default_rng(seed)``;
 * ``delay``: Eq. 26 slave, the controller assuming another dead time than the true 15 ms;
 * ``noise``: Eq. 26 slave, seeded measurement noise on the slave's theta and dtheta as the
-  controller sees them.
+  controller sees them;
+* ``true 19 ms``: Eq. 26 slave whose relay holds 19 ms, the controller starting from 15 ms;
+* ``jitter``: Eq. 26 slave through an uncertain delay, uniform 10-20 ms per command with 5 %
+  loss (delay seed 0), the controller told nothing of it (15 ms start guess).
 """
 
 from __future__ import annotations
@@ -36,8 +39,12 @@ def box_draw(seed: int, u: float = BOX_U) -> RobotParams:
     return RobotParams(**{n: nom[n] * (1.0 + u * x) for n, x in zip(BOX_NAMES, xi, strict=True)})
 
 
-def _yaml(slave: RobotParams | None, controller: dict[str, Any]) -> str:
+def _yaml(slave: RobotParams | None, controller: dict[str, Any],
+          relay: dict[str, Any] | None = None) -> str:
     lines = []
+    if relay:
+        lines += ["relay_slave:", "  ros__parameters:"]
+        lines += [f"    {k}: {v!r}" for k, v in relay.items()]
     if slave is not None:
         lines += ["slave:", "  ros__parameters:", "    preset: nominal"]
         lines += [f"    {k}: {v!r}" for k, v in slave.as_dict().items()]
@@ -48,7 +55,8 @@ def _yaml(slave: RobotParams | None, controller: dict[str, Any]) -> str:
 
 
 def scenario_for(case: str, controller: str = "afdsmc", duration: float = 20.0,
-                 slave: RobotParams | None = None, params: dict | None = None):
+                 slave: RobotParams | None = None, params: dict | None = None,
+                 relay: dict | None = None):
     """The :class:`~ros_fdsmc.sim.scenario.Scenario` of one case.
 
     Parameters
@@ -63,15 +71,17 @@ def scenario_for(case: str, controller: str = "afdsmc", duration: float = 20.0,
         Replaces the slave's parameters (``box`` draws).
     params : dict, optional
         Controller parameters (``assumed_dead_time``, ``noise_theta``, ...).
+    relay : dict, optional
+        The slave relay's parameters (``dead_time``, ``delay_model``, ...).
     """
     from ros_fdsmc.sim.controllers import controller_config
 
     name = {"nominal": "sync-nominal", "eq26": "sync-uncertain"}[case]
     with tempfile.TemporaryDirectory() as tmp:
         files = []
-        if slave is not None or params:
+        if slave is not None or params or relay:
             f = Path(tmp) / "case.yaml"
-            f.write_text(_yaml(slave, params or {}))
+            f.write_text(_yaml(slave, params or {}, relay))
             files.append(f)
         return build_scenario(name, duration=duration, param_files=files,
                               controller=controller_config(controller))
@@ -79,10 +89,11 @@ def scenario_for(case: str, controller: str = "afdsmc", duration: float = 20.0,
 
 def run_case(spec: dict[str, Any]) -> dict[str, Any]:
     """Run one case ``spec`` = ``{"case", "controller", "duration", "seed" (box draw),
-    "params"}``; return its metrics (RMSE [5, 20] s, TV, divergence, base-parameter error)."""
+    "params", "relay"}``; return its metrics (RMSE [5, 20] s, TV, divergence, base-parameter
+    error)."""
     slave = box_draw(spec["seed"]) if spec.get("seed") is not None else None
     sc = scenario_for(spec.get("case", "eq26"), spec.get("controller", "afdsmc"),
-                      spec.get("duration", 20.0), slave, spec.get("params"))
+                      spec.get("duration", 20.0), slave, spec.get("params"), spec.get("relay"))
     res = simulate(sc)
     m = sync_metrics(res)
     win = m["rmse"].get(window_key(5.0, min(20.0, sc.duration)), {})  # [5, 20] s, clipped
@@ -121,6 +132,10 @@ def box_study(n: int = 64, processes: int = 2, controller: str = "afdsmc",
             "median": float(np.median(r)), "n_diverged": int(sum(x["diverged"] for x in rows))}
 
 
+#: The uncertain delay of the ``jitter`` case (relay parameters).
+JITTER = {"delay_model": "uniform", "delay_min": 0.010, "delay_max": 0.020, "delay_loss": 0.05,
+          "delay_seed": 0}
+
 #: The named target cases of the adaptive study (besides the box), as run specs.
 TARGET_CASES = {
     "nominal": {"case": "nominal"},
@@ -129,4 +144,7 @@ TARGET_CASES = {
     "eq26, assumed 17 ms": {"case": "eq26", "params": {"assumed_dead_time": 0.017}},
     "eq26, noise": {"case": "eq26", "params": {"noise_theta": 1e-5, "noise_dtheta": 1e-3,
                                                "noise_seed": 1}},
+    "eq26, true 19 ms, start 15 ms": {"case": "eq26", "relay": {"dead_time": 0.019},
+                                      "params": {"assumed_dead_time": 0.015}},
+    "eq26, uniform 10-20 ms + 5 % loss, not told": {"case": "eq26", "relay": JITTER},
 }

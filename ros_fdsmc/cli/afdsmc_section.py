@@ -9,6 +9,8 @@ from pathlib import Path
 #: (case name, required link-2 RMSE [5, 20] s (rad), goal) the adaptive FDSMC was built to.
 TARGETS = {"nominal": (2e-5, 1e-5), "eq26": (1e-4, 3e-5), "eq26, assumed 13 ms": (1e-3, 1e-4),
            "eq26, assumed 17 ms": (1e-3, 1e-4), "eq26, noise": (1e-3, 3e-4),
+           "eq26, true 19 ms, start 15 ms": (1e-4, 3e-5),
+           "eq26, uniform 10-20 ms + 5 % loss, not told": (1e-4, 3e-5),
            "box, 95th percentile": (3e-4, 1e-4)}
 
 

@@ -150,6 +150,8 @@ class AppliedCommandEM:
                 L = rows @ p  # (m, 2): h * the torque the model explains
                 e = np.sum((C - L[:, None, :]) ** 2, axis=2)
                 new = np.argmin(e, axis=1)
+                new[e[m, age] <= e[m, new]] = age  # a tie (equal commands: before the first
+                # was sent, or a torque held) goes to the single dead time
                 if cls is not None and np.array_equal(new, cls):
                     break
                 cls = new
