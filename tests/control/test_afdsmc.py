@@ -113,11 +113,15 @@ def test_uses_its_own_commands_not_the_measured_effort():
     assert np.array_equal(outs[0], ref.slave.tau_cmd)  # and it is the controller of the run
 
 
-def test_identifies_eq26_within_1_percent_by_5_s():
+def test_identifies_eq26_by_5_s():
     """Eq. 26 slave, noise-free, starting from the nominal model (6x heavier): every base
-    parameter within 1 % of the true one at t = 5 s (measured 0.50 %, 0.25 % at 20 s)."""
+    parameter within 1e-5 of the true one at t = 5 s (measured 3.6e-7: the classified window
+    fit is exact to the trapezoidal rule; the single dead time's RLS alone, ``arrival:
+    fixed``, 0.50 %, asserted within 1 %)."""
     r = run_case({"case": "eq26", "duration": 5.0})
-    assert r["param_error_5s"] <= 0.01
+    assert r["param_error_5s"] <= 1e-5
+    r = run_case({"case": "eq26", "duration": 5.0, "params": {"arrival": "fixed"}})
+    assert 1e-3 < r["param_error_5s"] <= 0.01
 
 
 def test_nominal_is_not_disturbed():
@@ -135,7 +139,8 @@ def test_nominal_is_not_disturbed():
 @pytest.mark.slow
 def test_eq26_rmse_meets_the_goal(eq26_runs):
     """Link-2 RMSE [5, 20] s on the Eq. 26 slave through 15 ms: required 1e-4, goal 3e-5,
-    measured 1.35e-5 with the dead time identified (fdsmc: 6.56e-3, 480x more)."""
+    measured 9.47e-6 with the dead time and the applied commands identified (1.35e-5 with one
+    dead time's RLS; fdsmc: 6.56e-3, 690x more)."""
     a, f = eq26_runs["afdsmc"], eq26_runs["fdsmc"]
     assert not a["diverged"] and a["rmse_link2"] <= 3e-5
     assert f["rmse_link2"] > 100 * a["rmse_link2"]
@@ -159,10 +164,10 @@ def test_nominal_20s_meets_the_goal():
 @pytest.mark.parametrize("assumed", [0.013, 0.017])
 def test_wrong_assumed_dead_time(assumed):
     """Eq. 26 slave, the controller starting from a 13 or 17 ms guess (true 15), which it
-    identifies: no divergence, link-2 RMSE <= 1e-4, the required bound (measured 1.36e-5 and
-    1.38e-5; assuming the guess instead gave 4.3e-4 and 3.1e-4)."""
+    identifies: no divergence, link-2 RMSE <= 3e-5, the goal (measured 8.93e-6 and 1.04e-5;
+    assuming the guess instead gave 4.3e-4 and 3.1e-4)."""
     r = run_case({"case": "eq26", "params": {"assumed_dead_time": assumed}})
-    assert not r["diverged"] and r["rmse_link2"] <= 1e-4
+    assert not r["diverged"] and r["rmse_link2"] <= 3e-5
 
 
 @pytest.mark.slow
@@ -229,10 +234,11 @@ def test_graph_equals_reference_with_afdsmc(context, tmp_path):
 
 @pytest.mark.slow
 def test_worst_box_draw():
-    """The worst of the 64 seeded u = 0.6 box draws (seed 31, found by
-    analysis.adaptive.box_study: 95th percentile 7.7e-5, none diverged): not diverged and
-    link-2 RMSE below the required 95th percentile 3e-4 (measured 9.33e-5 with the dead time
-    identified, 1.12e-4 assumed)."""
-    r = run_case({"case": "nominal", "seed": 31})
-    assert not r["diverged"] and r["rmse_link2"] <= 3e-4
-    assert r["param_error_5s"] <= 0.01
+    """The worst of the 64 seeded u = 0.6 box draws (seed 29, found by
+    analysis.adaptive.box_study: 95th percentile 4.7e-5, none diverged): not diverged and
+    link-2 RMSE below the goal 1e-4 for the 95th percentile (measured 5.34e-5); the model
+    within 1e-5 at 5 s (measured 8.4e-8). Seed 31, the worst with one dead time's RLS
+    (9.33e-5), is now 6.0e-6."""
+    r = run_case({"case": "nominal", "seed": 29})
+    assert not r["diverged"] and r["rmse_link2"] <= 1e-4
+    assert r["param_error_5s"] <= 1e-5

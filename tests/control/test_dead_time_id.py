@@ -68,9 +68,10 @@ def test_bad_options_name_the_parameter():
 def test_true_dead_time_differs_from_the_start_guess(tmp_path):
     """Eq. 26 slave whose relay holds 19 ms, the controller starting from a 15 ms guess (it
     is never told the delay): the dead time it uses is 19 ms from t = 0.05 s on (measured: from
-    34 ms), the estimate within 1 % by 3 s (measured 0.24 %), and link-2 error after 2.5 s
-    below 1e-3 rad (measured 3.8e-4; the start from the 6x heavier nominal model leaves a
-    transient of 0.13 rad at 1 s that decays)."""
+    35 ms; from 0.2 s on the classified fit's, every period classified to 19 ms), the estimate
+    within 1e-5 by 3 s (measured 3.7e-7; 0.24 % with one dead time's RLS alone), and link-2
+    error after 2.5 s below 1e-3 rad (measured 3.9e-4; the start from the 6x heavier nominal
+    model leaves a transient of 0.13 rad at 1 s that decays)."""
     sc = scenario_for("eq26", duration=3.0)
     sc = build_scenario("sync-uncertain", duration=3.0,
                         param_files=[_slave_delay(tmp_path, 0.019), _ctrl(tmp_path)],
@@ -82,7 +83,7 @@ def test_true_dead_time_differs_from_the_start_guess(tmp_path):
     assert L[0] == pytest.approx(0.015) and np.all(np.abs(L[res.t >= 0.05] - 0.019) < 1e-12)
     i = lab.index("J1_hat")
     true = np.asarray(sc.slave.params.coeffs)
-    assert np.max(np.abs(res.diagnostics[-1, i:i + 5] / true - 1)) <= 0.01
+    assert np.max(np.abs(res.diagnostics[-1, i:i + 5] / true - 1)) <= 1e-5
     assert np.abs(res.error[res.t >= 2.5, 1]).max() <= 1e-3
 
 
