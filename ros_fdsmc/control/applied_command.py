@@ -29,7 +29,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.signal import lfilter
+
+from ros_fdsmc.core.applied_command_kernels import classified_fit
 
 __all__ = ["EXACT", "AppliedCommandEM", "AppliedCommandFit"]
 
@@ -115,55 +116,13 @@ class AppliedCommandEM:
         """Periods in the window now (``min(pushed, W)``)."""
         return min(self._n, self.W)
 
-    def _window(self) -> tuple[np.ndarray, np.ndarray]:
-        """Rows (m, 2, 5) and candidates (m, D + 1, 2) (``h u``), oldest period first, ``m``
-        = :attr:`periods` (commands before the first are zero: nothing was sent)."""
-        n, W, D, m = self._n, self.W, self.D, self.periods
-        rows = np.roll(self._rows, -(n % W), axis=0)[W - m:]
-        cmds = np.roll(self._cmds, -(n % (W + D)), axis=0)  # u[k-W-D] .. u[k-1]
-        idx = W + D - m + np.arange(m)[:, None] - np.arange(D + 1)[None, :]
-        return rows, self.h * cmds[idx]
-
     def fit(self, start: np.ndarray, age: int, a: float) -> AppliedCommandFit:
         """Alternate from the normalised model ``start``; ``age`` is the single dead time the
-        result is compared with; ``a`` the filter pole (``exp(-h / T_f)``)."""
-        rows, C = self._window()
-        m = np.arange(rows.shape[0])
-        g = (1.0 - a) / self.h
-        Rf = lfilter([g], [1.0, -a], rows, axis=0).reshape(-1, 5)
-        A = Rf.T @ Rf
-        lam = 1e-9 * float(np.trace(A)) + 1e-12  # a vanishing pull to the nominal (at rest)
-        A = A + lam * np.eye(5)
-
-        def solve(cls):
-            yf = lfilter([g], [1.0, -a], C[m, cls], axis=0).reshape(-1)
-            p = np.linalg.solve(A, Rf.T @ yf + lam)
-            r = yf - Rf @ p
-            return p, float(r @ r), float(yf @ yf)
-
-        p_fixed, cost_fixed, _ = solve(np.full(m.size, age))
-
-        def alternate(p):
-            cls, it, cost, energy = None, 0, np.inf, np.inf
-            while it < self.max_iter:
-                it += 1
-                L = rows @ p  # (m, 2): h * the torque the model explains
-                e = np.sum((C - L[:, None, :]) ** 2, axis=2)
-                new = np.argmin(e, axis=1)
-                new[e[m, age] <= e[m, new]] = age  # a tie (equal commands: before the first
-                # was sent, or a torque held) goes to the single dead time
-                if cls is not None and np.array_equal(new, cls):
-                    break
-                cls = new
-                p, cost, energy = solve(cls)
-            good = cost < self.ratio * cost_fixed or cost < EXACT * energy
-            return p, cls, it, cost, good
-
-        p, cls, it, cost, good = alternate(np.asarray(start, dtype=float))
-        if not good:  # from the window's own single-dead-time fit instead
-            p2, cls2, it2, cost2, good2 = alternate(p_fixed)
-            if cost2 < cost:
-                p, cls, cost, good = p2, cls2, cost2, good2
-            it += it2
-        ages = np.bincount(cls, minlength=self.D + 1) / m.size
-        return AppliedCommandFit(p, ages, cost, cost_fixed, it, bool(good))
+        result is compared with; ``a`` the filter pole (``exp(-h / T_f)``). Compiled
+        (:func:`~ros_fdsmc.core.applied_command_kernels.classified_fit`)."""
+        p = np.empty(5)
+        ages = np.empty(self.D + 1)
+        cost, cost_fixed, it, good = classified_fit(
+            self._rows, self._cmds, self._n, self.D, self.h, a,
+            np.asarray(start, dtype=float), int(age), self.ratio, EXACT, self.max_iter, p, ages)
+        return AppliedCommandFit(p, ages, float(cost), float(cost_fixed), int(it), bool(good))
