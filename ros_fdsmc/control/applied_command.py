@@ -95,6 +95,10 @@ class AppliedCommandEM:
         self._rows = np.zeros((window, 2, 5))
         self._cmds = np.zeros((window + depth, 2))  # command u[k-1] of period k, time order
         self._n = 0
+        # compile (or load from numba's cache) now, not at the first fit: on the wall clock
+        # that would be a burst of late ticks
+        classified_fit(np.zeros((2, 2, 5)), np.zeros((3, 2)), 2, 1, h, 0.5, np.ones(5), 0,
+                       ratio, EXACT, 1, np.empty(5), np.empty(2))
 
     @property
     def full(self) -> bool:
