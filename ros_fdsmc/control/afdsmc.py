@@ -68,6 +68,7 @@ import numpy as np
 from ros_fdsmc.control.applied_command import AppliedCommandEM
 from ros_fdsmc.control.dead_time_id import ARRIVALS, DeadTimeIdentifier, torque_weights
 from ros_fdsmc.control.fdsmc import FDSMCConfig, FDSMCController, config_from
+from ros_fdsmc.control.flight import rk2_flight, rk4_flight
 from ros_fdsmc.core.regressor import BASE_NAMES, period_regressor
 from ros_fdsmc.core.robot import NOMINAL, RobotParams, acceleration
 from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
@@ -404,72 +405,10 @@ class AFDSMCController(FDSMCController):
                 flight = (self._tw @ np.array(sent)).tolist()
         else:
             flight = self._flight.pending()
-        integrate = _rk4_flight if self.cfg.predictor == "rk4" else _rk2_flight
+        integrate = rk4_flight if self.cfg.predictor == "rk4" else rk2_flight
         x = integrate(xs, flight, o1, o2, cf, self.h)
         last = flight[-1] if flight else self._out
         return x, acceleration(x[1], x[2], x[3], last[0] + o1, last[1] + o2, cf)
-
-
-def _rk2_flight(x, flight, o1, o2, coeffs, h):
-    """Explicit midpoint rule (RK2), one step per period over ``flight`` (held torques plus
-    the offset ``o``); :func:`ros_fdsmc.core.robot.acceleration` inlined for speed."""
-    J1, J2, beta, D1, D2 = coeffs
-    JJ = J1 + J2
-    cos, sin = math.cos, math.sin
-    h2 = 0.5 * h
-    a, b, u, v = x
-    for w in flight:
-        t1, t2 = w[0] + o1, w[1] + o2
-        c, s = cos(b), sin(b)
-        M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-        r1 = t1 + beta * (2.0 * u * v + v * v) * s - D1 * u
-        r2 = t2 - beta * u * u * s - D2 * v
-        det = M11 * J2 - M12 * M12
-        bm = b + h2 * v
-        um = u + h2 * (J2 * r1 - M12 * r2) / det
-        vm = v + h2 * (M11 * r2 - M12 * r1) / det
-        c, s = cos(bm), sin(bm)
-        M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-        r1 = t1 + beta * (2.0 * um * vm + vm * vm) * s - D1 * um
-        r2 = t2 - beta * um * um * s - D2 * vm
-        det = M11 * J2 - M12 * M12
-        a, b = a + h * um, b + h * vm
-        u, v = u + h * (J2 * r1 - M12 * r2) / det, v + h * (M11 * r2 - M12 * r1) / det
-    return a, b, u, v
-
-
-def _rk4_flight(x, flight, o1, o2, coeffs, h):
-    """``rk4_period(..., substeps=1)`` chained over ``flight`` (the same arithmetic, inlined
-    for speed: the predictor is the controller's inner loop)."""
-    J1, J2, beta, D1, D2 = coeffs
-    JJ = J1 + J2
-    cos, sin = math.cos, math.sin
-    h2, h6 = 0.5 * h, h / 6.0
-
-    def acc(b, u, v, t1, t2):
-        c, s = cos(b), sin(b)
-        M11 = JJ + 2.0 * beta * c
-        M12 = J2 + beta * c
-        r1 = t1 + beta * (2.0 * u * v + v * v) * s - D1 * u
-        r2 = t2 - beta * u * u * s - D2 * v
-        det = M11 * J2 - M12 * M12
-        return (J2 * r1 - M12 * r2) / det, (M11 * r2 - M12 * r1) / det
-
-    a, b, u, v = x
-    for w in flight:
-        t1, t2 = w[0] + o1, w[1] + o2
-        p1, q1 = acc(b, u, v, t1, t2)
-        u2, v2 = u + h2 * p1, v + h2 * q1
-        p2, q2 = acc(b + h2 * v, u2, v2, t1, t2)
-        u3, v3 = u + h2 * p2, v + h2 * q2
-        p3, q3 = acc(b + h2 * v2, u3, v3, t1, t2)
-        u4, v4 = u + h * p3, v + h * q3
-        p4, q4 = acc(b + h * v3, u4, v4, t1, t2)
-        a = a + h6 * (u + 2.0 * u2 + 2.0 * u3 + u4)
-        b = b + h6 * (v + 2.0 * v2 + 2.0 * v3 + v4)
-        u = u + h6 * (p1 + 2.0 * p2 + 2.0 * p3 + p4)
-        v = v + h6 * (q1 + 2.0 * q2 + 2.0 * q3 + q4)
-    return a, b, u, v
 
 
 def _project(pn: np.ndarray, c: AFDSMCConfig, nominal: np.ndarray) -> np.ndarray:

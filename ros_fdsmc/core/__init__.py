@@ -8,6 +8,7 @@ need).
 
 __all__ = [
     "afdsmc_kernels",
+    "applied_command_kernels",
     "budget",
     "data_dirs",
     "delay",

@@ -272,7 +272,7 @@ def estimator_update(phi: np.ndarray, ring: np.ndarray, slot: int, g: float, exc
 @_jit
 def flight_rk2(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int, d: np.ndarray,
                h: float, coeffs: np.ndarray, dist: np.ndarray, out: np.ndarray) -> None:
-    """The adaptive FDSMC's prediction (``_predict_slave`` with ``_rk2_flight``) for B members.
+    """The adaptive FDSMC's prediction (``_predict_slave`` with ``rk2_flight``) for B members.
 
     Member ``b`` integrates its model ``coeffs[:, b]`` by the explicit midpoint rule over the
     commands of samples ``k - d[b] .. k - 1`` (rows ``% R`` of ``hist``) plus the offset
