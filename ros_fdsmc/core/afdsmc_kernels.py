@@ -25,7 +25,8 @@ from ros_fdsmc.core.kernels import _acc, _jit, torque_rate_member
 
 @_jit
 def regressor_filter(x0: np.ndarray, x1: np.ndarray, h: float, a: float, nom: np.ndarray,
-                     phi: np.ndarray, ring: np.ndarray, slot: int, u: np.ndarray) -> None:
+                     phi: np.ndarray, ring: np.ndarray, slot: int, u: np.ndarray,
+                     rows: np.ndarray, wslot: int, cmds: np.ndarray, cslot: int) -> None:
     """One sample of the estimator's filters for B members (``_identify_bank``'s first half).
 
     Parameters
@@ -47,6 +48,16 @@ def regressor_filter(x0: np.ndarray, x1: np.ndarray, h: float, a: float, nom: np
         ``k % n``.
     u : ndarray, shape (2, B)
         The command of sample ``k - 1`` (N*m).
+    rows : ndarray, shape (E, B, 10)
+        The classified fit's pushes since its last fit (``arrival='classify'``; ``E = 0``:
+        not kept): slot ``wslot`` gets the period's rows times ``nom``
+        (``AppliedCommandEM.push``).
+    wslot : int
+        Slot of this period in ``rows``.
+    cmds : ndarray, shape (E, B, 2)
+        Their commands: slot ``cslot`` gets ``u`` (unused when ``E = 0``).
+    cslot : int
+        Slot of this period in ``cmds``.
     """
     n, B = ring.shape[0], x0.shape[1]
     prev = slot - 1 if slot > 0 else n - 1
@@ -73,6 +84,12 @@ def regressor_filter(x0: np.ndarray, x1: np.ndarray, h: float, a: float, nom: np
         for j in range(5):
             phi[j, b] = a * phi[j, b] + row1[j] * nom[j]
             phi[5 + j, b] = a * phi[5 + j, b] + row2[j] * nom[j]
+        if rows.shape[0] > 0:
+            for j in range(5):
+                rows[wslot, b, j] = row1[j] * nom[j]
+                rows[wslot, b, 5 + j] = row2[j] * nom[j]
+            cmds[cslot, b, 0] = u[0, b]
+            cmds[cslot, b, 1] = u[1, b]
         ring[slot, 0, b] = a * ring[prev, 0, b] + h * u[0, b]
         ring[slot, 1, b] = a * ring[prev, 1, b] + h * u[1, b]
 
@@ -159,9 +176,11 @@ def estimator_update(phi: np.ndarray, ring: np.ndarray, slot: int, g: float, exc
                      Bs: np.ndarray, Gd: np.ndarray, P: np.ndarray, excited: np.ndarray,
                      dhat: np.ndarray, depth: np.ndarray, delay_every: int, warmup: int,
                      pn: np.ndarray, chat: np.ndarray, dist: np.ndarray, nom: np.ndarray,
-                     lo: float, hi: float, adapt: bool, disturbance: bool) -> None:
+                     lo: float, hi: float, adapt: bool, disturbance: bool, use: np.ndarray,
+                     fitp: np.ndarray) -> None:
     """One estimator update of B members (``_identify_bank``'s second half, ``update``,
-    ``rescore`` with ``arrival='fixed'``, ``parameters``, ``_project``).
+    ``rescore`` with ``arrival='fixed'``, ``parameters``, ``_project``; where ``use``, the
+    accepted classified fit's parameters and no torque offset).
 
     Parameters
     ----------
@@ -204,6 +223,10 @@ def estimator_update(phi: np.ndarray, ring: np.ndarray, slot: int, g: float, exc
     lo, hi : float
         Physical box (multiples of the nominal parameters).
     adapt, disturbance : bool
+    use : ndarray of bool, shape (B,)
+        Members whose classified fit is accepted (``arrival='classify'``).
+    fitp : ndarray, shape (5, B)
+        Their fits' normalised parameters (read where ``use``).
     """
     n, B = ring.shape[0], phi.shape[1]
     F = np.empty(10)
@@ -257,10 +280,13 @@ def estimator_update(phi: np.ndarray, ring: np.ndarray, slot: int, g: float, exc
                 s = 0.0
                 for j in range(5):
                     s = s + Pb[i, j] * Bb[j, db]
-                pn[i, b] = s
+                pn[i, b] = fitp[i, b] if use[b] else s
             if adapt:
                 _project(pn, chat, b, nom, lo, hi)
-        if disturbance:
+        if disturbance and use[b]:  # the classified fit explains the window
+            dist[0, b] = 0.0
+            dist[1, b] = 0.0
+        elif disturbance:
             db = dhat[b]
             for i in range(2):
                 s = 0.0

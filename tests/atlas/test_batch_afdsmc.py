@@ -12,6 +12,8 @@ roundings (measured: <= 1e-13 relative on tracking runs).
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -30,6 +32,15 @@ from ros_fdsmc.sim.oracle import simulate
 AXES = {"uncertainty": (0.0, 0.3, 0.6), "dead_time": (0.005, 0.019, 0.03, 0.08),
         "assumed_dead_time": (0.015,), "delay_jitter": (0.0, 0.005), "delay_loss": (0.05,),
         "K_p": (60.0, 100.0), "noise_dtheta": (0.0, 1e-3)}
+#: A member with a fixed dead time (30 ms, no jitter, no loss) in the 30 % box.
+FIXED_DELAY = {"uncertainty": (0.3,), "dead_time": (0.03,), "assumed_dead_time": (0.015,)}
+
+#: Members that diverge with ``arrival='classify'``: a true dead time (200 ms) far beyond
+#: the candidate bank, in the 60 % box, with and without jitter (measured: they diverge at
+#: 1.4-1.6 s; with ``'classify'`` the 80 ms members of :data:`AXES` keep tracking, with
+#: ``'fixed'`` they diverge and are the test's diverging members).
+DIVERGING = {"uncertainty": (0.6,), "dead_time": (0.2,), "assumed_dead_time": (0.015,),
+             "delay_jitter": (0.0, 0.005), "delay_loss": (0.05,), "K_p": (100.0,)}
 
 
 #: Joint speed (rad/s) from which a diverging run's blow-up is under way: one period then
@@ -38,33 +49,74 @@ AXES = {"uncertainty": (0.0, 0.3, 0.6), "dead_time": (0.005, 0.019, 0.03, 0.08),
 SPIN = 1e3
 
 
-def _loop(spec, row):
+def _loop(spec, row, arrival=None):
     sc, noise = row_scenario(spec, row)
+    if arrival is not None:
+        sc = replace(sc, controller={**sc.controller,
+                                     "params": {**sc.controller["params"], "arrival": arrival}})
     ctrl = make_controller(sc)
     res = simulate(sc, controller=NoisyController(ctrl, noise) if noise.active else ctrl)
     return res, sync_metrics(res), ctrl
 
 
-def test_batched_afdsmc_members_equal_loop_runs(member_equals_loop):
+def _members(spec, rows, arrival=None):
+    """The batched members of ``rows``, with ``arrival`` (default: the controller's)."""
+    mems = [row_member(spec, r) for r in rows]
+    if arrival is None:
+        return mems
+    return [replace(m, config=replace(m.config, arrival=arrival)) for m in mems]
+
+
+def _is(row, **values):
+    return all(row[k] == v for k, v in values.items())
+
+
+@pytest.mark.parametrize("arrival", ["classify", "fixed"])
+def test_batched_afdsmc_members_equal_loop_runs(member_equals_loop, arrival):
     """Random grid points (jitter and loss, noise, a true dead time the start guess misses by
-    4-15 ms or one beyond the candidate bank) plus two members that diverge, as one batch: each
-    tracking member equals its loop run in RMSEs, total variation and trajectory, and its final
-    model and identified dead time equal the loop controller's; a diverging member diverges in
-    both, within 10 ms (the loop controller holds its last command when a step fails, e.g. on
+    4-15 ms or one beyond the candidate bank), a fixed-delay member and a jittered one with
+    loss in the 60 % box whose true dead time (19 ms) is not the start guess (15 ms), plus two
+    members that diverge, as one batch, for both arrival models: each tracking member equals
+    its loop run in RMSEs, total variation and trajectory, and its final model and identified
+    dead time equal the loop controller's; a diverging member diverges in both, within 10 ms
+    (the loop controller holds its last command when a step fails, e.g. on
     ``math.cos(inf)``; the batch sends the NaN), its trajectory equal until the blow-up is
-    under way (:data:`SPIN`)."""
+    under way (:data:`SPIN`). With ``'classify'`` the loop's classified fit is in use at the
+    end in some member with an age histogram of more than one age (the batched predictor's
+    expected torques are then what the comparison checks), and in the fixed-delay member."""
     spec = AtlasSpec(axes=AXES, samples=1, controllers=("afdsmc",), duration=6.0, seed=5)
     pick = np.random.default_rng(7).choice(spec.n_rows, size=6, replace=False)
     rows = [spec.row(int(r)) for r in sorted(pick)]
-    rows += [r for r in map(spec.row, range(spec.n_rows))
-             if r["dead_time"] == 0.08 and r["uncertainty"] == 0.6 and r["K_p"] == 100.0
-             and r["noise_dtheta"] == 0.0][:2]
-    out = simulate_batch(spec.base, [row_member(spec, r) for r in rows], record=True)
+    every = list(map(spec.row, range(spec.n_rows)))
+    jitter = next(r for r in every if _is(r, dead_time=0.019, uncertainty=0.6,
+                                          delay_jitter=0.005, K_p=100.0, noise_dtheta=0.0))
+    rows.append(jitter)
+    specs = [spec] * len(rows)
+    one = AtlasSpec(axes=FIXED_DELAY, samples=1, controllers=("afdsmc",), duration=6.0, seed=5)
+    div = AtlasSpec(axes=DIVERGING, samples=1, controllers=("afdsmc",), duration=6.0, seed=5)
+    assert one.base == div.base == spec.base
+    fixed = one.row(0)
+    rows.append(fixed)
+    specs.append(one)
+    if arrival == "classify":
+        specs += [div] * div.n_rows
+        rows += list(map(div.row, range(div.n_rows)))
+    else:
+        rows += [r for r in every if _is(r, dead_time=0.08, uncertainty=0.6, K_p=100.0,
+                                         noise_dtheta=0.0)][:2]
+        specs += [spec] * 2
+    mems = [_members(sp, [r], arrival)[0] for sp, r in zip(specs, rows, strict=True)]
+    out = simulate_batch(spec.base, mems, record=True)
     assert out.diverged.sum() >= 2 and (~out.diverged).sum() >= 4
-    found = set()
+    found, spread = set(), 0
     h = spec.base.control_period
     for b, row in enumerate(rows):
-        res, m, ctrl = _loop(spec, row)
+        res, m, ctrl = _loop(specs[b], row, arrival)
+        fit = getattr(ctrl, "_em_fit", None)
+        if not m["diverged"] and fit is not None:
+            spread += int(np.count_nonzero(fit.ages) > 1)
+        if arrival == "classify" and row is fixed:
+            assert fit is not None, row
         if m["diverged"]:  # the loop's failure guards are not batched: the blow-up itself
             assert out.diverged[b], row  # may come a few samples apart
             k = int(round(min(m["diverged_at_s"], out.diverged_at_s[b]) / h))
@@ -82,19 +134,21 @@ def test_batched_afdsmc_members_equal_loop_runs(member_equals_loop):
             assert out.dead_time_hat[b] == ctrl.diagnostics[-1], row
             found.add(round(out.dead_time_hat[b] * 1e3))
     assert len(found) >= 2  # the members identified different dead times
+    assert spread >= (1 if arrival == "classify" else 0)
 
 
-def test_member_result_does_not_depend_on_its_batch():
+@pytest.mark.parametrize("arrival", ["classify", "fixed"])
+def test_member_result_does_not_depend_on_its_batch(arrival):
     """A member alone and in a batch whose members identify other dead times (the master's
     prediction then differs per member) gives bit-identical metrics and estimates."""
     spec = AtlasSpec(axes={"uncertainty": (0.0, 0.6), "dead_time": (0.005, 0.03),
                            "assumed_dead_time": (0.015,)}, samples=1,
                      controllers=("afdsmc",), duration=1.0)
     rows = [spec.row(r) for r in range(spec.n_rows)]
-    all_ = simulate_batch(spec.base, [row_member(spec, r) for r in rows])
+    all_ = simulate_batch(spec.base, _members(spec, rows, arrival))
     assert len(set(all_.dead_time_hat.tolist())) == 2
     for b in (0, 3):
-        one = simulate_batch(spec.base, [row_member(spec, rows[b])])
+        one = simulate_batch(spec.base, _members(spec, rows[b:b + 1], arrival))
         assert np.array_equal(one.rmse[0], all_.rmse[b], equal_nan=True)
         assert one.tv_per_s[0] == all_.tv_per_s[b]
         assert np.array_equal(one.estimate[0], all_.estimate[b])

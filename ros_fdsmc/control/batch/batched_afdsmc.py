@@ -1,15 +1,23 @@
 """Batched adaptive FDSMC (``afdsmc``) for B slaves at once, its dead time identified online.
 
 Line for line :class:`ros_fdsmc.control.afdsmc.AFDSMCController` with ``identify_delay`` on and
-``arrival='fixed'`` (the defaults): per member the filtered period regressor and the filtered
-command bank of the candidate dead times ``0 .. delay_search``, the sufficient statistics of the
-least-squares fit (:class:`~ros_fdsmc.control.dead_time_id.DeadTimeIdentifier`), the dead time
-of least residual (with the loop's hysteresis), the projected estimate ``pi^`` in the law and
-in the predictor (explicit midpoint over the commands in flight plus the filtered torque
-residual), the master's Taylor prediction over each member's identified dead time. The
-estimator, the predictor and the law's torque rate run in compiled kernels
-(:mod:`ros_fdsmc.core.afdsmc_kernels`), the fractional operators and the rest of the law are
-the batched FDSMC's (:class:`~ros_fdsmc.control.batch.batched_fdsmc.BatchedFDSMC`).
+``arrival='classify'`` (the default) or ``'fixed'``: per member the filtered period regressor
+and the filtered command bank of the candidate dead times ``0 .. delay_search``, the
+sufficient statistics of the least-squares fit
+(:class:`~ros_fdsmc.control.dead_time_id.DeadTimeIdentifier`), the dead time of least residual
+(with the loop's hysteresis), the projected estimate ``pi^`` in the law and in the predictor
+(explicit midpoint over the commands in flight plus the filtered torque residual), the
+master's Taylor prediction over each member's horizon. With ``'classify'`` also the window of
+the last ``classify_window`` periods' regressor rows and commands, and every
+``classify_every`` the fit of the model together with which command was applied in each
+period (:class:`~ros_fdsmc.control.applied_command.AppliedCommandEM`), accepted as in the
+loop; while a member's fit is accepted its ``pi^`` at each excited update is the fit's, its
+torque offset zero, and its predictor runs over the expected torques of the fit's age
+histogram (horizon its mean age, rounded down), so the bank's dead time and the horizon are
+separate per-member arrays. The estimator, the classified fit, the predictor and the law's
+torque rate run in compiled kernels (:mod:`ros_fdsmc.core.afdsmc_kernels`,
+:mod:`ros_fdsmc.core.applied_command_kernels`), the fractional operators and the rest of the
+law are the batched FDSMC's (:class:`~ros_fdsmc.control.batch.batched_fdsmc.BatchedFDSMC`).
 
 Gains, the start guess (``assumed_dead_time`` or the slave's dead time) and ``delay_search``
 may differ per member; the estimator's options (:data:`SHARED_AFDSMC`) are shared by a batch.
@@ -32,6 +40,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ros_fdsmc.control.afdsmc import AFDSMCConfig
+from ros_fdsmc.control.applied_command import EXACT
 from ros_fdsmc.control.batch.batched_fdsmc import BatchedFDSMC
 from ros_fdsmc.control.dead_time_id import HYSTERESIS
 from ros_fdsmc.control.fdsmc import taylor_ahead
@@ -41,6 +50,11 @@ from ros_fdsmc.core.afdsmc_kernels import (
     regressor_filter,
     torque_rate_each,
 )
+from ros_fdsmc.core.applied_command_kernels import (
+    age_weights,
+    classified_fit,
+    flight_rk2_weighted,
+)
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.validate import whole_periods
@@ -49,10 +63,16 @@ from ros_fdsmc.errors import ParameterError
 #: The estimator's options a batch shares.
 SHARED_AFDSMC = ("filter_time", "forgetting", "p0", "p_max", "excitation", "bound_low",
                  "bound_high", "adapt", "disturbance", "predictor", "update_every",
-                 "identify_delay", "arrival", "delay_every", "delay_warmup")
+                 "identify_delay", "arrival", "delay_every", "delay_warmup",
+                 "classify_window", "classify_every")
 #: Options the batched form does not have, with the values it runs.
-BATCHED_ONLY = {"identify_delay": True, "arrival": "fixed", "predictor": "rk2",
-                "slave_accel": "difference", "noise_theta": 0.0, "noise_dtheta": 0.0}
+BATCHED_ONLY = {"identify_delay": True, "predictor": "rk2", "slave_accel": "difference",
+                "noise_theta": 0.0, "noise_dtheta": 0.0}
+#: The arrival models the batched form runs.
+BATCHED_ARRIVALS = ("classify", "fixed")
+#: The classified fit's acceptance ratio and alternations at most (``AppliedCommandEM``'s
+#: defaults, as the loop controller builds it).
+CLASSIFY_RATIO, CLASSIFY_MAX_ITER = 0.5, 20
 
 
 class BatchedAFDSMC(BatchedFDSMC):
@@ -84,6 +104,10 @@ class BatchedAFDSMC(BatchedFDSMC):
             if bad:
                 raise ParameterError(f"the batched afdsmc runs `{name}` = {val!r} only; got "
                                      f"{bad[0]!r} (use `ros-fdsmc simulate` for it)")
+        if first.arrival not in BATCHED_ARRIVALS:
+            raise ParameterError(f"the batched afdsmc runs `arrival` in {BATCHED_ARRIVALS} "
+                                 f"only; got {first.arrival!r} (use `ros-fdsmc simulate` for "
+                                 "it)")
         B = len(configs)
         guess = np.broadcast_to(np.asarray(delay_steps, dtype=np.int64), (B,)).copy()
         if (guess <= 0).any():
@@ -110,8 +134,29 @@ class BatchedAFDSMC(BatchedFDSMC):
         self._Gd = np.full((B, n), 5.0 / p0)
         self._P = np.repeat((np.eye(5) * p0)[None], B, axis=0)
         self._excited = np.zeros(B, dtype=np.int64)
-        self._dhat = guess  # the dead time in use (periods): the predictor's horizon
-        self.d = self._dhat
+        self._dhat = guess  # the bank's dead time (periods)
+        self._hor = self._dhat  # the predictor's horizon (its own array with 'classify')
+        self._classify = first.arrival == "classify"
+        self._use = np.zeros(B, dtype=bool)  # members whose classified fit is accepted
+        self._fitp = np.zeros((5, B))
+        W = 0
+        if self._classify:
+            W = whole_periods("classify_window", first.classify_window, h)
+            self._every = whole_periods("classify_every", first.classify_every, h)
+            self._ages = np.zeros((B, n))
+            self._hor = guess.copy()
+            self._w0 = np.zeros((B, n))
+            self._sup = np.zeros((B, n), dtype=np.int64)
+            self._supw = np.zeros((B, n))
+            self._nsup = np.zeros(B, dtype=np.int64)
+            age_weights(self._use, self._ages, self._dhat, self._hor, self._w0, self._sup,
+                        self._supw, self._nsup, np.ones(B, dtype=bool))
+        E = self._every if W else 0
+        self._rows = np.zeros((B, W, 10))  # the classified fit's window (push j: slot j % W)
+        self._cmds = np.zeros((B, W + n - 1 if W else 0, 2))  # its commands (j % C)
+        self._stage_rows = np.zeros((E, B, 10))  # the pushes since the last fit (j % E)
+        self._stage_cmds = np.zeros((E, B, 2))
+        self.d = self._hor
         self._pn = np.ones((5, B))
         self._chat = np.repeat(self._nom[:, None], B, axis=1)
         self._dist = np.zeros((2, B))
@@ -128,8 +173,15 @@ class BatchedAFDSMC(BatchedFDSMC):
 
     @property
     def dead_time_hat(self) -> np.ndarray:
-        """The dead time each member uses now (s), shape (B,)."""
+        """The bank's identified dead time of each member now (s), shape (B,) (the loop's
+        ``diagnostics[-1]``; with an accepted classified fit the predictor's horizon is
+        :attr:`horizon` instead)."""
         return self._dhat * self.h
+
+    @property
+    def horizon(self) -> np.ndarray:
+        """The predictor's horizon of each member now (periods), shape (B,)."""
+        return self._hor.copy()
 
     def _torque_step(self, x, pterm, dde, lw, jm) -> np.ndarray:
         return torque_rate_each(self._T, x[:4], x[4:], pterm, dde, lw, self._law_gains,
@@ -140,16 +192,36 @@ class BatchedAFDSMC(BatchedFDSMC):
         ``update_every`` (the loop's ``_identify_bank``)."""
         c = self.cfg
         slot = k % self._yring.shape[0]
+        j = self._n_id  # this period's push into the classified fit's window
         regressor_filter(self._x_prev, s, self.h, self._alpha, self._nom, self._phi,
-                         self._yring, slot, self._hist[(k - 1) % self._depth])
+                         self._yring, slot, self._hist[(k - 1) % self._depth],
+                         self._stage_rows, j % max(self._stage_rows.shape[0], 1),
+                         self._stage_cmds, j % max(self._stage_cmds.shape[0], 1))
         self._n_id += 1
+        if self._classify and self._n_id % self._every == 0:
+            classified_fit(self._stage_rows, self._stage_cmds, self._rows, self._cmds,
+                           self._n_id, self._id_depth, self.h,
+                           self._alpha, self._pn, self._dhat, CLASSIFY_RATIO, EXACT,
+                           CLASSIFY_MAX_ITER, self._fitp, self._ages, self._use)
+            self._weights(np.ones(self.B, dtype=bool))
         if self._n_id % c.update_every:
             return
+        before = self._dhat.copy() if self._classify else None
         estimator_update(self._phi, self._yring, slot, self._g, c.excitation, c.forgetting,
                          c.p_max, self._keep, self._R, self._Bs, self._Gd, self._P,
                          self._excited, self._dhat, self._id_depth, c.delay_every, self._warm,
                          self._pn, self._chat, self._dist, self._nom, c.bound_low,
-                         c.bound_high, c.adapt, c.disturbance)
+                         c.bound_high, c.adapt, c.disturbance, self._use, self._fitp)
+        if before is not None:
+            moved = (before != self._dhat) & ~self._use  # a new dead time of the bank in use
+            if moved.any():
+                self._weights(moved)
+
+    def _weights(self, todo: np.ndarray) -> None:
+        """The loop's ``_set_weights`` for the members ``todo``: horizon and torque weights
+        of the accepted fit's ages, else of the bank's dead time."""
+        age_weights(self._use, self._ages, self._dhat, self._hor, self._w0, self._sup,
+                    self._supw, self._nsup, todo)
 
     def _step(self, k: int, t: float, m: tuple, s: np.ndarray) -> np.ndarray:
         h = self.h
@@ -161,11 +233,15 @@ class BatchedAFDSMC(BatchedFDSMC):
             return pd
         x = self._x
         now = np.array([*m[:4], *am])[:, None]
-        d = self._dhat
+        d = self._hor
         if not self._predict:
             x[:4], x[4:] = s[:4], a_s
             return self._law(x, now, jm)
-        flight_rk2(s, a_s, self._hist, k, d, h, self._chat, self._dist, x)
+        if self._classify:
+            flight_rk2_weighted(s, a_s, self._hist, k, d, self._w0, self._sup, self._supw,
+                                self._nsup, h, self._chat, self._dist, x)
+        else:
+            flight_rk2(s, a_s, self._hist, k, d, h, self._chat, self._dist, x)
         if (d == d[0]).all():  # one horizon (the common case)
             return self._law(x, self._master_ahead(int(d[0]), m, am, jm, now), jm)
         mp = np.empty((6, self.B))  # the master on floats per distinct horizon, as the loop
