@@ -73,30 +73,40 @@ def _lu_solve(LU: np.ndarray, piv: np.ndarray, x: np.ndarray) -> None:
 def _solve_classes(Rf, m, hu, cls, g, a, lam, LU, piv, p, yf):
     """The loop's ``solve(cls)``: filtered classified torques ``yf`` (2m), ``p`` (5) from
     ``A p = Rf^T yf + lam``; returns ``(cost, energy)``. ``hu[c, m - 1 - i + j]`` is joint
-    ``c``'s candidate of age ``j`` for window period ``i``."""
+    ``c``'s candidate of age ``j`` for window period ``i``. Each sum runs over the rows in
+    order, the five of ``Rf^T yf`` side by side in one pass."""
     y0 = 0.0
     y1 = 0.0
+    s0 = s1 = s2 = s3 = s4 = 0.0
+    energy = 0.0
     for i in range(m):
         q = m - 1 - i + cls[i]
         y0 = a * y0 + g * hu[0, q]
         y1 = a * y1 + g * hu[1, q]
         yf[2 * i] = y0
         yf[2 * i + 1] = y1
-    for j in range(5):
-        s = 0.0
-        for r in range(2 * m):
-            s = s + Rf[r, j] * yf[r]
-        p[j] = s + lam
+        r = 2 * i
+        s0 = s0 + Rf[r, 0] * y0
+        s1 = s1 + Rf[r, 1] * y0
+        s2 = s2 + Rf[r, 2] * y0
+        s3 = s3 + Rf[r, 3] * y0
+        s4 = s4 + Rf[r, 4] * y0
+        energy = energy + y0 * y0
+        r += 1
+        s0 = s0 + Rf[r, 0] * y1
+        s1 = s1 + Rf[r, 1] * y1
+        s2 = s2 + Rf[r, 2] * y1
+        s3 = s3 + Rf[r, 3] * y1
+        s4 = s4 + Rf[r, 4] * y1
+        energy = energy + y1 * y1
+    p[0], p[1], p[2], p[3], p[4] = s0 + lam, s1 + lam, s2 + lam, s3 + lam, s4 + lam
     _lu_solve(LU, piv, p)
+    p0, p1, p2, p3, p4 = p[0], p[1], p[2], p[3], p[4]
     cost = 0.0
-    energy = 0.0
     for r in range(2 * m):
-        e = Rf[r, 0] * p[0]
-        for j in range(1, 5):
-            e = e + Rf[r, j] * p[j]
-        e = yf[r] - e
+        e = yf[r] - ((((Rf[r, 0] * p0 + Rf[r, 1] * p1) + Rf[r, 2] * p2) + Rf[r, 3] * p3)
+                     + Rf[r, 4] * p4)
         cost = cost + e * e
-        energy = energy + yf[r] * yf[r]
     return cost, energy
 
 
@@ -105,7 +115,8 @@ def _nearest(hu: np.ndarray, o: int, D: int, L0: float, L1: float) -> int:
     """``np.argmin`` over ``j = 0 .. D`` of ``(hu[0, o + j] - L0)^2 + (hu[1, o + j] -
     L1)^2`` (the first minimum; no NaN, ``D >= 3``): four interleaved scans, each keeping its
     first minimum, then the least value of the four (on a tie the least index). The scans
-    are independent chains, so the CPU overlaps them."""
+    are independent chains, so the CPU overlaps them (measured: 53 ns a period at D = 50,
+    against 56 for one scan and 71 for the errors into a row then its least bit pattern)."""
     d0, d1 = hu[0, o] - L0, hu[1, o] - L1
     b0, i0 = d0 * d0 + d1 * d1, 0
     d0, d1 = hu[0, o + 1] - L0, hu[1, o + 1] - L1
@@ -208,6 +219,7 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
     Rf = np.empty((2 * m, 5))
     hu = np.empty((2, m + Dmax))  # newest first: hu[:, t] = h u[push n - 1 - t]
     z = np.empty(10)
+    acc = np.empty(15)
     yf = np.empty(2 * m)
     cls = np.empty(m, dtype=np.int64)
     new = np.empty(m, dtype=np.int64)
@@ -228,13 +240,23 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
         # the window oldest first: push n - m + i; candidate of age j: push n - m + i - j
         for c in range(10):
             z[c] = 0.0
-        for i in range(m):
+        for c in range(15):
+            acc[c] = 0.0
+        for i in range(m):  # the filtered rows, and A = Rf^T Rf over them in order
             sl = (n - m + i) % W
             for c in range(10):
                 z[c] = a * z[c] + g * rows[b, sl, c]
             for c in range(5):
                 Rf[2 * i, c] = z[c]
                 Rf[2 * i + 1, c] = z[5 + c]
+            for r in range(2):
+                o = 5 * r
+                t = 0
+                for u in range(5):
+                    zu = z[o + u]
+                    for v in range(u, 5):
+                        acc[t] = acc[t] + zu * z[o + v]
+                        t += 1
         for t in range(m + Dmax):  # period i's candidate of age j: t = m - 1 - i + j
             push = n - 1 - t
             if push < 0:
@@ -249,13 +271,12 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
             if not (math.isfinite(hu[0, t]) and math.isfinite(hu[1, t])):
                 fin = False
         tr = 0.0
+        t = 0
         for i in range(5):
             for j in range(i, 5):
-                s = 0.0
-                for r in range(2 * m):
-                    s = s + Rf[r, i] * Rf[r, j]
-                A[i, j] = s
-                A[j, i] = s
+                A[i, j] = acc[t]
+                A[j, i] = acc[t]
+                t += 1
             tr = tr + A[i, i]
         if not math.isfinite(tr):
             continue
@@ -263,9 +284,6 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
         for i in range(5):
             A[i, i] = A[i, i] + lam
         _lu(A, piv)
-        for i in range(m):
-            fix[i] = fixed[b]
-        cost_fixed, _ = _solve_classes(Rf, m, hu, fix, g, a, lam, A, piv, p, yf)
         for j in range(5):
             p[j] = start[j, b]
         it = 0
@@ -283,7 +301,7 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
                     L0 = L0 + rows[b, sl, c] * p[c]
                     L1 = L1 + rows[b, sl, 5 + c] * p[c]
                 o = m - 1 - i
-                if fin and math.isfinite(L0) and math.isfinite(L1) and D >= 3:
+                if fin and D >= 3 and math.isfinite(L0) and math.isfinite(L1):
                     best = _nearest(hu, o, D, L0, L1)
                 else:  # np.argmin with NaN: the first NaN
                     for j in range(D + 1):
@@ -315,56 +333,61 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
             ages[b, j] = cnt[j] / m
         for j in range(5):
             params[j, b] = p[j]
-        accepted[b] = cost < ratio * cost_fixed or cost < exact * energy
+        if cost < exact * energy:  # exact: accepted whatever the single dead time's cost
+            accepted[b] = True
+            continue
+        for i in range(m):
+            fix[i] = fixed[b]
+        cost_fixed, _ = _solve_classes(Rf, m, hu, fix, g, a, lam, A, piv, p, yf)
+        accepted[b] = cost < ratio * cost_fixed
 
 
 @_jit
 def age_weights(use: np.ndarray, ages: np.ndarray, fixed: np.ndarray, horizon: np.ndarray,
-                w0: np.ndarray, sup: np.ndarray, supw: np.ndarray, nsup: np.ndarray,
-                todo: np.ndarray) -> None:
-    """``_set_weights`` of B members: the horizon ``floor(mean age + 1e-9)`` and the weights
-    of :func:`~ros_fdsmc.control.dead_time_id.torque_weights`, of the fit's ``ages`` where
-    ``use``, else of the single dead time ``fixed``.
+                w0: np.ndarray, aw: np.ndarray, top: np.ndarray, todo: np.ndarray) -> None:
+    """``_set_weights`` of the members ``todo``: the horizon ``floor(mean age + 1e-9)`` and
+    the weights of :func:`~ros_fdsmc.control.dead_time_id.torque_weights`, of the fit's
+    ``ages`` (B, D + 1) where ``use``, else of the single dead time ``fixed``.
 
-    ``w0[b, s]`` weighs the newest command ``u[k - 1]`` at prediction step ``s`` (the ages
-    ``<= s + 1``, summed in ascending order); the other ages ``d`` of the support
-    ``sup[b, :nsup[b]]`` (ascending, weights ``supw``) weigh ``u[k + s - d]`` where ``d > s +
-    1`` (torque_weights' column ``d - s - 1``, one age each). Only the members ``todo``.
+    ``w0[s, b]`` (H, B) weighs the newest command ``u[k - 1]`` at prediction step ``s``: the
+    ages ``<= s + 1``, summed in ascending order; ``aw[d, b]`` (D + 1, B) is the weight of age
+    ``d``, which weighs ``u[k + s - d]`` at the steps ``s < d - 1`` (torque_weights' column
+    ``d - s - 1``, one age each); ``top[b]`` the largest age of weight > 0.
     """
-    B, H = w0.shape
+    H, B = w0.shape
     for b in range(B):
         if not todo[b]:
             continue
-        ns = 0
+        for d in range(aw.shape[0]):
+            aw[d, b] = 0.0
         if use[b]:
             mean = 0.0
-            for j in range(ages.shape[1]):
-                if ages[b, j] != 0.0:
-                    sup[b, ns] = j
-                    supw[b, ns] = ages[b, j]
-                    ns += 1
-                mean = mean + j * ages[b, j]
+            for d in range(ages.shape[1]):
+                aw[d, b] = ages[b, d]
+                mean = mean + d * ages[b, d]
             hb = int(math.floor(mean + 1e-9))
         else:
-            sup[b, 0] = fixed[b]
-            supw[b, 0] = 1.0
-            ns = 1
+            aw[fixed[b], b] = 1.0
             hb = fixed[b]
-        nsup[b] = ns
+        tb = 0
+        for d in range(aw.shape[0]):
+            if aw[d, b] != 0.0:
+                tb = d
+        top[b] = tb
         horizon[b] = hb
-        for s in range(min(hb, H)):
+        for st in range(min(hb, H)):
             acc = 0.0
-            for i in range(ns):
-                if sup[b, i] <= s + 1:
-                    acc = acc + supw[b, i]
-            w0[b, s] = acc
+            for d in range(min(st + 2, aw.shape[0])):
+                if aw[d, b] != 0.0:
+                    acc = acc + aw[d, b]
+            w0[st, b] = acc
 
 
 @_jit
 def flight_rk2_weighted(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int,
-                        horizon: np.ndarray, w0: np.ndarray, sup: np.ndarray,
-                        supw: np.ndarray, nsup: np.ndarray, h: float, coeffs: np.ndarray,
-                        dist: np.ndarray, out: np.ndarray) -> None:
+                        horizon: np.ndarray, w0: np.ndarray, aw: np.ndarray, top: np.ndarray,
+                        h: float, coeffs: np.ndarray, dist: np.ndarray,
+                        out: np.ndarray) -> None:
     """:func:`ros_fdsmc.core.afdsmc_kernels.flight_rk2` over the expected torques of each
     member's weights (:func:`age_weights`; the loop's ``self._tw @ np.array(sent)``), the
     acceleration at the end under the last of them; a member with horizon 0 keeps its
@@ -372,29 +395,31 @@ def flight_rk2_weighted(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int
     R, B = hist.shape[0], s.shape[1]
     h2 = 0.5 * h
     x0, x1, u, v = s[0].copy(), s[1].copy(), s[2].copy(), s[3].copy()
-    t1s, t2s = np.zeros(B), np.zeros(B)
-    st = np.zeros(B, dtype=np.int64)  # first age of the support > i + 1 (ascending)
     dmax = 0
     for b in range(B):
         dmax = max(dmax, horizon[b])
+    # the expected torques first, member next to member (a loop the compiler vectorises):
+    # each step's sum is the newest command's weight, then the older ages in ascending
+    # order (an age of weight 0 adds an exact 0), then the periods as in flight_rk2
+    T = np.empty((max(dmax, 1), 2, B))
+    dtop = 0
+    for b in range(B):
+        dtop = max(dtop, top[b])
     r1 = (k - 1) % R
+    for i in range(dmax):
+        for b in range(B):
+            T[i, 0, b] = w0[i, b] * hist[r1, 0, b]
+            T[i, 1, b] = w0[i, b] * hist[r1, 1, b]
+        for d in range(i + 2, dtop + 1):
+            r = (k + i - d) % R
+            for b in range(B):
+                T[i, 0, b] = T[i, 0, b] + aw[d, b] * hist[r, 0, b]
+                T[i, 1, b] = T[i, 1, b] + aw[d, b] * hist[r, 1, b]
     for i in range(dmax):
         for b in range(B):
             if i >= horizon[b]:
                 continue
-            wn = w0[b, i]
-            e1, e2 = wn * hist[r1, 0, b], wn * hist[r1, 1, b]
-            j0 = st[b]
-            while j0 < nsup[b] and sup[b, j0] <= i + 1:
-                j0 += 1
-            st[b] = j0
-            for j in range(j0, nsup[b]):
-                r = k + i - sup[b, j]
-                r = r % R if r < 0 or r >= R else r
-                wj = supw[b, j]
-                e1 = e1 + wj * hist[r, 0, b]
-                e2 = e2 + wj * hist[r, 1, b]
-            t1s[b], t2s[b] = e1, e2
+            e1, e2 = T[i, 0, b], T[i, 1, b]
             J1, J2, beta, D1, D2 = (coeffs[0, b], coeffs[1, b], coeffs[2, b], coeffs[3, b],
                                     coeffs[4, b])
             JJ = J1 + J2
@@ -421,7 +446,9 @@ def flight_rk2_weighted(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int
                 out[i, b] = s[i, b]
             out[4, b], out[5, b] = a_s[0, b], a_s[1, b]
             continue
-        a1, a2 = _acc(x1[b], u[b], v[b], t1s[b] + dist[0, b], t2s[b] + dist[1, b],
+        last = horizon[b] - 1
+        a1, a2 = _acc(x1[b], u[b], v[b], T[last, 0, b] + dist[0, b],
+                      T[last, 1, b] + dist[1, b],
                       coeffs[0, b], coeffs[1, b], coeffs[2, b], coeffs[3, b], coeffs[4, b])
         out[0, b], out[1, b], out[2, b], out[3, b] = x0[b], x1[b], u[b], v[b]
         out[4, b], out[5, b] = a1, a2

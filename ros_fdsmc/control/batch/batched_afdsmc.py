@@ -145,12 +145,10 @@ class BatchedAFDSMC(BatchedFDSMC):
             self._every = whole_periods("classify_every", first.classify_every, h)
             self._ages = np.zeros((B, n))
             self._hor = guess.copy()
-            self._w0 = np.zeros((B, n))
-            self._sup = np.zeros((B, n), dtype=np.int64)
-            self._supw = np.zeros((B, n))
-            self._nsup = np.zeros(B, dtype=np.int64)
-            age_weights(self._use, self._ages, self._dhat, self._hor, self._w0, self._sup,
-                        self._supw, self._nsup, np.ones(B, dtype=bool))
+            self._w0 = np.zeros((n, B))  # the predictor's weights (age_weights)
+            self._aw = np.zeros((n, B))
+            self._top = np.zeros(B, dtype=np.int64)
+            self._weights(np.ones(B, dtype=bool))
         E = self._every if W else 0
         self._rows = np.zeros((B, W, 10))  # the classified fit's window (push j: slot j % W)
         self._cmds = np.zeros((B, W + n - 1 if W else 0, 2))  # its commands (j % C)
@@ -220,8 +218,8 @@ class BatchedAFDSMC(BatchedFDSMC):
     def _weights(self, todo: np.ndarray) -> None:
         """The loop's ``_set_weights`` for the members ``todo``: horizon and torque weights
         of the accepted fit's ages, else of the bank's dead time."""
-        age_weights(self._use, self._ages, self._dhat, self._hor, self._w0, self._sup,
-                    self._supw, self._nsup, todo)
+        age_weights(self._use, self._ages, self._dhat, self._hor, self._w0, self._aw,
+                    self._top, todo)
 
     def _step(self, k: int, t: float, m: tuple, s: np.ndarray) -> np.ndarray:
         h = self.h
@@ -238,8 +236,8 @@ class BatchedAFDSMC(BatchedFDSMC):
             x[:4], x[4:] = s[:4], a_s
             return self._law(x, now, jm)
         if self._classify:
-            flight_rk2_weighted(s, a_s, self._hist, k, d, self._w0, self._sup, self._supw,
-                                self._nsup, h, self._chat, self._dist, x)
+            flight_rk2_weighted(s, a_s, self._hist, k, d, self._w0, self._aw, self._top, h,
+                                self._chat, self._dist, x)
         else:
             flight_rk2(s, a_s, self._hist, k, d, h, self._chat, self._dist, x)
         if (d == d[0]).all():  # one horizon (the common case)
