@@ -1,21 +1,19 @@
 """Compiled batch kernels of the adaptive FDSMC's ``arrival='classify'`` (numba): the
-window's fit of the model together with which command was applied in each period, and the
-predictor over the expected torques of an age histogram.
+window's fit of the model together with which command was applied in each period.
 
 :class:`ros_fdsmc.control.batch.batched_afdsmc.BatchedAFDSMC` runs these for B members; they
-are :class:`ros_fdsmc.control.applied_command.AppliedCommandEM` (``fit``),
-:meth:`AFDSMCController._set_weights <ros_fdsmc.control.afdsmc.AFDSMCController>` with
-:func:`~ros_fdsmc.control.dead_time_id.torque_weights`, and ``_predict_slave`` with
-``_rk2_flight``, member by member in the same order of operations, without fast-math or fused
-multiply-adds. The filters are :func:`scipy.signal.lfilter`'s recursion (``y = a y_prev + g
-x``, bit for bit); the loop's small products (``Rf^T Rf``, ``Rf^T y``, ``Rf p``, the expected
-torques ``W @ sent``) run in BLAS and its solve in LAPACK, here they are plain sums and one LU
-factorisation with partial pivoting, so a member differs from the loop by rounding.
+are :class:`ros_fdsmc.control.applied_command.AppliedCommandEM` (``push``, ``fit``) member by
+member in the same order of operations, without fast-math or fused multiply-adds. The
+filters are :func:`scipy.signal.lfilter`'s recursion (``y = a y_prev + g x``, bit for bit);
+the loop's small products (``Rf^T Rf``, ``Rf^T y``, ``Rf p``) run in BLAS and its solve in
+LAPACK, here they are plain sums and one LU factorisation with partial pivoting, so a member
+differs from the loop by rounding. The predictor over the fit's ages is
+:mod:`ros_fdsmc.core.age_flight_kernels`.
 
-Cost: the classification is ``(D + 1)`` candidates per period and alternation; the
-candidates' errors are computed into a work row (a loop the compiler vectorises) and then
-scanned for the first minimum (``np.argmin``'s tie rule: at rest every candidate is the same
-command, and the loop classifies such periods to age 0).
+Cost: the classification is ``D + 1`` candidates per period and alternation, scanned for
+the first minimum (``np.argmin``'s tie rule, kept: at rest every candidate is the same
+command, and the loop classifies such periods to age 0); the single dead time's cost is only
+computed when the fit is not exact (the acceptance needs it only then).
 """
 
 from __future__ import annotations
@@ -24,7 +22,7 @@ import math
 
 import numpy as np
 
-from ros_fdsmc.core.kernels import _acc, _jit
+from ros_fdsmc.core.kernels import _jit
 
 
 @_jit
@@ -160,6 +158,101 @@ def _nearest(hu: np.ndarray, o: int, D: int, L0: float, L1: float) -> int:
 
 
 @_jit
+def _window_in(stage_rows, stage_cmds, rows, cmds, n):
+    """``AppliedCommandEM.push`` of the staged pushes ``n - E .. n - 1`` (see
+    :func:`classified_fit`)."""
+    B, W = rows.shape[0], rows.shape[1]
+    C, E = cmds.shape[1], stage_rows.shape[0]
+    for b in range(B):
+        for j in range(max(n - E, 0), n):
+            sl, sc, se = j % W, j % C, j % E
+            for c in range(10):
+                rows[b, sl, c] = stage_rows[se, b, c]
+            cmds[b, sc, 0] = stage_cmds[se, b, 0]
+            cmds[b, sc, 1] = stage_cmds[se, b, 1]
+
+
+@_jit
+def _filtered_rows(rows, b, n, m, a, g, Rf, z, acc):
+    """Member ``b``'s window (oldest first: push ``n - m + i``) filtered from rest into
+    ``Rf`` (2m, 5), and the 15 sums of ``Rf^T Rf`` (upper triangle by rows) into ``acc``,
+    each over the rows in order."""
+    W = rows.shape[1]
+    for c in range(10):
+        z[c] = 0.0
+    for c in range(15):
+        acc[c] = 0.0
+    for i in range(m):
+        sl = (n - m + i) % W
+        for c in range(10):
+            z[c] = a * z[c] + g * rows[b, sl, c]
+        for c in range(5):
+            Rf[2 * i, c] = z[c]
+            Rf[2 * i + 1, c] = z[5 + c]
+        for r in range(2):
+            o = 5 * r
+            t = 0
+            for u in range(5):
+                zu = z[o + u]
+                for v in range(u, 5):
+                    acc[t] = acc[t] + zu * z[o + v]
+                    t += 1
+
+
+@_jit
+def _candidates(cmds, b, n, m, h, hu):
+    """Member ``b``'s candidates ``h u``, newest first (``hu[:, t]`` = push ``n - 1 - t``,
+    zero before the first; period ``i``'s candidate of age ``j`` is ``t = m - 1 - i + j``);
+    returns whether all are finite."""
+    C = cmds.shape[1]
+    fin = True
+    for t in range(hu.shape[1]):
+        push = n - 1 - t
+        if push < 0:
+            hu[0, t] = 0.0
+            hu[1, t] = 0.0
+        else:
+            sl = push % C
+            hu[0, t] = h * cmds[b, sl, 0]
+            hu[1, t] = h * cmds[b, sl, 1]
+        fin = fin and math.isfinite(hu[0, t]) and math.isfinite(hu[1, t])
+    return fin
+
+
+@_jit
+def _classify(rows, b, n, m, hu, D, fin, p, new, cls, e):
+    """Each window period to its nearest candidate under ``p`` into ``new``; returns whether
+    any differs from ``cls``."""
+    W = rows.shape[1]
+    changed = False
+    for i in range(m):
+        sl = (n - m + i) % W
+        L0 = rows[b, sl, 0] * p[0]
+        L1 = rows[b, sl, 5] * p[0]
+        for c in range(1, 5):
+            L0 = L0 + rows[b, sl, c] * p[c]
+            L1 = L1 + rows[b, sl, 5 + c] * p[c]
+        o = m - 1 - i
+        if fin and D >= 3 and math.isfinite(L0) and math.isfinite(L1):
+            best = _nearest(hu, o, D, L0, L1)
+        else:  # np.argmin with NaN: the first NaN
+            for j in range(D + 1):
+                d0 = hu[0, o + j] - L0
+                d1 = hu[1, o + j] - L1
+                e[j] = d0 * d0 + d1 * d1
+            best = 0
+            eb = e[0]
+            for j in range(1, D + 1):
+                if eb != eb:
+                    break
+                if e[j] < eb or e[j] != e[j]:
+                    best, eb = j, e[j]
+        new[i] = best
+        changed = changed or best != cls[i]
+    return changed
+
+
+@_jit
 def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndarray,
                    cmds: np.ndarray, n: int, depth: np.ndarray, h: float, a: float,
                    start: np.ndarray, fixed: np.ndarray, ratio: float, exact: float,
@@ -201,18 +294,11 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
     ages : ndarray, shape (B, max(depth) + 1)
         The fits' age histograms (written likewise).
     accepted : ndarray of bool, shape (B,)
-        Written; ``False`` without a fit (a member whose estimate or window is not finite:
-        the loop's fit is then NaN and never accepted).
+        Written; ``False`` without a fit (a member whose window is not finite: the loop's
+        fit is then NaN and never accepted).
     """
     B, W = rows.shape[0], rows.shape[1]
-    C, E = cmds.shape[1], stage_rows.shape[0]
-    for b in range(B):
-        for j in range(max(n - E, 0), n):
-            sl, sc, se = j % W, j % C, j % E
-            for c in range(10):
-                rows[b, sl, c] = stage_rows[se, b, c]
-            cmds[b, sc, 0] = stage_cmds[se, b, 0]
-            cmds[b, sc, 1] = stage_cmds[se, b, 1]
+    _window_in(stage_rows, stage_cmds, rows, cmds, n)
     m = min(n, W)
     Dmax = ages.shape[1] - 1
     g = (1.0 - a) / h
@@ -231,45 +317,8 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
     for b in range(B):
         accepted[b] = False
         D = depth[b]
-        ok = True
-        for j in range(5):
-            if not math.isfinite(start[j, b]):
-                ok = False
-        if not ok:
-            continue
-        # the window oldest first: push n - m + i; candidate of age j: push n - m + i - j
-        for c in range(10):
-            z[c] = 0.0
-        for c in range(15):
-            acc[c] = 0.0
-        for i in range(m):  # the filtered rows, and A = Rf^T Rf over them in order
-            sl = (n - m + i) % W
-            for c in range(10):
-                z[c] = a * z[c] + g * rows[b, sl, c]
-            for c in range(5):
-                Rf[2 * i, c] = z[c]
-                Rf[2 * i + 1, c] = z[5 + c]
-            for r in range(2):
-                o = 5 * r
-                t = 0
-                for u in range(5):
-                    zu = z[o + u]
-                    for v in range(u, 5):
-                        acc[t] = acc[t] + zu * z[o + v]
-                        t += 1
-        for t in range(m + Dmax):  # period i's candidate of age j: t = m - 1 - i + j
-            push = n - 1 - t
-            if push < 0:
-                hu[0, t] = 0.0
-                hu[1, t] = 0.0
-            else:
-                sl = push % C
-                hu[0, t] = h * cmds[b, sl, 0]
-                hu[1, t] = h * cmds[b, sl, 1]
-        fin = True  # every candidate finite: the classification's fast path
-        for t in range(m + Dmax):
-            if not (math.isfinite(hu[0, t]) and math.isfinite(hu[1, t])):
-                fin = False
+        _filtered_rows(rows, b, n, m, a, g, Rf, z, acc)
+        fin = _candidates(cmds, b, n, m, h, hu)
         tr = 0.0
         t = 0
         for i in range(5):
@@ -292,44 +341,17 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
         energy = np.inf
         while it < max_iter:
             it += 1
-            changed = not have
-            for i in range(m):
-                sl = (n - m + i) % W
-                L0 = rows[b, sl, 0] * p[0]
-                L1 = rows[b, sl, 5] * p[0]
-                for c in range(1, 5):
-                    L0 = L0 + rows[b, sl, c] * p[c]
-                    L1 = L1 + rows[b, sl, 5 + c] * p[c]
-                o = m - 1 - i
-                if fin and D >= 3 and math.isfinite(L0) and math.isfinite(L1):
-                    best = _nearest(hu, o, D, L0, L1)
-                else:  # np.argmin with NaN: the first NaN
-                    for j in range(D + 1):
-                        d0 = hu[0, o + j] - L0
-                        d1 = hu[1, o + j] - L1
-                        e[j] = d0 * d0 + d1 * d1
-                    best = 0
-                    eb = e[0]
-                    for j in range(1, D + 1):
-                        if eb != eb:
-                            break
-                        if e[j] < eb or e[j] != e[j]:
-                            best, eb = j, e[j]
-                new[i] = best
-                if have and best != cls[i]:
-                    changed = True
+            changed = _classify(rows, b, n, m, hu, D, fin, p, new, cls, e) or not have
             if not changed:
                 break
             for i in range(m):
                 cls[i] = new[i]
             have = True
             cost, energy = _solve_classes(Rf, m, hu, cls, g, a, lam, A, piv, p, yf)
-        for j in range(Dmax + 1):
-            ages[b, j] = 0.0
-        cnt = np.zeros(D + 1, dtype=np.int64)
+        cnt = np.zeros(Dmax + 1, dtype=np.int64)
         for i in range(m):
             cnt[cls[i]] += 1
-        for j in range(D + 1):
+        for j in range(Dmax + 1):
             ages[b, j] = cnt[j] / m
         for j in range(5):
             params[j, b] = p[j]
@@ -340,115 +362,3 @@ def classified_fit(stage_rows: np.ndarray, stage_cmds: np.ndarray, rows: np.ndar
             fix[i] = fixed[b]
         cost_fixed, _ = _solve_classes(Rf, m, hu, fix, g, a, lam, A, piv, p, yf)
         accepted[b] = cost < ratio * cost_fixed
-
-
-@_jit
-def age_weights(use: np.ndarray, ages: np.ndarray, fixed: np.ndarray, horizon: np.ndarray,
-                w0: np.ndarray, aw: np.ndarray, top: np.ndarray, todo: np.ndarray) -> None:
-    """``_set_weights`` of the members ``todo``: the horizon ``floor(mean age + 1e-9)`` and
-    the weights of :func:`~ros_fdsmc.control.dead_time_id.torque_weights`, of the fit's
-    ``ages`` (B, D + 1) where ``use``, else of the single dead time ``fixed``.
-
-    ``w0[s, b]`` (H, B) weighs the newest command ``u[k - 1]`` at prediction step ``s``: the
-    ages ``<= s + 1``, summed in ascending order; ``aw[d, b]`` (D + 1, B) is the weight of age
-    ``d``, which weighs ``u[k + s - d]`` at the steps ``s < d - 1`` (torque_weights' column
-    ``d - s - 1``, one age each); ``top[b]`` the largest age of weight > 0.
-    """
-    H, B = w0.shape
-    for b in range(B):
-        if not todo[b]:
-            continue
-        for d in range(aw.shape[0]):
-            aw[d, b] = 0.0
-        if use[b]:
-            mean = 0.0
-            for d in range(ages.shape[1]):
-                aw[d, b] = ages[b, d]
-                mean = mean + d * ages[b, d]
-            hb = int(math.floor(mean + 1e-9))
-        else:
-            aw[fixed[b], b] = 1.0
-            hb = fixed[b]
-        tb = 0
-        for d in range(aw.shape[0]):
-            if aw[d, b] != 0.0:
-                tb = d
-        top[b] = tb
-        horizon[b] = hb
-        for st in range(min(hb, H)):
-            acc = 0.0
-            for d in range(min(st + 2, aw.shape[0])):
-                if aw[d, b] != 0.0:
-                    acc = acc + aw[d, b]
-            w0[st, b] = acc
-
-
-@_jit
-def flight_rk2_weighted(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int,
-                        horizon: np.ndarray, w0: np.ndarray, aw: np.ndarray, top: np.ndarray,
-                        h: float, coeffs: np.ndarray, dist: np.ndarray,
-                        out: np.ndarray) -> None:
-    """:func:`ros_fdsmc.core.afdsmc_kernels.flight_rk2` over the expected torques of each
-    member's weights (:func:`age_weights`; the loop's ``self._tw @ np.array(sent)``), the
-    acceleration at the end under the last of them; a member with horizon 0 keeps its
-    measurement. Arguments as there, the horizons ``horizon`` (B,) and the weights."""
-    R, B = hist.shape[0], s.shape[1]
-    h2 = 0.5 * h
-    x0, x1, u, v = s[0].copy(), s[1].copy(), s[2].copy(), s[3].copy()
-    dmax = 0
-    for b in range(B):
-        dmax = max(dmax, horizon[b])
-    # the expected torques first, member next to member (a loop the compiler vectorises):
-    # each step's sum is the newest command's weight, then the older ages in ascending
-    # order (an age of weight 0 adds an exact 0), then the periods as in flight_rk2
-    T = np.empty((max(dmax, 1), 2, B))
-    dtop = 0
-    for b in range(B):
-        dtop = max(dtop, top[b])
-    r1 = (k - 1) % R
-    for i in range(dmax):
-        for b in range(B):
-            T[i, 0, b] = w0[i, b] * hist[r1, 0, b]
-            T[i, 1, b] = w0[i, b] * hist[r1, 1, b]
-        for d in range(i + 2, dtop + 1):
-            r = (k + i - d) % R
-            for b in range(B):
-                T[i, 0, b] = T[i, 0, b] + aw[d, b] * hist[r, 0, b]
-                T[i, 1, b] = T[i, 1, b] + aw[d, b] * hist[r, 1, b]
-    for i in range(dmax):
-        for b in range(B):
-            if i >= horizon[b]:
-                continue
-            e1, e2 = T[i, 0, b], T[i, 1, b]
-            J1, J2, beta, D1, D2 = (coeffs[0, b], coeffs[1, b], coeffs[2, b], coeffs[3, b],
-                                    coeffs[4, b])
-            JJ = J1 + J2
-            t1, t2 = e1 + dist[0, b], e2 + dist[1, b]
-            ub, vb, xb = u[b], v[b], x1[b]
-            c, sn = math.cos(xb), math.sin(xb)
-            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-            q1 = t1 + beta * (2.0 * ub * vb + vb * vb) * sn - D1 * ub
-            q2 = t2 - beta * ub * ub * sn - D2 * vb
-            det = M11 * J2 - M12 * M12
-            bm = xb + h2 * vb
-            um = ub + h2 * (J2 * q1 - M12 * q2) / det
-            vm = vb + h2 * (M11 * q2 - M12 * q1) / det
-            c, sn = math.cos(bm), math.sin(bm)
-            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-            q1 = t1 + beta * (2.0 * um * vm + vm * vm) * sn - D1 * um
-            q2 = t2 - beta * um * um * sn - D2 * vm
-            det = M11 * J2 - M12 * M12
-            x0[b], x1[b] = x0[b] + h * um, xb + h * vm
-            u[b], v[b] = ub + h * (J2 * q1 - M12 * q2) / det, vb + h * (M11 * q2 - M12 * q1) / det
-    for b in range(B):
-        if horizon[b] <= 0:
-            for i in range(4):
-                out[i, b] = s[i, b]
-            out[4, b], out[5, b] = a_s[0, b], a_s[1, b]
-            continue
-        last = horizon[b] - 1
-        a1, a2 = _acc(x1[b], u[b], v[b], T[last, 0, b] + dist[0, b],
-                      T[last, 1, b] + dist[1, b],
-                      coeffs[0, b], coeffs[1, b], coeffs[2, b], coeffs[3, b], coeffs[4, b])
-        out[0, b], out[1, b], out[2, b], out[3, b] = x0[b], x1[b], u[b], v[b]
-        out[4, b], out[5, b] = a1, a2

@@ -16,8 +16,9 @@ torque offset zero, and its predictor runs over the expected torques of the fit'
 histogram (horizon its mean age, rounded down), so the bank's dead time and the horizon are
 separate per-member arrays. The estimator, the classified fit, the predictor and the law's
 torque rate run in compiled kernels (:mod:`ros_fdsmc.core.afdsmc_kernels`,
-:mod:`ros_fdsmc.core.applied_command_kernels`), the fractional operators and the rest of the
-law are the batched FDSMC's (:class:`~ros_fdsmc.control.batch.batched_fdsmc.BatchedFDSMC`).
+:mod:`ros_fdsmc.core.applied_command_kernels`, :mod:`ros_fdsmc.core.age_flight_kernels`),
+the fractional operators and the rest of the law are the batched FDSMC's
+(:class:`~ros_fdsmc.control.batch.batched_fdsmc.BatchedFDSMC`).
 
 Gains, the start guess (``assumed_dead_time`` or the slave's dead time) and ``delay_search``
 may differ per member; the estimator's options (:data:`SHARED_AFDSMC`) are shared by a batch.
@@ -50,11 +51,8 @@ from ros_fdsmc.core.afdsmc_kernels import (
     regressor_filter,
     torque_rate_each,
 )
-from ros_fdsmc.core.applied_command_kernels import (
-    age_weights,
-    classified_fit,
-    flight_rk2_weighted,
-)
+from ros_fdsmc.core.age_flight_kernels import age_weights, flight_rk2_weighted
+from ros_fdsmc.core.applied_command_kernels import classified_fit
 from ros_fdsmc.core.robot import NOMINAL, RobotParams
 from ros_fdsmc.core.trajectory import PDGains, ReferenceTrajectory
 from ros_fdsmc.core.validate import whole_periods
