@@ -3,11 +3,15 @@
 Reference: the loop ``simulate`` with :class:`~ros_fdsmc.control.afdsmc.AFDSMCController`
 (dead time identified online from the start guess ``assumed_dead_time``). The batched form runs
 the same arithmetic with the fractional operators' blocked far field (<= 2e-12 relative of the
-scalar operator, docs/atlas.md) and its small matrix products and 5 x 5 inverse as plain sums
-and Gauss-Jordan instead of BLAS/LAPACK: both differ from exact arithmetic by ~1e-16 relative
-per operation. The bound, 1e-9 relative on every RMSE and the total variation and 1e-9 rad on
-the trajectory (up to the divergence), leaves room for the closed loop's amplification of those
-roundings (measured: <= 1e-13 relative on tracking runs).
+scalar operator, docs/atlas.md) and its small matrix products and 5 x 5 inverse (with
+``arrival='classify'`` also the window fit's sums and 5 x 5 solve, and the expected torques)
+as plain sums, Gauss-Jordan and LU instead of BLAS/LAPACK: both differ from exact arithmetic
+by ~1e-16 relative per operation. The bound, 1e-9 relative on every RMSE and the total
+variation and 1e-9 rad on the trajectory (up to the divergence), leaves room for the closed
+loop's amplification of those roundings (measured on the tracking members of
+:func:`test_batched_afdsmc_members_equal_loop_runs`: <= 1.6e-12 relative with ``'fixed'``,
+<= 9.4e-11 with ``'classify'``, the largest on the fixed-delay member whose 8e-6 rad RMSE
+differs by 8e-16 rad; the trajectories to 1.5e-12 rad).
 """
 
 from __future__ import annotations
