@@ -30,9 +30,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ros_fdsmc.core.applied_command_kernels import classified_fit
+__all__ = ["EXACT", "MAX_ITER", "RATIO", "AppliedCommandEM", "AppliedCommandFit"]
 
-__all__ = ["EXACT", "AppliedCommandEM", "AppliedCommandFit"]
+#: Acceptance: the classified fit's cost at most this share of the single dead time's.
+RATIO = 0.5
+#: Alternations at most from each start.
+MAX_ITER = 20
 
 #: A fit whose residual is below this share of the filtered torque's energy explains the
 #: window exactly, and is used even where one dead time explains it as well. Without sensor
@@ -54,17 +57,14 @@ class AppliedCommandFit:
     cost, cost_fixed : float
         Residual sum of squares (N*m)^2 of the classified fit and of the fit with one dead
         time (the given one) on the same window.
-    iterations : int
-        Alternations done.
     accepted : bool
-        ``cost < ratio * cost_fixed``.
+        ``cost < ratio * cost_fixed`` or ``cost <`` :data:`EXACT` ``* energy``.
     """
 
     parameters: np.ndarray
     ages: np.ndarray
     cost: float
     cost_fixed: float
-    iterations: int
     accepted: bool
 
 
@@ -88,17 +88,17 @@ class AppliedCommandEM:
     """
 
     def __init__(self, window: int, depth: int, h: float, nominal: np.ndarray,
-                 ratio: float = 0.5, max_iter: int = 20) -> None:
+                 ratio: float = RATIO, max_iter: int = MAX_ITER) -> None:
         self.W, self.D, self.h = window, depth, h
         self.ratio, self.max_iter = ratio, max_iter
         self._nom = np.asarray(nominal, dtype=float)
         self._rows = np.zeros((window, 2, 5))
         self._cmds = np.zeros((window + depth, 2))  # command u[k-1] of period k, time order
         self._n = 0
+        self._stage = (np.zeros((0, 1, 10)), np.zeros((0, 1, 2)))  # no staging: pushed here
         # compile (or load from numba's cache) now, not at the first fit: on the wall clock
         # that would be a burst of late ticks
-        classified_fit(np.zeros((2, 2, 5)), np.zeros((3, 2)), 2, 1, h, 0.5, np.ones(5), 0,
-                       ratio, EXACT, 1, np.empty(5), np.empty(2))
+        self._fit(np.zeros((1, 4, 10)), np.zeros((1, 8, 2)), 4, 3, 0.5, np.ones(5), 0)
 
     @property
     def full(self) -> bool:
@@ -122,11 +122,23 @@ class AppliedCommandEM:
 
     def fit(self, start: np.ndarray, age: int, a: float) -> AppliedCommandFit:
         """Alternate from the normalised model ``start``; ``age`` is the single dead time the
-        result is compared with; ``a`` the filter pole (``exp(-h / T_f)``). Compiled
+        result is compared with; ``a`` the filter pole (``exp(-h / T_f)``). The batched
+        afdsmc's kernel with one member
         (:func:`~ros_fdsmc.core.applied_command_kernels.classified_fit`)."""
-        p = np.empty(5)
-        ages = np.empty(self.D + 1)
-        cost, cost_fixed, it, good = classified_fit(
-            self._rows, self._cmds, self._n, self.D, self.h, a,
-            np.asarray(start, dtype=float), int(age), self.ratio, EXACT, self.max_iter, p, ages)
-        return AppliedCommandFit(p, ages, float(cost), float(cost_fixed), int(it), bool(good))
+        return self._fit(self._rows.reshape(1, self.W, 10), self._cmds[None], self._n, self.D,
+                         a, start, age)
+
+    def _fit(self, rows, cmds, n, D, a, start, age) -> AppliedCommandFit:
+        # numba loads here, not with the module (the player and recorder import this package)
+        from ros_fdsmc.core.applied_command_kernels import classified_fit
+
+        p = np.empty((5, 1))
+        ages = np.empty((1, D + 1))
+        ok = np.zeros(1, dtype=bool)
+        costs = np.empty((1, 2))
+        classified_fit(*self._stage, rows, cmds, n, np.array([D], dtype=np.int64), self.h, a,
+                       np.asarray(start, dtype=float).reshape(5, 1),
+                       np.array([age], dtype=np.int64), self.ratio, EXACT, self.max_iter, p,
+                       ages, ok, costs)
+        return AppliedCommandFit(p[:, 0], ages[0], float(costs[0, 0]), float(costs[0, 1]),
+                                 bool(ok[0]))
