@@ -296,6 +296,30 @@ def estimator_update(phi: np.ndarray, ring: np.ndarray, slot: int, g: float, exc
 
 
 @_jit
+def midpoint_step(x0: float, x1: float, ub: float, vb: float, t1: float, t2: float, JJ: float,
+                  J2: float, beta: float, D1: float, D2: float, h: float,
+                  h2: float) -> tuple[float, float, float, float]:
+    """One explicit-midpoint period of the model (torques ``t1``, ``t2`` held, ``JJ = J1 +
+    J2``, ``h2 = h / 2``): ``rk2_flight``'s step of :mod:`ros_fdsmc.control.flight`, in its
+    order of operations. Returns the new ``(theta1, theta2, dtheta1, dtheta2)``."""
+    c, sn = math.cos(x1), math.sin(x1)
+    M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
+    q1 = t1 + beta * (2.0 * ub * vb + vb * vb) * sn - D1 * ub
+    q2 = t2 - beta * ub * ub * sn - D2 * vb
+    det = M11 * J2 - M12 * M12
+    bm = x1 + h2 * vb
+    um = ub + h2 * (J2 * q1 - M12 * q2) / det
+    vm = vb + h2 * (M11 * q2 - M12 * q1) / det
+    c, sn = math.cos(bm), math.sin(bm)
+    M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
+    q1 = t1 + beta * (2.0 * um * vm + vm * vm) * sn - D1 * um
+    q2 = t2 - beta * um * um * sn - D2 * vm
+    det = M11 * J2 - M12 * M12
+    return (x0 + h * um, x1 + h * vm, ub + h * (J2 * q1 - M12 * q2) / det,
+            vb + h * (M11 * q2 - M12 * q1) / det)
+
+
+@_jit
 def flight_rk2(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int, d: np.ndarray,
                h: float, coeffs: np.ndarray, dist: np.ndarray, out: np.ndarray) -> None:
     """The adaptive FDSMC's prediction (``_predict_slave`` with ``rk2_flight``) for B members.
@@ -345,22 +369,8 @@ def flight_rk2(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int, d: np.n
             r = row[b] + i
             r = r - R if r >= R else r
             t1, t2 = hist[r, 0, b] + dist[0, b], hist[r, 1, b] + dist[1, b]
-            ub, vb, xb = u[b], v[b], x1[b]
-            c, sn = math.cos(xb), math.sin(xb)
-            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-            q1 = t1 + beta * (2.0 * ub * vb + vb * vb) * sn - D1 * ub
-            q2 = t2 - beta * ub * ub * sn - D2 * vb
-            det = M11 * J2 - M12 * M12
-            bm = xb + h2 * vb
-            um = ub + h2 * (J2 * q1 - M12 * q2) / det
-            vm = vb + h2 * (M11 * q2 - M12 * q1) / det
-            c, sn = math.cos(bm), math.sin(bm)
-            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-            q1 = t1 + beta * (2.0 * um * vm + vm * vm) * sn - D1 * um
-            q2 = t2 - beta * um * um * sn - D2 * vm
-            det = M11 * J2 - M12 * M12
-            x0[b], x1[b] = x0[b] + h * um, xb + h * vm
-            u[b], v[b] = ub + h * (J2 * q1 - M12 * q2) / det, vb + h * (M11 * q2 - M12 * q1) / det
+            x0[b], x1[b], u[b], v[b] = midpoint_step(x0[b], x1[b], u[b], v[b], t1, t2, JJ, J2,
+                                                     beta, D1, D2, h, h2)
     last = (k - 1) % R
     for b in range(B):
         if d[b] <= 0:

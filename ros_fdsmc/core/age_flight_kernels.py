@@ -18,6 +18,7 @@ import math
 
 import numpy as np
 
+from ros_fdsmc.core.afdsmc_kernels import midpoint_step
 from ros_fdsmc.core.kernels import _acc, _jit
 
 
@@ -103,22 +104,8 @@ def flight_rk2_weighted(s: np.ndarray, a_s: np.ndarray, hist: np.ndarray, k: int
                                     coeffs[4, b])
             JJ = J1 + J2
             t1, t2 = e1 + dist[0, b], e2 + dist[1, b]
-            ub, vb, xb = u[b], v[b], x1[b]
-            c, sn = math.cos(xb), math.sin(xb)
-            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-            q1 = t1 + beta * (2.0 * ub * vb + vb * vb) * sn - D1 * ub
-            q2 = t2 - beta * ub * ub * sn - D2 * vb
-            det = M11 * J2 - M12 * M12
-            bm = xb + h2 * vb
-            um = ub + h2 * (J2 * q1 - M12 * q2) / det
-            vm = vb + h2 * (M11 * q2 - M12 * q1) / det
-            c, sn = math.cos(bm), math.sin(bm)
-            M11, M12 = JJ + 2.0 * beta * c, J2 + beta * c
-            q1 = t1 + beta * (2.0 * um * vm + vm * vm) * sn - D1 * um
-            q2 = t2 - beta * um * um * sn - D2 * vm
-            det = M11 * J2 - M12 * M12
-            x0[b], x1[b] = x0[b] + h * um, xb + h * vm
-            u[b], v[b] = ub + h * (J2 * q1 - M12 * q2) / det, vb + h * (M11 * q2 - M12 * q1) / det
+            x0[b], x1[b], u[b], v[b] = midpoint_step(x0[b], x1[b], u[b], v[b], t1, t2, JJ, J2,
+                                                     beta, D1, D2, h, h2)
     for b in range(B):
         if horizon[b] <= 0:
             for i in range(4):
