@@ -173,12 +173,16 @@ def test_small_window_with_jitter_still_exact(context, tmp_path):
 
 
 def test_identifying_afdsmc_under_jitter_graph_equals_reference(context, tmp_path):
-    """afdsmc identifying the dead time (its default) under uniform 10-20 ms with 5 % loss:
-    graph == reference bit for bit, diagnostics (pi^ and the identified dead time) included.
-    Not vacuous: the identified dead time leaves the 15 ms start guess within the run."""
+    """afdsmc identifying the dead time and classifying the applied commands (its defaults)
+    under uniform 10-20 ms with 5 % loss: graph == reference bit for bit, diagnostics (pi^ and
+    the dead time in use) included. Not vacuous: the dead time leaves the 15 ms start guess
+    within the run, and the classified fit is used (the dead time in use is then the classes'
+    mean age, not a whole number of periods)."""
     graph, nodes, sc, ref = _run(context, tmp_path, "sync-uncertain", 0.6, JITTER, "afdsmc")
     assert _max_diff(graph, ref) == 0.0
     assert np.array_equal(graph.diagnostics, ref.diagnostics)
     L = ref.diagnostics[:, list(ref.diagnostic_labels).index("dead_time_hat")]
     assert L[0] == 0.015 and np.any(L != 0.015)
+    periods = L / sc.control_period
+    assert np.any(np.abs(periods - np.round(periods)) > 1e-6)
     assert all(sum(nd.rejected.values()) == 0 for nd in nodes.values())
