@@ -54,18 +54,45 @@ def _split_wall_run(tmp_path, domain_id, netem: tuple[str, ...]) -> dict:
     return json.loads(rep.stdout)
 
 
+#: Share of missed ticks above which a wall-clock run that does not track is put down to an
+#: overloaded host and done once more (quiet: 0.02-0.14 %, docs/wallclock.md).
+OVERLOADED = 0.02
+
+
+def _miss_fraction(bag) -> float:
+    from ros_fdsmc.analysis.wall_timing import timing_metrics
+    from ros_fdsmc.bag.schedules import read_schedules
+
+    sch = {node: rows for node, (_cols, rows) in read_schedules(bag).items()}
+    return float(timing_metrics(sch, 1_000_000)["miss_fraction"])
+
+
+def _tracks_split_run(tmp_path, domain_id, netem: tuple[str, ...]) -> None:
+    """Both parts exit 0, the replay is bit for bit, and the slave tracks. A run that does
+    not track fails at once if it kept its deadlines; if more than :data:`OVERLOADED` of its
+    ticks missed, it is done once more (and must then track)."""
+    for attempt in (1, 2):
+        got = _split_wall_run(tmp_path / f"run{attempt}", domain_id, netem)
+        assert got["bit_for_bit"]
+        rmse = got["rmse"]["0.1-4"]["link2"]
+        if rmse < 1e-2:
+            return
+        missed = _miss_fraction(tmp_path / f"run{attempt}" / "bag")
+        assert missed > OVERLOADED, (f"link-2 RMSE {rmse:.3g} rad although only "
+                                     f"{missed:.2%} of the ticks missed")
+    pytest.fail(f"no tracking in two runs (link-2 RMSE {rmse:.3g} rad, {missed:.1%} of the "
+                "ticks missed in the second)")
+
+
 @needs_netns
 def test_wall_clock_split_over_a_clean_link_replays_exactly(tmp_path, domain_id):
-    """The same split wall-clock run over the unshaped veth: bit-for-bit replay, tracking."""
-    got = _split_wall_run(tmp_path, domain_id, ())
-    assert got["bit_for_bit"]
-    assert got["rmse"]["0.1-4"]["link2"] < 1e-2
+    """The same split wall-clock run over the unshaped veth: bit-for-bit replay, tracking
+    (:func:`_tracks_split_run`)."""
+    _tracks_split_run(tmp_path, domain_id, ())
 
 
 @needs_netem
 def test_wall_clock_over_a_lossy_link_replays_exactly(tmp_path, domain_id):
     """4 s, fdsmc, wall clock over netem 10 ± 5 ms, 5 % loss, reordering: both parts exit
     0, the replay of the bag (recorded on host b) is bit for bit, and the slave tracks."""
-    got = _split_wall_run(tmp_path, domain_id, NETEM)
-    assert got["bit_for_bit"]
-    assert got["rmse"]["0.1-4"]["link2"] < 1e-2
+    _tracks_split_run(tmp_path, domain_id, NETEM)

@@ -126,7 +126,9 @@ def test_recorded_live_change_replays_from_the_bag(tmp_path, domain_id):
     """Multi-process recorded run (``ros-fdsmc run --bag``) tuned mid-run by the client: the
     run finishes with the recorder's no-loss check (the change topic counted apart), the bag
     holds the change; ``bag schedule`` + ``simulate --schedule`` reproduce the bag == 0.0
-    (reference: the reference simulation with that schedule); ``analyze`` marks it."""
+    (reference: the reference simulation with that schedule); ``analyze`` marks it. The run
+    is done a second time only if the client saw no sample of the first at all (its
+    subscription was never matched: discovery slower than the whole run on a loaded host)."""
     import subprocess
     import sys
 
@@ -134,17 +136,20 @@ def test_recorded_live_change_replays_from_the_bag(tmp_path, domain_id):
     from ros_fdsmc.analysis.run_data import load_run
     from ros_fdsmc.sim.schedule import load_schedule
 
-    bag = tmp_path / "bag"
-    client = _Client(domain_id, [(300, {"lam": 0.25, "K_d": 1.5})])
-    client.thread.start()
-    try:
-        proc = subprocess.run(
-            [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration", str(RECORDED_S),
-             "--controller", "fdsmc", "--bag", str(bag), "--domain-id", str(domain_id)],
-            capture_output=True, text=True, timeout=240, cwd=tmp_path)
-    finally:
-        client.close()
-    assert proc.returncode == 0, proc.stderr
+    for attempt in (1, 2):  # a second run only if the client never discovered the first
+        bag = tmp_path / f"bag{attempt}"
+        client = _Client(domain_id, [(300, {"lam": 0.25, "K_d": 1.5})])
+        client.thread.start()
+        try:
+            proc = subprocess.run(
+                [sys.executable, "-m", "ros_fdsmc", "run", "--quiet", "--duration",
+                 str(RECORDED_S), "--controller", "fdsmc", "--bag", str(bag), "--domain-id",
+                 str(domain_id)], capture_output=True, text=True, timeout=240, cwd=tmp_path)
+        finally:
+            client.close()
+        assert proc.returncode == 0, proc.stderr
+        if not (attempt == 1 and "newest sample seen: -1" in str(client.error)):
+            break
     assert client.error is None, client.error
     assert client.replies and client.replies[0][1][0].successful
     sched = tmp_path / "schedule.csv"
