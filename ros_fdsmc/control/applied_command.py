@@ -15,8 +15,9 @@ start: a linear combination of exact equations is exact), and repeat until no pe
 class. It starts from the current estimate; if that does not lead to an accepted fit, again
 from the window's own single-dead-time fit, and keeps the lower cost. Measured on a 20 s Eq. 26
 run under uniform 10-20 ms + 5 % loss, from a model 9 % off in ``beta``: all periods classified
-right after 11 iterations, the model then exact to 1e-8 (tests/control/test_applied_command.py:
-a 3 s run's 2 s window, from the same start, to 3e-7).
+right after 11 iterations, the model then within 2.5e-6 (the trapezoidal rule over the run's
+violent start; tests/control/test_applied_command.py: a 3 s
+run's 2 s window, from the same start, to 3e-7).
 
 The result is used only when it explains the window at most half as badly as the single dead
 time in use, or exactly (:data:`EXACT`) (:attr:`AppliedCommandFit.accepted`): with a fixed
