@@ -66,7 +66,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ros_fdsmc.control.applied_command import AppliedCommandEM
-from ros_fdsmc.control.dead_time_id import ARRIVALS, DeadTimeIdentifier, torque_weights
+from ros_fdsmc.control.dead_time_id import (
+    ARRIVALS,
+    DeadTimeIdentifier,
+    mean_age,
+    torque_weights,
+)
 from ros_fdsmc.control.fdsmc import FDSMCConfig, FDSMCController, config_from
 from ros_fdsmc.control.flight import rk2_flight, rk4_flight
 from ros_fdsmc.core.regressor import BASE_NAMES, period_regressor
@@ -264,7 +269,7 @@ class AFDSMCController(FDSMCController):
         step (``L^`` the dead time, s, the predictor uses: the identified mean; while the
         classified fit is in use the mean age of its classes)."""
         if self._em_fit is not None:  # the classified ages' mean
-            L = float(np.arange(self._em_fit.ages.size) @ self._em_fit.ages)
+            L = self._em_fit.mean_age
         else:
             L = self._dt_id.mean_age if self._dt_id is not None else self.delay_steps
         return (*self._diag, *self.c_hat, *self._dist, L * self.h)
@@ -358,7 +363,7 @@ class AFDSMCController(FDSMCController):
         w = self._dt_id.w  # the predictor's horizon and torque weights for the identified w
         if self._em_fit is not None:  # the classified ages of the window
             w = self._em_fit.ages
-        self.delay_steps = int(math.floor(float(np.arange(w.size) @ w) + 1e-9))
+        self.delay_steps = int(math.floor(mean_age(w) + 1e-9))
         nz = np.flatnonzero(w)
         self._delta = int(nz[0]) if nz.size == 1 else None  # one dead time: the flight itself
         self._tw = torque_weights(w, self.delay_steps)

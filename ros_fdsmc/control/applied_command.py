@@ -16,8 +16,8 @@ class. It starts from the current estimate; if that does not lead to an accepted
 from the window's own single-dead-time fit, and keeps the lower cost. Measured on a 20 s Eq. 26
 run under uniform 10-20 ms + 5 % loss, from a model 9 % off in ``beta``: all periods classified
 right after 11 iterations, the model then within 2.5e-6 (the trapezoidal rule over the run's
-violent start; tests/control/test_applied_command.py: a 3 s
-run's 2 s window, from the same start, to 3e-7).
+violent start; tests/control/test_applied_command.py: a 3 s run's 2 s window, from the
+same start, to 3e-7).
 
 The result is used only when it explains the window at most half as badly as the single dead
 time in use, or exactly (:data:`EXACT`) (:attr:`AppliedCommandFit.accepted`): with a fixed
@@ -30,6 +30,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from ros_fdsmc.control.dead_time_id import mean_age
 
 __all__ = ["EXACT", "MAX_ITER", "RATIO", "AppliedCommandEM", "AppliedCommandFit"]
 
@@ -55,6 +57,8 @@ class AppliedCommandFit:
         Normalised model ``pi / pi_nominal`` of the classified fit.
     ages : ndarray, shape (D + 1,)
         Share of the window's periods classified to each age (periods).
+    mean_age : float
+        Their mean (periods).
     cost, cost_fixed : float
         Residual sum of squares (N*m)^2 of the classified fit and of the fit with one dead
         time (the given one) on the same window.
@@ -64,6 +68,7 @@ class AppliedCommandFit:
 
     parameters: np.ndarray
     ages: np.ndarray
+    mean_age: float
     cost: float
     cost_fixed: float
     accepted: bool
@@ -141,5 +146,5 @@ class AppliedCommandEM:
                        np.asarray(start, dtype=float).reshape(5, 1),
                        np.array([age], dtype=np.int64), self.ratio, EXACT, self.max_iter, p,
                        ages, ok, costs)
-        return AppliedCommandFit(p[:, 0], ages[0], float(costs[0, 0]), float(costs[0, 1]),
-                                 bool(ok[0]))
+        return AppliedCommandFit(p[:, 0], ages[0], mean_age(ages[0]), float(costs[0, 0]),
+                                 float(costs[0, 1]), bool(ok[0]))

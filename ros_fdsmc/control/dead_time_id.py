@@ -122,7 +122,12 @@ class DeadTimeIdentifier:
     @property
     def mean_age(self) -> float:
         """Mean dead time (periods) of ``w``."""
-        return float(np.arange(self.depth + 1) @ self.w)
+        return mean_age(self.w)
+
+
+def mean_age(w: np.ndarray) -> float:
+    """Mean age (periods) of an age distribution ``w`` on ``0 .. w.size - 1``."""
+    return float(np.arange(w.size) @ w)
 
 
 def _simplex_min(Q: np.ndarray) -> np.ndarray:

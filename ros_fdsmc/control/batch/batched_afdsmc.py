@@ -43,7 +43,7 @@ import numpy as np
 from ros_fdsmc.control.afdsmc import AFDSMCConfig
 from ros_fdsmc.control.applied_command import EXACT, MAX_ITER, RATIO
 from ros_fdsmc.control.batch.batched_fdsmc import BatchedFDSMC
-from ros_fdsmc.control.dead_time_id import HYSTERESIS
+from ros_fdsmc.control.dead_time_id import HYSTERESIS, mean_age
 from ros_fdsmc.control.fdsmc import taylor_ahead
 from ros_fdsmc.core.afdsmc_kernels import (
     estimator_update,
@@ -174,7 +174,7 @@ class BatchedAFDSMC(BatchedFDSMC):
         if self._classify:
             for b in np.flatnonzero(self._use):  # the loop's arithmetic, member by member
                 n = int(self._id_depth[b]) + 1
-                L[b] = float(np.arange(n) @ self._ages[b, :n])
+                L[b] = mean_age(self._ages[b, :n])
         return L * self.h
 
     @property
